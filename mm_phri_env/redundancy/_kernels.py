@@ -1,0 +1,324 @@
+"""Compiled per-sample kernels of the redundancy layer.
+
+Everything a PG solve needs for one configuration runs here in one call: forward kinematics, the
+Jacobian and its Hessian, the arm's manipulability and its gradient (eq. 4), the activation (eq. 7),
+the weights (eq. 6) and the two weighted pseudoinverse solves (eq. 5), then eq. 3 and the optional
+uniform speed scaling. The public, validated API is in the sibling modules.
+
+Pseudoinverses come from a one-sided (Hestenes) Jacobi SVD, which is accurate to the matrix's own
+condition number (forming J Jᵀ would square it) and handles rank deficiency by dropping singular
+values below ``rcond · σ_max``. Only matrix-vector products with the pseudoinverse are formed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from mm_phri_env.kinematics._kernels import frames_into, hessian_into, jacobian_into
+
+MAX_SWEEPS = 40
+_EPS = np.finfo(np.float64).eps
+
+# Layout of the float parameter vector passed to solve_batch.
+P_BETA, P_TAU, P_MA, P_GMIN, P_EPS, P_K0, P_DYN, P_RCOND, P_FIXED_GAMMA = range(9)
+N_PARAMS = 9
+# Layout of the integer option vector.
+O_PG, O_SECONDARY, O_LIMIT = range(3)
+SECONDARY_NONE, SECONDARY_SIMPLE, SECONDARY_DYNAMIC = 0, 1, 2
+
+
+@njit(cache=True, nogil=True)
+def jacobi_rows(Q, V, sig):  # pragma: no cover - compiled
+    """Orthogonalise the rows of ``Q`` (r, c) in place by plane rotations.
+
+    On return ``A = V @ Q`` for the input A, the rows of ``Q`` are mutually orthogonal with norms
+    ``sig`` (r,) so that ``A = V diag(sig) W`` with ``W[j] = Q[j] / sig[j]``; ``V`` is (r, r)
+    orthogonal.
+    """
+    r, c = Q.shape
+    for i in range(r):
+        for j in range(r):
+            V[i, j] = 1.0 if i == j else 0.0
+    for _ in range(MAX_SWEEPS):
+        rotated = False
+        for i in range(r - 1):
+            for j in range(i + 1, r):
+                a = 0.0
+                b = 0.0
+                g = 0.0
+                for k in range(c):
+                    qi = Q[i, k]
+                    qj = Q[j, k]
+                    a += qi * qi
+                    b += qj * qj
+                    g += qi * qj
+                if g == 0.0 or abs(g) <= _EPS * np.sqrt(a * b):
+                    continue
+                rotated = True
+                zeta = (b - a) / (2.0 * g)
+                if zeta >= 0.0:
+                    t = 1.0 / (zeta + np.sqrt(1.0 + zeta * zeta))
+                else:
+                    t = -1.0 / (-zeta + np.sqrt(1.0 + zeta * zeta))
+                cs = 1.0 / np.sqrt(1.0 + t * t)
+                sn = cs * t
+                for k in range(c):
+                    qi = Q[i, k]
+                    qj = Q[j, k]
+                    Q[i, k] = cs * qi - sn * qj
+                    Q[j, k] = sn * qi + cs * qj
+                for k in range(r):
+                    vi = V[k, i]
+                    vj = V[k, j]
+                    V[k, i] = cs * vi - sn * vj
+                    V[k, j] = sn * vi + cs * vj
+        if not rotated:
+            break
+    for i in range(r):
+        s = 0.0
+        for k in range(c):
+            s += Q[i, k] * Q[i, k]
+        sig[i] = np.sqrt(s)
+
+
+@njit(cache=True, nogil=True)
+def pinv_solve(A, b, rcond, Q, V, sig, x):  # pragma: no cover - compiled
+    """x = A⁺ b for A (r, c) with singular values below ``rcond · σ_max`` treated as zero.
+
+    ``Q`` (r, c), ``V`` (r, r) and ``sig`` (r,) are work buffers. Returns the numerical rank.
+    """
+    r, c = A.shape
+    for i in range(r):
+        for k in range(c):
+            Q[i, k] = A[i, k]
+    jacobi_rows(Q, V, sig)
+    smax = 0.0
+    for i in range(r):
+        if sig[i] > smax:
+            smax = sig[i]
+    tol = rcond * smax
+    for k in range(c):
+        x[k] = 0.0
+    rank = 0
+    if smax == 0.0:
+        return 0
+    for j in range(r):
+        if sig[j] <= tol:
+            continue
+        rank += 1
+        vb = 0.0
+        for i in range(r):
+            vb += V[i, j] * b[i]
+        coef = vb / (sig[j] * sig[j])
+        for k in range(c):
+            x[k] += coef * Q[j, k]
+    return rank
+
+
+@njit(cache=True, nogil=True)
+def manipulability_and_gradient(
+    J, H, n_p, m_rows, rcond, want_grad, Am, Q, V, sig, grad
+):  # pragma: no cover - compiled
+    """Yoshikawa's index of the arm Jacobian on ``m_rows`` and its gradient (eq. 4).
+
+    ``m = Π σ_j`` of ``A = J[m_rows, n_p:]``. The gradient is ``m · trace(∂A/∂q_k · A⁺)`` written as
+    ``Σ_j (Π_{l≠j} σ_l) v_jᵀ (∂A/∂q_k) w_j`` over the singular values above ``rcond · σ_max``, which
+    avoids dividing by m; at an exact singularity it is 0 (m is not differentiable there).
+    Returns m; fills ``grad`` (n,) when ``want_grad``.
+    """
+    r = m_rows.shape[0]
+    n = J.shape[1]
+    na = n - n_p
+    for i in range(r):
+        for k in range(na):
+            Am[i, k] = J[m_rows[i], n_p + k]
+            Q[i, k] = Am[i, k]
+    jacobi_rows(Q, V, sig)
+    m = 1.0
+    smax = 0.0
+    for j in range(r):
+        m *= sig[j]
+        if sig[j] > smax:
+            smax = sig[j]
+    if not want_grad:
+        return m
+    for k in range(n):
+        grad[k] = 0.0
+    tol = rcond * smax
+    for j in range(r):
+        if sig[j] <= tol or sig[j] == 0.0:
+            continue
+        cj = 1.0
+        for l in range(r):
+            if l != j:
+                cj *= sig[l]
+        # c_j · w_j = (c_j / σ_j) · Q[j] (no separate normalisation of w_j)
+        scale = cj / sig[j]
+        if scale == 0.0:
+            continue
+        for kk in range(n):
+            s = 0.0
+            for a in range(r):
+                row = m_rows[a]
+                va = V[a, j]
+                if va == 0.0:
+                    continue
+                acc = 0.0
+                for b in range(na):
+                    acc += H[kk, row, n_p + b] * Q[j, b]
+                s += va * acc
+            grad[kk] += scale * s
+    return m
+
+
+@njit(cache=True, nogil=True)
+def solve_one(
+    dh, prismatic, base, tool, n_p, task_rows, m_rows, q, xdot, params, opts, qdot_max, out, ws
+):  # pragma: no cover - compiled
+    """One resolver solve; writes [qdot | primary | secondary | m, gamma, scale] into ``out``."""
+    n = dh.shape[0]
+    t = task_rows.shape[0]
+    axes, origins, T, A4, tmp, J, H, Am, Qm, Vm, sm, grad, Aw, Qw, Vw, sw, y, b, winv = ws
+    frames_into(dh, prismatic, base, tool, q, axes, origins, T, A4, tmp)
+    jacobian_into(prismatic, axes, origins, T, J)
+    pg = opts[O_PG] != 0
+    sec_mode = opts[O_SECONDARY] if pg else SECONDARY_NONE
+    want_grad = sec_mode != SECONDARY_NONE and params[P_K0] != 0.0
+    if want_grad:
+        hessian_into(prismatic, axes, J, H)
+    rcond = params[P_RCOND]
+    m = manipulability_and_gradient(J, H, n_p, m_rows, rcond, want_grad, Am, Qm, Vm, sm, grad)
+    # Activation (eq. 7), clamped so that W stays positive definite.
+    if pg:
+        gmin = params[P_GMIN]
+        expo = (m - params[P_MA]) / params[P_TAU]
+        gamma = params[P_BETA] ** expo
+        if gamma < gmin:
+            gamma = gmin
+        elif gamma > 1.0 - gmin:
+            gamma = 1.0 - gmin
+    else:
+        gamma = params[P_FIXED_GAMMA]
+    # Primary task: W = diag((1 - γ) I_np, γ I_nm); x = W^-1/2 (J W^-1/2)^+ xdot  (eqs. 5, 6)
+    wp = 1.0 / np.sqrt(1.0 - gamma)
+    wa = 1.0 / np.sqrt(gamma)
+    for k in range(n):
+        winv[k] = wp if k < n_p else wa
+    for i in range(t):
+        for k in range(n):
+            Aw[i, k] = J[task_rows[i], k] * winv[k]
+    pinv_solve(Aw, xdot, rcond, Qw, Vw, sw, y)
+    for k in range(n):
+        out[n + k] = winv[k] * y[k]
+        out[2 * n + k] = 0.0
+    # Secondary task: (I - J_wm^+ J) k0 ∇m, with an oblique projector from W_m  (eq. 3)
+    if want_grad:
+        k0 = params[P_K0]
+        if sec_mode == SECONDARY_DYNAMIC and gamma < params[P_DYN]:
+            for k in range(n):
+                winv[k] = 1.0  # W_m = γ I: a multiple of I, i.e. the plain pseudoinverse
+        else:
+            ea = 1.0 / np.sqrt(params[P_EPS])
+            for k in range(n):
+                winv[k] = 1.0 if k < n_p else ea
+        for i in range(t):
+            s = 0.0
+            for k in range(n):
+                s += J[task_rows[i], k] * k0 * grad[k]
+                Aw[i, k] = J[task_rows[i], k] * winv[k]
+            b[i] = s
+        pinv_solve(Aw, b, rcond, Qw, Vw, sw, y)
+        for k in range(n):
+            out[2 * n + k] = k0 * grad[k] - winv[k] * y[k]
+    scale = 1.0
+    for k in range(n):
+        v = out[n + k] + out[2 * n + k]
+        out[k] = v
+        if opts[O_LIMIT] != 0:
+            av = abs(v)
+            if av * scale > qdot_max[k]:
+                scale = qdot_max[k] / av
+    if scale < 1.0:
+        for k in range(3 * n):
+            out[k] *= scale
+    out[3 * n] = m
+    out[3 * n + 1] = gamma
+    out[3 * n + 2] = scale
+
+
+@njit(cache=True, nogil=True)
+def make_workspace(n, n_p, t, r):  # pragma: no cover - compiled
+    """Allocate the per-sample work buffers of :func:`solve_one`."""
+    na = n - n_p
+    return (
+        np.empty((n, 3)),
+        np.empty((n, 3)),
+        np.empty((4, 4)),
+        np.eye(4),
+        np.empty((4, 4)),
+        np.empty((6, n)),
+        np.zeros((n, 6, n)),
+        np.empty((r, na)),
+        np.empty((r, na)),
+        np.empty((r, r)),
+        np.empty(r),
+        np.zeros(n),
+        np.empty((t, n)),
+        np.empty((t, n)),
+        np.empty((t, t)),
+        np.empty(t),
+        np.empty(n),
+        np.empty(t),
+        np.empty(n),
+    )
+
+
+@njit(cache=True, nogil=True)
+def _finite_row(a):  # pragma: no cover - compiled
+    for k in range(a.shape[0]):
+        if not np.isfinite(a[k]):
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def solve_batch(
+    dh, prismatic, base, tool, n_p, task_rows, m_rows, Q, X, params, opts, qdot_max, out
+):  # pragma: no cover - compiled
+    """Solve every row of Q (N, n) with X (N, t) into out (N, 3n + 3).
+
+    Returns -1 on success, or the index of the first sample whose q or ẋ holds NaN/inf (checked
+    before anything is computed).
+    """
+    N = Q.shape[0]
+    for s in range(N):
+        if not (_finite_row(Q[s]) and _finite_row(X[s])):
+            return s
+    ws = make_workspace(dh.shape[0], n_p, task_rows.shape[0], m_rows.shape[0])
+    for s in range(N):
+        solve_one(
+            dh, prismatic, base, tool, n_p, task_rows, m_rows, Q[s], X[s], params, opts, qdot_max,
+            out[s], ws,
+        )
+    return -1
+
+
+@njit(cache=True, nogil=True)
+def manipulability_batch(dh, prismatic, base, tool, n_p, m_rows, Q, rcond, want_grad, out_m, out_g):
+    """m (N,) and, when ``want_grad``, ∂m/∂q (N, n) for every row of Q."""  # noqa: D401
+    N = Q.shape[0]
+    n = dh.shape[0]
+    ws = make_workspace(n, n_p, 1, m_rows.shape[0])
+    axes, origins, T, A4, tmp, J, H, Am, Qm, Vm, sm, grad = ws[:12]
+    for s in range(N):
+        frames_into(dh, prismatic, base, tool, Q[s], axes, origins, T, A4, tmp)
+        jacobian_into(prismatic, axes, origins, T, J)
+        if want_grad:
+            hessian_into(prismatic, axes, J, H)
+        out_m[s] = manipulability_and_gradient(
+            J, H, n_p, m_rows, rcond, want_grad, Am, Qm, Vm, sm, grad
+        )
+        if want_grad:
+            for k in range(n):
+                out_g[s, k] = grad[k]
