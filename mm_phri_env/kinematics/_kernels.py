@@ -4,7 +4,7 @@ The public, batched and validated entry points are in :mod:`mm_phri_env.kinemati
 kernel here works on one configuration and writes into caller-provided buffers so that the batched
 loops and the resolver kernels can reuse them without allocating.
 
-Conventions: ``dh`` is ``(n, 4)`` with columns ``(theta, d, a, alpha)`` (the joint variable is added to
+Conventions: ``dh`` is ``(n, 8)`` with columns ``(theta, d, a, alpha, cos θ, sin θ, cos α, sin α)`` (the joint variable is added to
 ``theta`` for revolute joints and to ``d`` for prismatic ones); ``prismatic`` is a ``(n,)`` uint8 mask.
 ``axes[i]`` and ``origins[i]`` are the world-frame z axis and origin of the frame *before* joint i,
 i.e. joint i's axis and a point on it.
@@ -33,51 +33,84 @@ def mat4_mul_into(A, B, out):  # pragma: no cover - compiled
     out[3, 3] = 1.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def frames_into(dh, prismatic, base, tool, q, axes, origins, T, A, tmp):  # pragma: no cover
-    """Fill joint axes/origins (n, 3) and the end-effector transform ``T`` (4, 4) for one q."""
+    """Fill joint axes/origins (n, 3) and the end-effector transform ``T`` (4, 4) for one q.
+
+    The running transform is kept in scalars (rotation r.. and position p.) rather than 4x4
+    buffers; ``A`` and ``tmp`` are unused scratch kept for signature stability.
+    """
     n = dh.shape[0]
-    for r in range(4):
-        for c in range(4):
-            T[r, c] = base[r, c]
+    r00 = base[0, 0]
+    r01 = base[0, 1]
+    r02 = base[0, 2]
+    r10 = base[1, 0]
+    r11 = base[1, 1]
+    r12 = base[1, 2]
+    r20 = base[2, 0]
+    r21 = base[2, 1]
+    r22 = base[2, 2]
+    px = base[0, 3]
+    py = base[1, 3]
+    pz = base[2, 3]
     for i in range(n):
-        for r in range(3):
-            axes[i, r] = T[r, 2]
-            origins[i, r] = T[r, 3]
+        axes[i, 0] = r02
+        axes[i, 1] = r12
+        axes[i, 2] = r22
+        origins[i, 0] = px
+        origins[i, 1] = py
+        origins[i, 2] = pz
+        # dh columns 4..7 hold cos/sin of the constant theta and alpha (see DHChain)
         if prismatic[i]:
-            theta = dh[i, 0]
+            ct = dh[i, 4]
+            st = dh[i, 5]
             d = dh[i, 1] + q[i]
         else:
             theta = dh[i, 0] + q[i]
+            ct = np.cos(theta)
+            st = np.sin(theta)
             d = dh[i, 1]
         a = dh[i, 2]
-        ct = np.cos(theta)
-        st = np.sin(theta)
-        ca = np.cos(dh[i, 3])
-        sa = np.sin(dh[i, 3])
-        A[0, 0] = ct
-        A[0, 1] = -st * ca
-        A[0, 2] = st * sa
-        A[0, 3] = a * ct
-        A[1, 0] = st
-        A[1, 1] = ct * ca
-        A[1, 2] = -ct * sa
-        A[1, 3] = a * st
-        A[2, 0] = 0.0
-        A[2, 1] = sa
-        A[2, 2] = ca
-        A[2, 3] = d
-        mat4_mul_into(T, A, tmp)
-        for r in range(4):
-            for c in range(4):
-                T[r, c] = tmp[r, c]
-    mat4_mul_into(T, tool, tmp)
-    for r in range(4):
-        for c in range(4):
-            T[r, c] = tmp[r, c]
+        ca = dh[i, 6]
+        sa = dh[i, 7]
+        # A = [[ct, -st ca, st sa, a ct], [st, ct ca, -ct sa, a st], [0, sa, ca, d]]
+        # p += R @ (a ct, a st, d)
+        px += r00 * a * ct + r01 * a * st + r02 * d
+        py += r10 * a * ct + r11 * a * st + r12 * d
+        pz += r20 * a * ct + r21 * a * st + r22 * d
+        # R = R @ A[:3, :3], row by row
+        n0 = r00 * ct + r01 * st
+        n1 = -r00 * st * ca + r01 * ct * ca + r02 * sa
+        n2 = r00 * st * sa - r01 * ct * sa + r02 * ca
+        r00, r01, r02 = n0, n1, n2
+        n0 = r10 * ct + r11 * st
+        n1 = -r10 * st * ca + r11 * ct * ca + r12 * sa
+        n2 = r10 * st * sa - r11 * ct * sa + r12 * ca
+        r10, r11, r12 = n0, n1, n2
+        n0 = r20 * ct + r21 * st
+        n1 = -r20 * st * ca + r21 * ct * ca + r22 * sa
+        n2 = r20 * st * sa - r21 * ct * sa + r22 * ca
+        r20, r21, r22 = n0, n1, n2
+    # T = current @ tool
+    T[0, 0] = r00 * tool[0, 0] + r01 * tool[1, 0] + r02 * tool[2, 0]
+    T[0, 1] = r00 * tool[0, 1] + r01 * tool[1, 1] + r02 * tool[2, 1]
+    T[0, 2] = r00 * tool[0, 2] + r01 * tool[1, 2] + r02 * tool[2, 2]
+    T[0, 3] = r00 * tool[0, 3] + r01 * tool[1, 3] + r02 * tool[2, 3] + px
+    T[1, 0] = r10 * tool[0, 0] + r11 * tool[1, 0] + r12 * tool[2, 0]
+    T[1, 1] = r10 * tool[0, 1] + r11 * tool[1, 1] + r12 * tool[2, 1]
+    T[1, 2] = r10 * tool[0, 2] + r11 * tool[1, 2] + r12 * tool[2, 2]
+    T[1, 3] = r10 * tool[0, 3] + r11 * tool[1, 3] + r12 * tool[2, 3] + py
+    T[2, 0] = r20 * tool[0, 0] + r21 * tool[1, 0] + r22 * tool[2, 0]
+    T[2, 1] = r20 * tool[0, 1] + r21 * tool[1, 1] + r22 * tool[2, 1]
+    T[2, 2] = r20 * tool[0, 2] + r21 * tool[1, 2] + r22 * tool[2, 2]
+    T[2, 3] = r20 * tool[0, 3] + r21 * tool[1, 3] + r22 * tool[2, 3] + pz
+    T[3, 0] = 0.0
+    T[3, 1] = 0.0
+    T[3, 2] = 0.0
+    T[3, 3] = 1.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def jacobian_into(prismatic, axes, origins, T, J):  # pragma: no cover - compiled
     """Fill the (6, n) world-frame geometric Jacobian (rows vx vy vz wx wy wz)."""
     n = axes.shape[0]
@@ -107,7 +140,7 @@ def jacobian_into(prismatic, axes, origins, T, J):  # pragma: no cover - compile
             J[5, i] = zz
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def hessian_into(prismatic, axes, J, H):  # pragma: no cover - compiled
     """Fill the kinematic Hessian H (n, 6, n) with H[k, :, i] = dJ[:, i]/dq_k, analytically.
 

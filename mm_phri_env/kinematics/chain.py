@@ -87,8 +87,16 @@ class DHChain:
             raise InvalidParameterError("a DH chain needs at least one joint")
         self.base = _as_transform("base", base)
         self.tool = _as_transform("tool", tool)
-        # (n, 4) columns (theta, d, a, alpha)
-        self.dh = np.array([[j.theta, j.d, j.a, j.alpha] for j in self.joints], dtype=np.float64)
+        # (n, 8) columns (theta, d, a, alpha, cos theta, sin theta, cos alpha, sin alpha); the
+        # trigonometry of the constant offsets is done once here instead of in every kernel call
+        self.dh = np.array(
+            [
+                [j.theta, j.d, j.a, j.alpha,
+                 np.cos(j.theta), np.sin(j.theta), np.cos(j.alpha), np.sin(j.alpha)]
+                for j in self.joints
+            ],
+            dtype=np.float64,
+        )
         self.prismatic = np.array([j.kind == "prismatic" for j in self.joints], dtype=np.uint8)
 
     def __repr__(self) -> str:

@@ -18,6 +18,8 @@ from numba import njit
 from mm_phri_env.kinematics._kernels import frames_into, hessian_into, jacobian_into
 
 MAX_SWEEPS = 40
+# QR is used when every |R_jj| exceeds this fraction of the largest; otherwise the SVD.
+QR_RANK_TOL = 1e-8
 _EPS = np.finfo(np.float64).eps
 
 # Layout of the float parameter vector passed to solve_batch.
@@ -83,11 +85,7 @@ def jacobi_rows(Q, V, sig):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def pinv_solve(A, b, rcond, Q, V, sig, x):  # pragma: no cover - compiled
-    """x = A⁺ b for A (r, c) with singular values below ``rcond · σ_max`` treated as zero.
-
-    ``Q`` (r, c), ``V`` (r, r) and ``sig`` (r,) are work buffers. Returns the numerical rank.
-    """
+def _svd_pinv_solve(A, b, rcond, Q, V, sig, x):  # pragma: no cover - compiled
     r, c = A.shape
     for i in range(r):
         for k in range(c):
@@ -116,7 +114,77 @@ def pinv_solve(A, b, rcond, Q, V, sig, x):  # pragma: no cover - compiled
     return rank
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
+def _qr_min_norm_solve(A, b, M, rdiag, vnorm, x):  # pragma: no cover - compiled
+    """Minimum-norm solution of A x = b (A (t, c), t <= c) by Householder QR of Aᵀ.
+
+    Returns False (and leaves x undefined) when |R_jj| falls below ``QR_RANK_TOL · max|R_jj|``,
+    i.e. A is (close to) rank deficient; the caller then falls back to the SVD.
+    """
+    t, c = A.shape
+    for i in range(t):
+        for k in range(c):
+            M[k, i] = A[i, k]
+    rmax = 0.0
+    for j in range(t):
+        nrm = 0.0
+        for k in range(j, c):
+            nrm += M[k, j] * M[k, j]
+        nrm = np.sqrt(nrm)
+        if nrm == 0.0:
+            return False
+        alpha = -nrm if M[j, j] >= 0.0 else nrm
+        M[j, j] -= alpha
+        vv = 0.0
+        for k in range(j, c):
+            vv += M[k, j] * M[k, j]
+        rdiag[j] = alpha
+        vnorm[j] = vv
+        if abs(alpha) > rmax:
+            rmax = abs(alpha)
+        for col in range(j + 1, t):
+            d = 0.0
+            for k in range(j, c):
+                d += M[k, j] * M[k, col]
+            f = 2.0 * d / vv
+            for k in range(j, c):
+                M[k, col] -= f * M[k, j]
+    for j in range(t):
+        if abs(rdiag[j]) <= QR_RANK_TOL * rmax:
+            return False
+    # Rᵀ y = b (forward substitution); R[l, i] = M[l, i] for l < i, R[i, i] = rdiag[i]
+    for i in range(t):
+        s = b[i]
+        for l in range(i):
+            s -= M[l, i] * x[l]
+        x[i] = s / rdiag[i]
+    for k in range(t, c):
+        x[k] = 0.0
+    # x = H_0 ⋯ H_{t-1} [y; 0]
+    for j in range(t - 1, -1, -1):
+        d = 0.0
+        for k in range(j, c):
+            d += M[k, j] * x[k]
+        f = 2.0 * d / vnorm[j]
+        for k in range(j, c):
+            x[k] -= f * M[k, j]
+    return True
+
+
+@njit(cache=True, nogil=True, inline="always")
+def pinv_solve(A, b, rcond, Q, V, sig, x, M, rdiag, vnorm):  # pragma: no cover - compiled
+    """x = A⁺ b for A (r, c), r <= c, singular values below ``rcond · σ_max`` treated as zero.
+
+    Full-row-rank, well-conditioned A (the common case) takes a Householder QR of Aᵀ; otherwise a
+    one-sided Jacobi SVD. ``Q`` (r, c), ``V`` (r, r), ``sig`` (r,), ``M`` (c, r), ``rdiag`` (r,)
+    and ``vnorm`` (r,) are work buffers.
+    """
+    if _qr_min_norm_solve(A, b, M, rdiag, vnorm, x):
+        return A.shape[0]
+    return _svd_pinv_solve(A, b, rcond, Q, V, sig, x)
+
+
+@njit(cache=True, nogil=True, inline="always")
 def manipulability_and_gradient(
     J, H, n_p, m_rows, rcond, want_grad, Am, Q, V, sig, grad
 ):  # pragma: no cover - compiled
@@ -173,81 +241,6 @@ def manipulability_and_gradient(
 
 
 @njit(cache=True, nogil=True)
-def solve_one(
-    dh, prismatic, base, tool, n_p, task_rows, m_rows, q, xdot, params, opts, qdot_max, out, ws
-):  # pragma: no cover - compiled
-    """One resolver solve; writes [qdot | primary | secondary | m, gamma, scale] into ``out``."""
-    n = dh.shape[0]
-    t = task_rows.shape[0]
-    axes, origins, T, A4, tmp, J, H, Am, Qm, Vm, sm, grad, Aw, Qw, Vw, sw, y, b, winv = ws
-    frames_into(dh, prismatic, base, tool, q, axes, origins, T, A4, tmp)
-    jacobian_into(prismatic, axes, origins, T, J)
-    pg = opts[O_PG] != 0
-    sec_mode = opts[O_SECONDARY] if pg else SECONDARY_NONE
-    want_grad = sec_mode != SECONDARY_NONE and params[P_K0] != 0.0
-    if want_grad:
-        hessian_into(prismatic, axes, J, H)
-    rcond = params[P_RCOND]
-    m = manipulability_and_gradient(J, H, n_p, m_rows, rcond, want_grad, Am, Qm, Vm, sm, grad)
-    # Activation (eq. 7), clamped so that W stays positive definite.
-    if pg:
-        gmin = params[P_GMIN]
-        expo = (m - params[P_MA]) / params[P_TAU]
-        gamma = params[P_BETA] ** expo
-        if gamma < gmin:
-            gamma = gmin
-        elif gamma > 1.0 - gmin:
-            gamma = 1.0 - gmin
-    else:
-        gamma = params[P_FIXED_GAMMA]
-    # Primary task: W = diag((1 - γ) I_np, γ I_nm); x = W^-1/2 (J W^-1/2)^+ xdot  (eqs. 5, 6)
-    wp = 1.0 / np.sqrt(1.0 - gamma)
-    wa = 1.0 / np.sqrt(gamma)
-    for k in range(n):
-        winv[k] = wp if k < n_p else wa
-    for i in range(t):
-        for k in range(n):
-            Aw[i, k] = J[task_rows[i], k] * winv[k]
-    pinv_solve(Aw, xdot, rcond, Qw, Vw, sw, y)
-    for k in range(n):
-        out[n + k] = winv[k] * y[k]
-        out[2 * n + k] = 0.0
-    # Secondary task: (I - J_wm^+ J) k0 ∇m, with an oblique projector from W_m  (eq. 3)
-    if want_grad:
-        k0 = params[P_K0]
-        if sec_mode == SECONDARY_DYNAMIC and gamma < params[P_DYN]:
-            for k in range(n):
-                winv[k] = 1.0  # W_m = γ I: a multiple of I, i.e. the plain pseudoinverse
-        else:
-            ea = 1.0 / np.sqrt(params[P_EPS])
-            for k in range(n):
-                winv[k] = 1.0 if k < n_p else ea
-        for i in range(t):
-            s = 0.0
-            for k in range(n):
-                s += J[task_rows[i], k] * k0 * grad[k]
-                Aw[i, k] = J[task_rows[i], k] * winv[k]
-            b[i] = s
-        pinv_solve(Aw, b, rcond, Qw, Vw, sw, y)
-        for k in range(n):
-            out[2 * n + k] = k0 * grad[k] - winv[k] * y[k]
-    scale = 1.0
-    for k in range(n):
-        v = out[n + k] + out[2 * n + k]
-        out[k] = v
-        if opts[O_LIMIT] != 0:
-            av = abs(v)
-            if av * scale > qdot_max[k]:
-                scale = qdot_max[k] / av
-    if scale < 1.0:
-        for k in range(3 * n):
-            out[k] *= scale
-    out[3 * n] = m
-    out[3 * n + 1] = gamma
-    out[3 * n + 2] = scale
-
-
-@njit(cache=True, nogil=True)
 def make_workspace(n, n_p, t, r):  # pragma: no cover - compiled
     """Allocate the per-sample work buffers of :func:`solve_one`."""
     na = n - n_p
@@ -271,6 +264,9 @@ def make_workspace(n, n_p, t, r):  # pragma: no cover - compiled
         np.empty(n),
         np.empty(t),
         np.empty(n),
+        np.empty((n, t)),
+        np.empty(t),
+        np.empty(t),
     )
 
 
@@ -286,7 +282,7 @@ def _finite_row(a):  # pragma: no cover - compiled
 def solve_batch(
     dh, prismatic, base, tool, n_p, task_rows, m_rows, Q, X, params, opts, qdot_max, out
 ):  # pragma: no cover - compiled
-    """Solve every row of Q (N, n) with X (N, t) into out (N, 3n + 3).
+    """Solve every row of Q (N, n) with X (N, t) into out (N, 3n + 3): [qdot | primary | secondary | m, γ, s].
 
     Returns -1 on success, or the index of the first sample whose q or ẋ holds NaN/inf (checked
     before anything is computed).
@@ -295,12 +291,104 @@ def solve_batch(
     for s in range(N):
         if not (_finite_row(Q[s]) and _finite_row(X[s])):
             return s
-    ws = make_workspace(dh.shape[0], n_p, task_rows.shape[0], m_rows.shape[0])
-    for s in range(N):
-        solve_one(
-            dh, prismatic, base, tool, n_p, task_rows, m_rows, Q[s], X[s], params, opts, qdot_max,
-            out[s], ws,
-        )
+    n = dh.shape[0]
+    t = task_rows.shape[0]
+    r = m_rows.shape[0]
+    na = n - n_p
+    # work buffers, allocated once per batch and passed explicitly (a tuple of arrays would cost
+    # a reference-count update per array and sample)
+    axes = np.empty((n, 3))
+    origins = np.empty((n, 3))
+    T = np.empty((4, 4))
+    A4 = np.eye(4)
+    tmp = np.empty((4, 4))
+    J = np.empty((6, n))
+    H = np.zeros((n, 6, n))
+    Am = np.empty((r, na))
+    Qm = np.empty((r, na))
+    Vm = np.empty((r, r))
+    sm = np.empty(r)
+    grad = np.zeros(n)
+    Aw = np.empty((t, n))
+    Qw = np.empty((t, n))
+    Vw = np.empty((t, t))
+    sw = np.empty(t)
+    y = np.empty(n)
+    b = np.empty(t)
+    winv = np.empty(n)
+    M = np.empty((n, t))
+    rd = np.empty(t)
+    vn = np.empty(t)
+    for smp in range(N):
+        # one solve, written inline: a call passing ~30 work arrays costs more than the solve itself
+        q = Q[smp]
+        xdot = X[smp]
+        o = out[smp]
+        frames_into(dh, prismatic, base, tool, q, axes, origins, T, A4, tmp)
+        jacobian_into(prismatic, axes, origins, T, J)
+        pg = opts[O_PG] != 0
+        sec_mode = opts[O_SECONDARY] if pg else SECONDARY_NONE
+        want_grad = sec_mode != SECONDARY_NONE and params[P_K0] != 0.0
+        if want_grad:
+            hessian_into(prismatic, axes, J, H)
+        rcond = params[P_RCOND]
+        m = manipulability_and_gradient(J, H, n_p, m_rows, rcond, want_grad, Am, Qm, Vm, sm, grad)
+        # Activation (eq. 7), clamped so that W stays positive definite.
+        if pg:
+            gmin = params[P_GMIN]
+            expo = (m - params[P_MA]) / params[P_TAU]
+            gamma = params[P_BETA] ** expo
+            if gamma < gmin:
+                gamma = gmin
+            elif gamma > 1.0 - gmin:
+                gamma = 1.0 - gmin
+        else:
+            gamma = params[P_FIXED_GAMMA]
+        # Primary task: W = diag((1 - γ) I_np, γ I_nm); x = W^-1/2 (J W^-1/2)^+ xdot  (eqs. 5, 6)
+        wp = 1.0 / np.sqrt(1.0 - gamma)
+        wa = 1.0 / np.sqrt(gamma)
+        for k in range(n):
+            winv[k] = wp if k < n_p else wa
+        for i in range(t):
+            for k in range(n):
+                Aw[i, k] = J[task_rows[i], k] * winv[k]
+        pinv_solve(Aw, xdot, rcond, Qw, Vw, sw, y, M, rd, vn)
+        for k in range(n):
+            o[n + k] = winv[k] * y[k]
+            o[2 * n + k] = 0.0
+        # Secondary task: (I - J_wm^+ J) k0 ∇m, with an oblique projector from W_m  (eq. 3)
+        if want_grad:
+            k0 = params[P_K0]
+            if sec_mode == SECONDARY_DYNAMIC and gamma < params[P_DYN]:
+                for k in range(n):
+                    winv[k] = 1.0  # W_m = γ I: a multiple of I, i.e. the plain pseudoinverse
+            else:
+                ea = 1.0 / np.sqrt(params[P_EPS])
+                for k in range(n):
+                    winv[k] = 1.0 if k < n_p else ea
+            for i in range(t):
+                acc = 0.0
+                for k in range(n):
+                    acc += J[task_rows[i], k] * k0 * grad[k]
+                    Aw[i, k] = J[task_rows[i], k] * winv[k]
+                b[i] = acc
+            pinv_solve(Aw, b, rcond, Qw, Vw, sw, y, M, rd, vn)
+            for k in range(n):
+                o[2 * n + k] = k0 * grad[k] - winv[k] * y[k]
+        scale = 1.0
+        for k in range(n):
+            v = o[n + k] + o[2 * n + k]
+            o[k] = v
+            if opts[O_LIMIT] != 0:
+                av = abs(v)
+                if av * scale > qdot_max[k]:
+                    scale = qdot_max[k] / av
+        if scale < 1.0:
+            for k in range(3 * n):
+                o[k] *= scale
+        o[3 * n] = m
+        o[3 * n + 1] = gamma
+        o[3 * n + 2] = scale
     return -1
 
 
