@@ -4,8 +4,9 @@ The public, batched and validated entry points are in :mod:`mm_phri_env.kinemati
 kernel here works on one configuration and writes into caller-provided buffers so that the batched
 loops and the resolver kernels can reuse them without allocating.
 
-Conventions: ``dh`` is ``(n, 8)`` with columns ``(theta, d, a, alpha, cos θ, sin θ, cos α, sin α)`` (the joint variable is added to
-``theta`` for revolute joints and to ``d`` for prismatic ones); ``prismatic`` is a ``(n,)`` uint8 mask.
+Conventions: ``dh`` is ``(n, 8)`` with columns ``(theta, d, a, alpha, cos θ, sin θ, cos α, sin α)``
+(the joint variable is added to ``theta`` for revolute joints and to ``d`` for prismatic ones);
+``prismatic`` is a ``(n,)`` uint8 mask.
 ``axes[i]`` and ``origins[i]`` are the world-frame z axis and origin of the frame *before* joint i,
 i.e. joint i's axis and a point on it.
 """
@@ -18,7 +19,7 @@ from numba import njit
 
 @njit(cache=True, nogil=True)
 def mat4_mul_into(A, B, out):  # pragma: no cover - compiled
-    """out = A @ B for 4x4 homogeneous transforms (bottom row assumed [0, 0, 0, 1])."""
+    """Out = A @ B for 4x4 homogeneous transforms (bottom row assumed [0, 0, 0, 1])."""
     for r in range(3):
         a0 = A[r, 0]
         a1 = A[r, 1]

@@ -155,8 +155,8 @@ def _qr_min_norm_solve(A, b, M, rdiag, vnorm, x):  # pragma: no cover - compiled
     # Rᵀ y = b (forward substitution); R[l, i] = M[l, i] for l < i, R[i, i] = rdiag[i]
     for i in range(t):
         s = b[i]
-        for l in range(i):
-            s -= M[l, i] * x[l]
+        for p in range(i):
+            s -= M[p, i] * x[p]
         x[i] = s / rdiag[i]
     for k in range(t, c):
         x[k] = 0.0
@@ -173,7 +173,7 @@ def _qr_min_norm_solve(A, b, M, rdiag, vnorm, x):  # pragma: no cover - compiled
 
 @njit(cache=True, nogil=True, inline="always")
 def pinv_solve(A, b, rcond, Q, V, sig, x, M, rdiag, vnorm):  # pragma: no cover - compiled
-    """x = A⁺ b for A (r, c), r <= c, singular values below ``rcond · σ_max`` treated as zero.
+    """X = A⁺ b for A (r, c), r <= c, singular values below ``rcond · σ_max`` treated as zero.
 
     Full-row-rank, well-conditioned A (the common case) takes a Householder QR of Aᵀ; otherwise a
     one-sided Jacobi SVD. ``Q`` (r, c), ``V`` (r, r), ``sig`` (r,), ``M`` (c, r), ``rdiag`` (r,)
@@ -218,9 +218,9 @@ def manipulability_and_gradient(
         if sig[j] <= tol or sig[j] == 0.0:
             continue
         cj = 1.0
-        for l in range(r):
-            if l != j:
-                cj *= sig[l]
+        for p in range(r):
+            if p != j:
+                cj *= sig[p]
         # c_j · w_j = (c_j / σ_j) · Q[j] (no separate normalisation of w_j)
         scale = cj / sig[j]
         if scale == 0.0:
@@ -394,7 +394,7 @@ def solve_batch(
 
 @njit(cache=True, nogil=True)
 def manipulability_batch(dh, prismatic, base, tool, n_p, m_rows, Q, rcond, want_grad, out_m, out_g):
-    """m (N,) and, when ``want_grad``, ∂m/∂q (N, n) for every row of Q."""  # noqa: D401
+    """M (N,) and, when ``want_grad``, ∂m/∂q (N, n) for every row of Q."""
     N = Q.shape[0]
     n = dh.shape[0]
     ws = make_workspace(n, n_p, 1, m_rows.shape[0])

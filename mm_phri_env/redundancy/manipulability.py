@@ -24,7 +24,7 @@ def _run(robot: Robot, q: object, want_grad: bool, rcond: float):
 
 
 def manipulability(robot: Robot, q: object) -> np.ndarray:
-    """m = sqrt(det(A Aᵀ)) of the arm Jacobian A on ``robot.manipulability_rows``.
+    """M = sqrt(det(A Aᵀ)) of the arm Jacobian A on ``robot.manipulability_rows``.
 
     Only the arm's columns count (the paper's "manipulator manipulability"); the platform never
     changes it. Computed as the product of A's singular values, so it is exactly 0, not NaN, at a

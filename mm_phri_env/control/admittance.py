@@ -1,0 +1,183 @@
+"""The admittance controller of eq. 2, discretised exactly.
+
+Per task axis, ``F = M ẍ + C ẋ + K x`` with diagonal M, C, K turns the sensed wrench into an
+end-effector velocity. With the wrench held constant over a control period (zero-order hold) the
+state ``s = (x, ẋ)`` evolves as ``s_{k+1} = Φ s_k + Γ F_k`` with ``Φ = exp(A dt)`` and
+``Γ = ∫_0^dt exp(A τ) dτ · B``, which is exact for any time step: the discrete system is stable
+whenever the continuous one is (M, C > 0, K ≥ 0), however coarse dt is.
+
+Table 3 of the paper lists the damping as "1/120 N/s" and "1/17 N.m/s". We read it as damping
+C = 120 N·s/m and 17 N·m·s/rad (time constants M/C of 0.17 s and 0.07 s, the feel of a hand-guided
+tool); the literal reciprocals would leave the end effector gliding for minutes after a push.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from mm_phri_env._validation import as_fixed, as_vectors
+from mm_phri_env.exceptions import InvalidParameterError, UnknownNameError, check_positive
+
+#: Table 3 of the paper: linear and rotational virtual mass [kg], [kg·m²] and damping (as read in
+#: the module docstring) [N·s/m], [N·m·s/rad].
+TABLE3_MASS = (20.0, 1.176)
+TABLE3_DAMPING = (120.0, 17.0)
+
+#: Which task axes are linear, for the two task layouts of the package.
+AXES = {"planar": (True, True, False), "spatial": (True, True, True, False, False, False)}
+
+
+@dataclass(frozen=True)
+class AdmittanceParams:
+    """Diagonal virtual mass, damping and (optional) stiffness per task axis.
+
+    Attributes:
+        mass: (n_t,) virtual mass [kg] or inertia [kg·m²], every entry > 0.
+        damping: (n_t,) damping [N·s/m] or [N·m·s/rad], every entry > 0.
+        stiffness: (n_t,) stiffness [N/m] or [N·m/rad], every entry ≥ 0 (zeros: no spring, as in
+            the paper).
+    """
+
+    mass: np.ndarray
+    damping: np.ndarray
+    stiffness: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        mass = np.atleast_1d(np.asarray(self.mass, dtype=np.float64))
+        n = mass.shape[0]
+        damping = as_fixed("damping", self.damping, n)
+        stiffness = as_fixed("stiffness", 0.0 if self.stiffness is None else self.stiffness, n)
+        mass = as_fixed("mass", mass, n)
+        if mass.ndim != 1 or n == 0:
+            raise InvalidParameterError(f"mass must be a non-empty vector, got {self.mass!r}")
+        if not np.all(mass > 0):
+            raise InvalidParameterError(f"mass must be > 0 on every axis, got {mass}")
+        if not np.all(damping > 0):
+            raise InvalidParameterError(f"damping must be > 0 on every axis, got {damping}")
+        if not np.all(stiffness >= 0):
+            raise InvalidParameterError(f"stiffness must be >= 0 on every axis, got {stiffness}")
+        for name, arr in (("mass", mass), ("damping", damping), ("stiffness", stiffness)):
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+    @property
+    def n(self) -> int:
+        """Number of task axes."""
+        return int(self.mass.shape[0])
+
+    @classmethod
+    def table3(cls, axes: str | Sequence[bool] = "planar") -> AdmittanceParams:
+        """The paper's Table 3 values for a task layout.
+
+        Args:
+            axes: ``"planar"`` (x, y, φ), ``"spatial"`` (x, y, z, rx, ry, rz), or a sequence of
+                booleans, True for each linear axis.
+
+        Raises:
+            UnknownNameError: on an unknown layout name.
+        """
+        if isinstance(axes, str):
+            if axes not in AXES:
+                raise UnknownNameError("axes layout", axes, AXES)
+            linear = AXES[axes]
+        else:
+            linear = tuple(bool(a) for a in axes)
+        mass = np.array([TABLE3_MASS[0] if lin else TABLE3_MASS[1] for lin in linear])
+        damping = np.array([TABLE3_DAMPING[0] if lin else TABLE3_DAMPING[1] for lin in linear])
+        return cls(mass=mass, damping=damping)
+
+    @property
+    def time_constants(self) -> np.ndarray:
+        """M / C per axis [s]: the velocity's first-order time constant when K = 0."""
+        return self.mass / self.damping
+
+
+class AdmittanceController:
+    """Exact zero-order-hold discretisation of ``F = M ẍ + C ẋ + K x`` per task axis.
+
+    Args:
+        params: Mass, damping and stiffness per axis.
+        dt: Control period [s], > 0.
+
+    Raises:
+        InvalidParameterError: if ``dt`` is not > 0.
+    """
+
+    def __init__(self, params: AdmittanceParams, dt: float) -> None:
+        self.params = params
+        self.dt = check_positive("dt", dt)
+        n = params.n
+        # per axis: d/dt (x, v) = [[0, 1], [-K/M, -C/M]] (x, v) + [0, 1/M] F
+        self._phi = np.empty((n, 2, 2))
+        self._gamma = np.empty((n, 2))
+        for i in range(n):
+            m, c, k = params.mass[i], params.damping[i], params.stiffness[i]
+            aug = np.zeros((3, 3))
+            aug[0, 1] = 1.0
+            aug[1, 0] = -k / m
+            aug[1, 1] = -c / m
+            aug[1, 2] = 1.0 / m
+            e = scipy.linalg.expm(aug * self.dt)
+            self._phi[i] = e[:2, :2]
+            self._gamma[i] = e[:2, 2]
+        self.position = np.zeros(n)
+        self.velocity = np.zeros(n)
+
+    @property
+    def n(self) -> int:
+        """Number of task axes."""
+        return self.params.n
+
+    def reset(self, velocity: object | None = None, position: object | None = None) -> None:
+        """Set the state (zeros by default).
+
+        Raises:
+            InvalidShapeError: on a wrong shape.
+            NonFiniteInputError: on NaN or inf.
+        """
+        self.velocity = np.zeros(self.n) if velocity is None else as_fixed(
+            "velocity", velocity, self.n, broadcast=False).copy()
+        self.position = np.zeros(self.n) if position is None else as_fixed(
+            "position", position, self.n, broadcast=False).copy()
+
+    def step(self, wrench: object) -> np.ndarray:
+        """Advance one control period under ``wrench`` held constant; return the new velocity.
+
+        Args:
+            wrench: (n_t,) force/torque on the task axes [N], [N·m].
+
+        Returns:
+            The task velocity (n_t,) [m/s], [rad/s] (a copy).
+
+        Raises:
+            InvalidShapeError: if ``wrench`` is not (n_t,).
+            NonFiniteInputError: if it holds NaN or inf.
+        """
+        f = as_vectors("wrench", wrench, self.n)
+        if f.ndim != 1:
+            raise InvalidParameterError(f"wrench must be one (n_t,) vector, got shape {f.shape}")
+        x, v = self.position, self.velocity
+        phi, g = self._phi, self._gamma
+        new_x = phi[:, 0, 0] * x + phi[:, 0, 1] * v + g[:, 0] * f
+        new_v = phi[:, 1, 0] * x + phi[:, 1, 1] * v + g[:, 1] * f
+        self.position = new_x
+        self.velocity = new_v
+        return new_v.copy()
+
+    def wrench_for(self, velocity_next: object) -> np.ndarray:
+        """The constant wrench that brings the velocity to ``velocity_next`` in one period.
+
+        This inverts :meth:`step` from the current state; simulated operators use it to follow a
+        reference velocity through the same admittance a person would push against.
+
+        Raises:
+            InvalidShapeError: on a wrong shape.
+            NonFiniteInputError: on NaN or inf.
+        """
+        vn = as_fixed("velocity_next", velocity_next, self.n, broadcast=False)
+        phi, g = self._phi, self._gamma
+        return (vn - phi[:, 1, 0] * self.position - phi[:, 1, 1] * self.velocity) / g[:, 1]

@@ -1,0 +1,79 @@
+"""The force-torque signal path: the wrench the person applies, as the controller senses it.
+
+``sensed = lowpass(wrench + bias + noise)`` with white Gaussian noise, a constant bias and a
+first-order IIR low-pass filter ``y_k = y_{k-1} + α (u_k − y_{k-1})``, α = 1 − exp(−2π f_c dt),
+like the simple IIR filter the paper puts after the UR10e's sensor.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mm_phri_env._validation import as_fixed
+from mm_phri_env.exceptions import InvalidParameterError, check_positive
+
+
+class ForceTorqueSensor:
+    """Noise, bias and a first-order low-pass filter on an (n,)-wrench.
+
+    Args:
+        n: Number of wrench components.
+        dt: Sampling period [s], > 0.
+        noise_std: Standard deviation of the additive white noise per component [N], [N·m]; a
+            scalar is broadcast; ≥ 0.
+        bias: Constant offset per component [N], [N·m]; a scalar is broadcast.
+        cutoff_hz: Cut-off of the low-pass filter [Hz], > 0; None disables the filter.
+        seed: Seed of the noise generator (reseed with :meth:`reset`).
+
+    Raises:
+        InvalidParameterError: on a negative noise level or a non-positive cut-off or dt.
+    """
+
+    def __init__(
+        self,
+        n: int,
+        dt: float,
+        noise_std: float | np.ndarray = 0.0,
+        bias: float | np.ndarray = 0.0,
+        cutoff_hz: float | None = None,
+        seed: int | None = None,
+    ) -> None:
+        if int(n) < 1:
+            raise InvalidParameterError(f"n must be >= 1, got {n!r}")
+        self.n = int(n)
+        self.dt = check_positive("dt", dt)
+        self.noise_std = as_fixed("noise_std", noise_std, self.n)
+        if np.any(self.noise_std < 0):
+            raise InvalidParameterError(f"noise_std must be >= 0, got {self.noise_std}")
+        self.bias = as_fixed("bias", bias, self.n)
+        if cutoff_hz is None:
+            self.alpha = 1.0
+            self.cutoff_hz = None
+        else:
+            self.cutoff_hz = check_positive("cutoff_hz", cutoff_hz)
+            self.alpha = float(1.0 - np.exp(-2.0 * np.pi * self.cutoff_hz * self.dt))
+        self._rng = np.random.default_rng(seed)
+        self._state: np.ndarray | None = None
+
+    def reset(self, seed: int | None = None, rng: np.random.Generator | None = None) -> None:
+        """Forget the filter state; reseed (or adopt ``rng``) when given."""
+        if rng is not None:
+            self._rng = rng
+        elif seed is not None:
+            self._rng = np.random.default_rng(seed)
+        self._state = None
+
+    def __call__(self, wrench: object) -> np.ndarray:
+        """Sense one sample of ``wrench`` (n,); returns the filtered reading (n,).
+
+        Raises:
+            InvalidShapeError: on a wrong shape.
+            NonFiniteInputError: on NaN or inf.
+        """
+        u = as_fixed("wrench", wrench, self.n, broadcast=False) + self.bias
+        if np.any(self.noise_std > 0):
+            u = u + self.noise_std * self._rng.standard_normal(self.n)
+        if self._state is None:
+            self._state = self.bias.copy()  # at rest before contact the filter has settled on the bias
+        self._state = self._state + self.alpha * (u - self._state)
+        return self._state.copy()

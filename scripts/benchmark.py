@@ -1,0 +1,95 @@
+"""Throughput benchmarks, each reported as a ratio against a baseline measured in the same run.
+
+    python scripts/benchmark.py                  # every section
+    python scripts/benchmark.py --section solve  # PG solves per second only
+
+Sections:
+    solve  PG solves per second (Jacobian, Hessian, manipulability, gradient and both weighted
+           pseudoinverses) for both robots, single and batched, against a plain-numpy reference
+           of the same maths that calls numpy.linalg.pinv per solve.
+
+The machines this runs on are shared and noisy: read the ratios, not the absolute numbers, and run
+it on an otherwise idle machine. Pin one core with ``taskset -c 0`` for the one-core figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from mm_phri_env.kinematics import mobile_ur10e, planar_2p3r
+from mm_phri_env.redundancy import make_resolver
+from mm_phri_env.redundancy.reference import reference_solve
+
+
+def rate(fn: Callable[[], object], items: int, min_time: float) -> float:
+    """Items per second of ``fn`` (called repeatedly for at least ``min_time`` seconds)."""
+    fn()  # warm-up (compilation, caches)
+    calls, start = 0, time.perf_counter()
+    while True:
+        fn()
+        calls += 1
+        elapsed = time.perf_counter() - start
+        if elapsed >= min_time:
+            return calls * items / elapsed
+
+
+def bench_solve(min_time: float, batches: tuple[int, ...]) -> list[tuple]:
+    """Rows (robot, batch, compiled solves/s, reference solves/s, ratio)."""
+    rows = []
+    for robot in (planar_2p3r(), mobile_ur10e()):
+        res = make_resolver("pg-exp1", robot)
+        kw = {"beta": 0.3, "tau": 0.7, "secondary": "simple"}
+        rng = np.random.default_rng(0)
+        for batch in batches:
+            lo = np.maximum(robot.q_lower, -np.pi)
+            hi = np.minimum(robot.q_upper, np.pi)
+            if batch == 1:
+                q = rng.uniform(lo, hi)
+                x = rng.normal(size=robot.n_task)
+                fast = rate(lambda q=q, x=x, res=res: res.solve(q, x), 1, min_time)
+                slow = rate(lambda q=q, x=x, r=robot, kw=kw: reference_solve(r, q, x, **kw), 1, min_time)
+            else:
+                Q = rng.uniform(lo, hi, (batch, robot.n))
+                X = rng.normal(size=(batch, robot.n_task))
+                fast = rate(lambda Q=Q, X=X, res=res: res.solve(Q, X), batch, min_time)
+                sub = min(batch, 64)  # the reference loops in Python: time a slice of the batch
+                slow = rate(
+                    lambda Q=Q, X=X, r=robot, kw=kw, sub=sub: [
+                        reference_solve(r, Q[i], X[i], **kw) for i in range(sub)
+                    ],
+                    sub, min_time)
+            rows.append((robot.name, batch, fast, slow, fast / slow))
+    return rows
+
+
+def print_table(title: str, header: tuple[str, ...], rows: list[tuple]) -> None:
+    """Print a Markdown table."""
+    print(f"\n### {title}\n")
+    print("| " + " | ".join(header) + " |")
+    print("|" + "---|" * len(header))
+    for r in rows:
+        cells = [f"{c:,.0f}" if isinstance(c, float) and c >= 100 else
+                 (f"{c:.2f}" if isinstance(c, float) else str(c)) for c in r]
+        print("| " + " | ".join(cells) + " |")
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Parse arguments and run the chosen sections."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--section", choices=("all", "solve"), default="all")
+    parser.add_argument("--min-time", type=float, default=1.0,
+                        help="seconds each measurement runs for (default 1.0)")
+    args = parser.parse_args(argv)
+    if args.section in ("all", "solve"):
+        rows = bench_solve(args.min_time, (1, 64, 4096))
+        print_table("PG solves per second (pg-exp1), compiled vs numpy reference",
+                    ("robot", "batch", "mm_phri_env [1/s]", "numpy reference [1/s]", "ratio"),
+                    rows)
+
+
+if __name__ == "__main__":
+    main()
