@@ -1,0 +1,231 @@
+"""Per-method run logs: the single data format the figures and the claims verdict read.
+
+A :class:`RunLog` holds one episode of one resolver on the paper's planar path, sampled once per
+control step. Row ``k`` of every array describes step ``k``: ``q[k]`` is the configuration at the
+start of the step, ``qdot[k]`` the joint velocity commanded during it, ``m[k]`` and ``gamma[k]`` the
+manipulability and activation the resolver used, and ``segment[k]`` the path segment the reference
+was on. A roll-out that also stores the final configuration (``T + 1`` rows of ``q``) must drop it
+before building the log.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from os import PathLike
+from pathlib import Path
+
+import numpy as np
+
+from mm_phri_env.exceptions import (
+    InvalidParameterError,
+    InvalidShapeError,
+    NonFiniteInputError,
+    UnknownNameError,
+)
+
+#: Methods a log may belong to: the MPP baseline and the paper's simulated PG experiments.
+METHODS = ("mpp", "pg-exp1", "pg-exp2", "pg-exp3-simple", "pg-exp3-dynamic")
+#: Joint order of ``q``/``qdot``: two platform translations, then the three arm revolutes.
+JOINT_NAMES = ("platform_y", "platform_x", "arm_r1", "arm_r2", "arm_r3")
+N_JOINTS = len(JOINT_NAMES)
+#: Number of platform joints (the leading columns of ``q``/``qdot``).
+N_PLATFORM = 2
+#: Number of path segments (11 waypoints) and the segments of the first rectangle, which lies
+#: inside the arm's reach; the later segments leave it.
+N_SEGMENTS = 10
+FIRST_RECTANGLE = (0, 1, 2, 3)
+
+# field name -> number of columns (None: a 1-D array of length T)
+_COLUMNS: dict[str, int | None] = {
+    "t": None,
+    "m": None,
+    "gamma": None,
+    "qdot": N_JOINTS,
+    "q": N_JOINTS,
+    "ee": 3,
+    "reference": 3,
+    "segment": None,
+}
+
+
+@dataclass(frozen=True, eq=False)
+class RunLog:
+    """One episode of one method, T control steps.
+
+    Attributes:
+        method: One of :data:`METHODS`.
+        t: Time of each step (T,) [s], non-decreasing.
+        m: Arm manipulability at each step (T,) [m² for the default translational rows].
+        gamma: Activation γ at each step (T,) [-].
+        qdot: Commanded joint velocities (T, 5), order :data:`JOINT_NAMES` [m/s, m/s, rad/s ×3].
+        q: Joint positions at the start of each step (T, 5) [m, m, rad ×3].
+        ee: End-effector pose (x, y, φ) (T, 3) [m, m, rad].
+        reference: Reference pose (x, y, φ) (T, 3) [m, m, rad].
+        segment: Path segment of each step (T,), integers in 0 .. :data:`N_SEGMENTS` − 1.
+
+    The arrays are stored as read-only float64 copies (``segment`` as int64).
+
+    Raises:
+        UnknownNameError: if ``method`` is not one of :data:`METHODS`.
+        InvalidShapeError: if an array has the wrong shape, the lengths differ or T = 0.
+        NonFiniteInputError: if an array contains NaN or inf.
+        InvalidParameterError: if ``t`` decreases or ``segment`` holds a non-integer or out-of-range
+            value.
+    """
+
+    method: str
+    t: np.ndarray
+    m: np.ndarray
+    gamma: np.ndarray
+    qdot: np.ndarray
+    q: np.ndarray
+    ee: np.ndarray
+    reference: np.ndarray
+    segment: np.ndarray
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise UnknownNameError("method", self.method, METHODS)
+        length: int | None = None
+        for name, cols in _COLUMNS.items():
+            arr = np.array(getattr(self, name), dtype=np.float64)  # a copy: the caller keeps theirs
+            expected = "(T,)" if cols is None else f"(T, {cols})"
+            if arr.ndim != (1 if cols is None else 2) or (cols is not None and arr.shape[1] != cols):
+                raise InvalidShapeError(f"RunLog.{name} must have shape {expected}, got {arr.shape}")
+            if length is None:
+                length = arr.shape[0]
+                if length == 0:
+                    raise InvalidShapeError("RunLog needs at least one step, got T = 0")
+            elif arr.shape[0] != length:
+                raise InvalidShapeError(
+                    f"RunLog.{name} has {arr.shape[0]} rows but RunLog.t has {length}; all arrays "
+                    "need one row per step"
+                )
+            if not np.isfinite(arr).all():
+                raise NonFiniteInputError(f"RunLog.{name} contains NaN or inf")
+            if name == "segment":
+                if not (np.all(arr == np.round(arr)) and arr.min() >= 0 and arr.max() < N_SEGMENTS):
+                    raise InvalidParameterError(
+                        f"RunLog.segment must hold integers in 0..{N_SEGMENTS - 1}, got values in "
+                        f"[{arr.min()}, {arr.max()}]"
+                    )
+                arr = arr.astype(np.int64)
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+        if np.any(np.diff(self.t) < 0):
+            raise InvalidParameterError("RunLog.t must be non-decreasing")
+
+    @property
+    def n_steps(self) -> int:
+        """Number of steps T."""
+        return int(self.t.shape[0])
+
+    @property
+    def platform_speed(self) -> np.ndarray:
+        """Commanded platform speed ‖q̇[:, :2]‖ (T,) [m/s]."""
+        return np.linalg.norm(self.qdot[:, :N_PLATFORM], axis=1)
+
+    @property
+    def arm_speed(self) -> np.ndarray:
+        """Norm of the commanded arm joint velocities ‖q̇[:, 2:]‖ (T,) [rad/s]."""
+        return np.linalg.norm(self.qdot[:, N_PLATFORM:], axis=1)
+
+    def segment_mask(self, segments: object) -> np.ndarray:
+        """Boolean mask (T,) of the steps whose segment is in ``segments`` (an int or an iterable)."""
+        return np.isin(self.segment, np.atleast_1d(np.asarray(segments, dtype=np.int64)))
+
+    def platform_path(self, mask: np.ndarray | None = None) -> float:
+        """Distance the platform travelled [m], summed over the selected steps.
+
+        Step k contributes ‖q[k+1, :2] − q[k, :2]‖, the displacement during that step, when
+        ``mask[k]`` is set; the last step has no successor row and contributes nothing.
+
+        Args:
+            mask: Boolean selection of steps (T,); ``None`` selects every step.
+
+        Returns:
+            The path length [m] (0.0 for an empty selection).
+
+        Raises:
+            InvalidShapeError: if ``mask`` is not of shape (T,).
+        """
+        steps = np.linalg.norm(np.diff(self.q[:, :N_PLATFORM], axis=0), axis=1)  # (T - 1,)
+        if mask is None:
+            return float(steps.sum())
+        sel = np.asarray(mask, dtype=bool)
+        if sel.shape != (self.n_steps,):
+            raise InvalidShapeError(f"mask must have shape ({self.n_steps},), got {sel.shape}")
+        return float(steps[sel[:-1]].sum())
+
+    def truncated(self, n: int) -> RunLog:
+        """A copy holding the first ``n`` steps (1 ≤ n ≤ T)."""
+        if not 1 <= n <= self.n_steps:
+            raise InvalidParameterError(f"n must lie in 1..{self.n_steps}, got {n}")
+        return RunLog(self.method, *(getattr(self, f)[:n] for f in _COLUMNS))
+
+    def save_npz(self, path: str | PathLike[str]) -> Path:
+        """Write the log to a compressed ``.npz`` file (parent folders are created).
+
+        Returns:
+            The path written (numpy appends ``.npz`` when missing).
+        """
+        p = Path(path)
+        if p.suffix != ".npz":
+            p = p.with_name(p.name + ".npz")
+        p.parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(p, method=np.array(self.method), **{f: getattr(self, f) for f in _COLUMNS})
+        return p
+
+    @classmethod
+    def load_npz(cls, path: str | PathLike[str]) -> RunLog:
+        """Read a log written by :meth:`save_npz` (validated like a new one).
+
+        Raises:
+            InvalidShapeError: if the file lacks one of the fields.
+        """
+        with np.load(Path(path), allow_pickle=False) as data:
+            missing = [f.name for f in fields(cls) if f.name not in data.files]
+            if missing:
+                raise InvalidShapeError(f"{path}: not a RunLog file, missing {', '.join(missing)}")
+            return cls(str(data["method"]), *(data[f] for f in _COLUMNS))
+
+
+def load_npz(path: str | PathLike[str]) -> RunLog:
+    """Read a :class:`RunLog` from ``path`` (same as :meth:`RunLog.load_npz`)."""
+    return RunLog.load_npz(path)
+
+
+def save_logs(logs: dict[str, RunLog], folder: str | PathLike[str]) -> dict[str, Path]:
+    """Write each log to ``folder/<method>.npz``.
+
+    Returns:
+        Method name → file written.
+    """
+    return {name: log.save_npz(Path(folder) / f"{log.method}.npz") for name, log in logs.items()}
+
+
+def load_logs(folder: str | PathLike[str]) -> dict[str, RunLog]:
+    """Read every ``<method>.npz`` of :data:`METHODS` found in ``folder``, keyed by method."""
+    out = {}
+    for method in METHODS:
+        p = Path(folder) / f"{method}.npz"
+        if p.exists():
+            out[method] = load_npz(p)
+    return out
+
+
+def half_masks(simple: RunLog, dynamic: RunLog) -> tuple[np.ndarray, np.ndarray, float]:
+    """The first/second-half split used by claim C4 and Fig. 7.
+
+    Both logs are compared step by step, so only their first n = min(T_simple, T_dynamic) steps
+    count. The midpoint is t_mid = (t[0] + t[n−1]) / 2 on the simple log's clock; a step is in the
+    first half when t ≤ t_mid.
+
+    Returns:
+        (first, second, t_mid): boolean masks (n,) over the common steps and t_mid [s].
+    """
+    n = min(simple.n_steps, dynamic.n_steps)
+    t = simple.t[:n]
+    t_mid = 0.5 * float(t[0] + t[-1])
+    first = t <= t_mid
+    return first, ~first, t_mid
