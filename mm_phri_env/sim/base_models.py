@@ -1,0 +1,173 @@
+"""How the mobile platform executes the velocity it is commanded.
+
+The arm's joint servos track their commands closely, a wheeled base does not: its drives lag and its
+wheels slip. A base model maps the commanded platform velocity of one control step to the velocity
+the platform servos are then asked for. Like the noise processes of stable-baselines3, each model is
+an object with ``reset`` and ``__call__``; the stochastic ones draw from the generator given at reset.
+"""
+
+from __future__ import annotations
+
+import abc
+from collections.abc import Mapping
+
+import numpy as np
+
+from mm_phri_env.exceptions import (
+    InvalidParameterError,
+    InvalidShapeError,
+    NonFiniteInputError,
+    UnknownNameError,
+    check_nonnegative,
+    check_positive,
+)
+
+
+def _as_command(command: object) -> np.ndarray:
+    cmd = np.asarray(command, dtype=np.float64)
+    if cmd.ndim != 1:
+        raise InvalidShapeError(f"command must have shape (n_p,), got shape {cmd.shape}")
+    if not np.isfinite(cmd).all():
+        raise NonFiniteInputError(f"command contains NaN or inf: {cmd!r}")
+    return cmd
+
+
+class BaseModel(abc.ABC):
+    """A platform execution model: commanded velocity (n_p,) in, executed velocity (n_p,) out."""
+
+    def reset(self, rng: np.random.Generator | None = None) -> None:
+        """Forget the internal state at the start of an episode.
+
+        Args:
+            rng: Generator for any randomness of the model; None gives a fresh unseeded one.
+        """
+        del rng  # deterministic and stateless unless a subclass says otherwise
+
+    @abc.abstractmethod
+    def __call__(self, command: np.ndarray, dt: float) -> np.ndarray:
+        """Execute one control step.
+
+        Args:
+            command: Commanded platform joint velocity (n_p,) [m/s] (or [rad/s] for a yaw joint).
+            dt: Length of the control step [s], > 0.
+
+        Returns:
+            The executed platform joint velocity (n_p,), same units as ``command``.
+        """
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"
+
+
+class IdealBase(BaseModel):
+    """A platform that executes its command exactly."""
+
+    def __call__(self, command: np.ndarray, dt: float) -> np.ndarray:
+        """Return a copy of ``command`` (n_p,); ``dt`` [s] is only validated."""
+        check_positive("dt", dt)
+        return _as_command(command).copy()
+
+
+class LaggedBase(BaseModel):
+    """First-order lag per axis with optional multiplicative slip.
+
+    The lag state follows ``T v̇ = cmd − v``, discretised exactly for a command held over the step:
+    ``v ← v + (1 − exp(−dt/T)) (cmd − v)``. The executed velocity is the lag state scaled per axis by
+    an independent slip factor, ``executed = v · (1 + slip_std · ε)`` with ε ~ N(0, 1) drawn afresh
+    every call (meant for small values, say up to 0.2: a factor below 0 would reverse the motion).
+    The slip acts on the output only; it does not feed back into the lag state (the drive
+    lags, the ground contact slips). The lag state starts at rest after :meth:`reset`.
+
+    Args:
+        time_constant: Lag time constant T [s], > 0.
+        slip_std: Standard deviation of the relative slip [-], ≥ 0; 0 disables the noise.
+
+    Raises:
+        InvalidParameterError: if ``time_constant`` is not > 0 or ``slip_std`` is negative.
+    """
+
+    def __init__(self, time_constant: float = 0.3, slip_std: float = 0.0) -> None:
+        self.time_constant = check_positive("time_constant", time_constant)
+        self.slip_std = check_nonnegative("slip_std", slip_std)
+        self._velocity: np.ndarray | None = None
+        self._rng = np.random.default_rng()
+
+    def reset(self, rng: np.random.Generator | None = None) -> None:
+        """Bring the lag state to rest and adopt ``rng`` for the slip (None: a fresh unseeded one)."""
+        self._velocity = None
+        self._rng = np.random.default_rng() if rng is None else rng
+
+    @property
+    def velocity(self) -> np.ndarray | None:
+        """The lag state (n_p,) [m/s] before slip; None until the first call after a reset."""
+        return None if self._velocity is None else self._velocity.copy()
+
+    def __call__(self, command: np.ndarray, dt: float) -> np.ndarray:
+        """Advance the lag by ``dt`` [s] towards ``command`` (n_p,) and return the executed velocity.
+
+        Raises:
+            InvalidParameterError: if ``dt`` is not > 0.
+            InvalidShapeError: if ``command`` is not 1-D or changes length between resets.
+        """
+        dt = check_positive("dt", dt)
+        cmd = _as_command(command)
+        if self._velocity is None:
+            self._velocity = np.zeros_like(cmd)
+        elif self._velocity.shape != cmd.shape:
+            raise InvalidShapeError(
+                f"command must have shape {self._velocity.shape} until the next reset, got {cmd.shape}"
+            )
+        self._velocity += -np.expm1(-dt / self.time_constant) * (cmd - self._velocity)
+        if self.slip_std == 0.0:
+            return self._velocity.copy()
+        return self._velocity * (1.0 + self.slip_std * self._rng.standard_normal(cmd.shape))
+
+    def __repr__(self) -> str:
+        return f"LaggedBase(time_constant={self.time_constant}, slip_std={self.slip_std})"
+
+
+BASE_MODELS: dict[str, type[BaseModel]] = {"ideal": IdealBase, "lagged": LaggedBase}
+
+BaseModelSpec = str | BaseModel | Mapping[str, object] | None
+"""What :func:`make_base_model` accepts."""
+
+
+def make_base_model(spec: BaseModelSpec = None) -> BaseModel:
+    """Build a base model from a short specification.
+
+    Args:
+        spec: None or ``"ideal"`` (:class:`IdealBase`), ``"lagged"`` (:class:`LaggedBase` with its
+            defaults), a :class:`BaseModel` (returned as is) or a mapping with a ``"kind"`` key and
+            the constructor's keyword arguments, e.g.
+            ``{"kind": "lagged", "time_constant": 0.2, "slip_std": 0.05}``.
+
+    Returns:
+        The base model.
+
+    Raises:
+        UnknownNameError: on an unknown kind.
+        InvalidParameterError: on a spec of another type, a mapping without ``"kind"``, arguments
+            the model does not take, or out-of-range values.
+    """
+    if spec is None:
+        return IdealBase()
+    if isinstance(spec, BaseModel):
+        return spec
+    kind: object
+    if isinstance(spec, str):
+        kind, kwargs = spec, {}
+    elif isinstance(spec, Mapping):
+        if "kind" not in spec:
+            raise InvalidParameterError(f"a base model mapping needs a 'kind' key, got {dict(spec)!r}")
+        kwargs = {k: v for k, v in spec.items() if k != "kind"}
+        kind = spec["kind"]
+    else:
+        raise InvalidParameterError(
+            f"base model spec must be None, a name, a BaseModel or a mapping, got {spec!r}"
+        )
+    if not isinstance(kind, str) or kind not in BASE_MODELS:
+        raise UnknownNameError("base model", kind, BASE_MODELS)
+    try:
+        return BASE_MODELS[kind](**kwargs)
+    except TypeError as exc:  # unexpected keyword arguments
+        raise InvalidParameterError(f"bad arguments for base model {kind!r}: {exc}") from exc
