@@ -1,13 +1,26 @@
 """mm-phri-env: mobile-manipulator redundancy resolution for physical human-robot interaction."""
 
-from mm_phri_env import control, exceptions, kinematics, redundancy, tasks
+from mm_phri_env import control, exceptions, kinematics, redundancy, rewards, sim, tasks
 from mm_phri_env.control import AdmittanceController, AdmittanceParams, ForceTorqueSensor
 from mm_phri_env.kinematics import mobile_ur10e, planar_2p3r
 from mm_phri_env.redundancy import make_resolver, manipulability, manipulability_gradient
 
 __version__ = "0.1.0"
 
+import gymnasium as _gym
+
+#: Steps before TimeLimit truncates an episode of PlanarMM-v0 (50 s at the default 100 Hz).
+PLANAR_MAX_EPISODE_STEPS = 5000
+
+if "mm_phri_env/PlanarMM-v0" not in _gym.registry:
+    _gym.register(
+        id="mm_phri_env/PlanarMM-v0",
+        entry_point="mm_phri_env.envs.planar:PlanarMMEnv",
+        max_episode_steps=PLANAR_MAX_EPISODE_STEPS,
+    )
+
 __all__ = [
+    "PLANAR_MAX_EPISODE_STEPS",
     "AdmittanceController",
     "AdmittanceParams",
     "ForceTorqueSensor",
@@ -20,5 +33,7 @@ __all__ = [
     "mobile_ur10e",
     "planar_2p3r",
     "redundancy",
+    "rewards",
+    "sim",
     "tasks",
 ]

@@ -7,6 +7,8 @@ Sections:
     solve  PG solves per second (Jacobian, Hessian, manipulability, gradient and both weighted
            pseudoinverses) for both robots, single and batched, against a plain-numpy reference
            of the same maths that calls numpy.linalg.pinv per solve.
+    env    environment steps per second of PlanarMM-v0 with MPP and with PG, against
+           Gymnasium's Reacher-v5 (random actions, resets included) in the same run.
 
 The machines this runs on are shared and noisy: read the ratios, not the absolute numbers, and run
 it on an otherwise idle machine. Pin one core with ``taskset -c 0`` for the one-core figures.
@@ -66,6 +68,45 @@ def bench_solve(min_time: float, batches: tuple[int, ...]) -> list[tuple]:
     return rows
 
 
+def env_rate(make: Callable[[], object], min_time: float) -> float:
+    """Steps per second of random actions on the env built by ``make`` (resets included)."""
+    import gymnasium as gym
+
+    env = make()
+    assert isinstance(env, gym.Env)
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    actions = [env.action_space.sample() for _ in range(1000)]
+
+    def run() -> None:
+        for a in actions:
+            _, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                env.reset()
+
+    r = rate(run, len(actions), min_time)
+    env.close()
+    return r
+
+
+def bench_env(min_time: float) -> list[tuple]:
+    """Rows (env, steps/s, ratio to Reacher-v5)."""
+    import gymnasium as gym
+
+    import mm_phri_env  # noqa: F401  (registers the ids)
+
+    makers = {
+        "Reacher-v5": lambda: gym.make("Reacher-v5"),
+        "PlanarMM-v0 (mpp)": lambda: gym.make("mm_phri_env/PlanarMM-v0", resolver="mpp",
+                                              task="random-reach"),
+        "PlanarMM-v0 (pg-exp1)": lambda: gym.make("mm_phri_env/PlanarMM-v0", resolver="pg-exp1",
+                                                  task="random-reach"),
+    }
+    rates = {name: env_rate(make, min_time) for name, make in makers.items()}
+    base = rates["Reacher-v5"]
+    return [(name, r, r / base) for name, r in rates.items()]
+
+
 def print_table(title: str, header: tuple[str, ...], rows: list[tuple]) -> None:
     """Print a Markdown table."""
     print(f"\n### {title}\n")
@@ -80,7 +121,7 @@ def print_table(title: str, header: tuple[str, ...], rows: list[tuple]) -> None:
 def main(argv: list[str] | None = None) -> None:
     """Parse arguments and run the chosen sections."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--section", choices=("all", "solve"), default="all")
+    parser.add_argument("--section", choices=("all", "solve", "env"), default="all")
     parser.add_argument("--min-time", type=float, default=1.0,
                         help="seconds each measurement runs for (default 1.0)")
     args = parser.parse_args(argv)
@@ -89,6 +130,9 @@ def main(argv: list[str] | None = None) -> None:
         print_table("PG solves per second (pg-exp1), compiled vs numpy reference",
                     ("robot", "batch", "mm_phri_env [1/s]", "numpy reference [1/s]", "ratio"),
                     rows)
+    if args.section in ("all", "env"):
+        print_table("Environment steps per second (random actions), against Reacher-v5",
+                    ("env", "steps/s", "ratio to Reacher-v5"), bench_env(args.min_time))
 
 
 if __name__ == "__main__":

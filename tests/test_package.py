@@ -3,7 +3,8 @@ import importlib
 import pytest
 
 MODULES = ["mm_phri_env", "mm_phri_env.kinematics", "mm_phri_env.redundancy",
-           "mm_phri_env.control", "mm_phri_env.tasks"]
+           "mm_phri_env.control", "mm_phri_env.tasks", "mm_phri_env.sim", "mm_phri_env.envs",
+           "mm_phri_env.paper", "agents"]
 
 
 @pytest.mark.parametrize("module", MODULES)
@@ -20,3 +21,18 @@ def test_exceptions_share_one_base():
     for cls in (E.InvalidParameterError, E.InvalidShapeError, E.NonFiniteInputError,
                 E.UnknownNameError):
         assert issubclass(cls, E.MMPhriError)
+
+
+def test_public_api_of_the_design_sketch():
+    import gymnasium as gym
+
+    import mm_phri_env
+    from mm_phri_env.kinematics import planar_2p3r
+    from mm_phri_env.redundancy import make_resolver
+
+    env = gym.make("mm_phri_env/PlanarMM-v0", resolver="pg-exp1", task="paper-rectangle")
+    assert env.spec.max_episode_steps == mm_phri_env.PLANAR_MAX_EPISODE_STEPS
+    robot = planar_2p3r()
+    assert (robot.n, robot.n_platform, robot.n_arm) == (5, 2, 3)
+    sol = make_resolver("mpp", robot).solve([0, 0, 0.3, -2.0, 1.7], [0.1, 0, 0])
+    assert sol.qdot.shape == (5,)

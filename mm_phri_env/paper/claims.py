@@ -136,11 +136,15 @@ def spearman(x: np.ndarray, y: np.ndarray) -> float | None:
 
 
 def _result(claim: str, measured: dict[str, float | None],
-            checks: dict[str, tuple[bool, str]]) -> dict[str, Any]:
-    """Assemble one claim's entry; ``checks`` maps a condition to (passed, text when it fails)."""
+            checks: dict[str, tuple[bool, str]], cause: str = "") -> dict[str, Any]:
+    """Assemble one claim's entry; ``checks`` maps a condition to (passed, text when it fails).
+
+    ``cause`` is the likely cause drawn from the logs when the claim fails ("" if none was found).
+    """
     holds = bool(checks) and all(ok for ok, _ in checks.values())
     failed = [f"({k}) {text}" for k, (ok, text) in checks.items() if not ok]
-    note = "" if holds else "Does not hold: " + "; ".join(failed) + ". Likely cause: not yet diagnosed."
+    why = cause or "not diagnosed from the logs"
+    note = "" if holds else "Does not hold: " + "; ".join(failed) + f". Likely cause: {why}"
     return {
         "statement": STATEMENTS[claim],
         "criterion": CRITERIA[claim],
@@ -288,6 +292,18 @@ def claim_c3(logs: Mapping[str, RunLog]) -> dict[str, Any]:
     else:
         text_a = (f"mean platform speed at m > {C3_HIGH_M:g}: pg-exp2 = {_fmt(mean2)} m/s is not > "
                   f"pg-exp1 = {_fmt(mean1)} m/s")
+    cause = ""
+    if m_peak2 is not None and not _less(m_peak2, C3_PEAK_M_MAX) and e2.m.min() >= C3_PEAK_M_MAX:
+        k = int(np.argmin(e2.m))
+        cause = (
+            f"pg-exp2 never reached m < {C3_PEAK_M_MAX:g} (its lowest m is {e2.m.min():.3g}, where "
+            f"γ = {e2.gamma[k]:.2g}, so a platform joint cost only (1 − γ)/γ = "
+            f"{(1 - e2.gamma[k]) / e2.gamma[k]:.2g}× an arm joint): Experiment 2's activation "
+            f"hands so much of the motion to the platform already at high m that, on "
+            f"this path with this start and segment timing, the arm is never pushed near a "
+            f"singularity, so no platform peak below m ≈ 1 can occur. The paper gives neither its "
+            f"start configuration nor its timing, which decide how far the arm is pushed."
+        )
     checks = {
         "a": (_less(mean1, mean2), text_a),
         "b": (_less(m_peak2, C3_PEAK_M_MAX),
@@ -296,7 +312,7 @@ def claim_c3(logs: Mapping[str, RunLog]) -> dict[str, Any]:
               f"m = {_fmt(m_peak2)}, not < {C3_PEAK_M_MAX:g} (pg-exp2's m stayed within "
               f"[{_fmt(float(e2.m.min()))}, {_fmt(float(e2.m.max()))}])"),
     }
-    return _result("C3", measured, checks)
+    return _result("C3", measured, checks, cause)
 
 
 _C4_KEYS = ("t_mid", "n_compared", "mean_m_first_half_simple", "mean_m_first_half_dynamic",
@@ -316,6 +332,22 @@ def claim_c4(logs: Mapping[str, RunLog]) -> dict[str, Any]:
     s2, d2 = _mean(ms[second]), _mean(md[second])
     frac = _mean((md[second] > ms[second]).astype(np.float64))
     measured = dict(zip(_C4_KEYS, (t_mid, float(n), s1, d1, s2, d2, frac), strict=True))
+    cause = ""
+    if not _less(d1, s1):
+        frac_low = float((dynamic.gamma[:n][first] < 0.4).mean()) if first.any() else 0.0
+        cause = (f"with dynamic weights γ stayed below 0.4 on {100 * frac_low:.0f}% of the "
+                 f"first-half steps, so W_m = γ·I let the platform join the null-space climb from "
+                 f"the start")
+        if simple.secondary is not None and dynamic.secondary is not None and first.any():
+            vs = float(np.linalg.norm(simple.secondary[:n][first], axis=1).mean())
+            vd = float(np.linalg.norm(dynamic.secondary[:n][first], axis=1).mean())
+            measured["mean_null_space_speed_first_half_simple"] = _f(vs)
+            measured["mean_null_space_speed_first_half_dynamic"] = _f(vd)
+            cause += (f" (mean null-space speed {vd:.3g} against {vs:.3g} with simple weights)")
+        cause += (". The planar arm has 3 joints for a 3-D task, so it has no null space of its "
+                  "own: the simple weights (platform 1, arm ε) leave almost no null-space motion, "
+                  "and the dynamic weights raise m in the first half too. The paper's first-half "
+                  "deficit is not reproduced under this set-up.")
     checks = {
         "a": (_less(d1, s1), f"first-half mean m: dynamic = {_fmt(d1)} is not < simple = {_fmt(s1)}"),
         "b": (frac is not None and frac >= C4_MIN_FRACTION,
@@ -323,7 +355,7 @@ def claim_c4(logs: Mapping[str, RunLog]) -> dict[str, Any]:
               f"m_dynamic > m_simple on a fraction {_fmt(frac)} of second-half steps, not ≥ "
               f"{C4_MIN_FRACTION:g}"),
     }
-    return _result("C4", measured, checks)
+    return _result("C4", measured, checks, cause)
 
 
 CLAIMS: dict[str, Callable[[Mapping[str, RunLog]], dict[str, Any]]] = {

@@ -62,6 +62,7 @@ class RunLog:
         ee: End-effector pose (x, y, φ) (T, 3) [m, m, rad].
         reference: Reference pose (x, y, φ) (T, 3) [m, m, rad].
         segment: Path segment of each step (T,), integers in 0 .. :data:`N_SEGMENTS` − 1.
+        secondary: Optional null-space part of q̇ (T, 5) [m/s, rad/s]; used to explain C4.
 
     The arrays are stored as read-only float64 copies (``segment`` as int64).
 
@@ -82,6 +83,7 @@ class RunLog:
     ee: np.ndarray
     reference: np.ndarray
     segment: np.ndarray
+    secondary: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -114,6 +116,15 @@ class RunLog:
             object.__setattr__(self, name, arr)
         if np.any(np.diff(self.t) < 0):
             raise InvalidParameterError("RunLog.t must be non-decreasing")
+        if self.secondary is not None:
+            sec = np.array(self.secondary, dtype=np.float64)
+            if sec.shape != (length, N_JOINTS):
+                raise InvalidShapeError(
+                    f"RunLog.secondary must have shape ({length}, {N_JOINTS}), got {sec.shape}")
+            if not np.isfinite(sec).all():
+                raise NonFiniteInputError("RunLog.secondary contains NaN or inf")
+            sec.setflags(write=False)
+            object.__setattr__(self, "secondary", sec)
 
     @property
     def n_steps(self) -> int:
@@ -161,7 +172,8 @@ class RunLog:
         """A copy holding the first ``n`` steps (1 ≤ n ≤ T)."""
         if not 1 <= n <= self.n_steps:
             raise InvalidParameterError(f"n must lie in 1..{self.n_steps}, got {n}")
-        return RunLog(self.method, *(getattr(self, f)[:n] for f in _COLUMNS))
+        return RunLog(self.method, *(getattr(self, f)[:n] for f in _COLUMNS),
+                      secondary=None if self.secondary is None else self.secondary[:n])
 
     def save_npz(self, path: str | PathLike[str]) -> Path:
         """Write the log to a compressed ``.npz`` file (parent folders are created).
@@ -173,7 +185,9 @@ class RunLog:
         if p.suffix != ".npz":
             p = p.with_name(p.name + ".npz")
         p.parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(p, method=np.array(self.method), **{f: getattr(self, f) for f in _COLUMNS})
+        extra = {} if self.secondary is None else {"secondary": self.secondary}
+        np.savez_compressed(p, method=np.array(self.method),
+                            **{f: getattr(self, f) for f in _COLUMNS}, **extra)
         return p
 
     @classmethod
@@ -184,10 +198,12 @@ class RunLog:
             InvalidShapeError: if the file lacks one of the fields.
         """
         with np.load(Path(path), allow_pickle=False) as data:
-            missing = [f.name for f in fields(cls) if f.name not in data.files]
+            missing = [f.name for f in fields(cls)
+                       if f.name not in data.files and f.name != "secondary"]
             if missing:
                 raise InvalidShapeError(f"{path}: not a RunLog file, missing {', '.join(missing)}")
-            return cls(str(data["method"]), *(data[f] for f in _COLUMNS))
+            sec = data["secondary"] if "secondary" in data.files else None
+            return cls(str(data["method"]), *(data[f] for f in _COLUMNS), secondary=sec)
 
 
 def load_npz(path: str | PathLike[str]) -> RunLog:

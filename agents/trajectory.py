@@ -1,0 +1,75 @@
+"""A trajectory-following operator: the paper's runs, pushed through ``env.step`` like any user.
+
+The operator knows the intended path (from ``info["reference"]`` at reset) and the admittance it
+pushes against. Each step it picks the constant wrench that brings its own copy of the admittance
+to the reference velocity plus a small position correction in one control period:
+
+    v_des = v_ref[k+1] + k_p · (p_ref[k+1] − p_ee)
+    F     = admittance.wrench_for(v_des)         (feed-forward: exact inverse of the discrete model)
+
+and returns F / wrench_scale. With an ideal sensor and tracking arm, the end effector follows the
+path to within millimetres; sensor noise, filter lag and platform lag show up as tracking error
+that the feedback corrects, as a person would.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from mm_phri_env.control import AdmittanceController
+from mm_phri_env.exceptions import InvalidParameterError, check_nonnegative
+
+
+class TrajectoryOperator:
+    """Follows ``info["reference"]`` with feed-forward plus position feedback.
+
+    Args:
+        position_gain: k_p on the position and heading error [1/s], ≥ 0.
+        clip: Clip the action to [-1, 1] (the env clips anyway; turning this off lets the
+            operator's own admittance copy see the wrench it asked for).
+
+    Raises:
+        InvalidParameterError: on a negative gain.
+    """
+
+    def __init__(self, position_gain: float = 2.0, clip: bool = True) -> None:
+        self.position_gain = check_nonnegative("position_gain", position_gain)
+        self.clip = bool(clip)
+        self._adm: AdmittanceController | None = None
+        self._k = 0
+
+    def reset(self, info: dict[str, Any], rng: np.random.Generator | None = None) -> None:
+        """Read the path, admittance, wrench scale and period from the reset ``info``.
+
+        Raises:
+            InvalidParameterError: if ``info`` lacks one of them.
+        """
+        del rng  # deterministic
+        missing = [k for k in ("reference", "admittance", "wrench_scale", "dt") if k not in info]
+        if missing:
+            raise InvalidParameterError(
+                f"reset info lacks {', '.join(missing)}; pass the info returned by env.reset()")
+        self._pose = np.asarray(info["reference"]["pose"])
+        self._vel = np.asarray(info["reference"]["velocity"])
+        self._scale = np.asarray(info["wrench_scale"], dtype=np.float64)
+        self._adm = AdmittanceController(info["admittance"], float(info["dt"]))
+        self._k = 0
+
+    def act(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
+        """The normalised wrench for this step."""
+        if self._adm is None:
+            raise InvalidParameterError("call reset(info) before act()")
+        k = min(self._k + 1, self._pose.shape[0] - 1)
+        ee = np.asarray(info["ee_pose"], dtype=np.float64)
+        err = self._pose[k] - ee
+        err[2] = (err[2] + np.pi) % (2 * np.pi) - np.pi
+        v_des = self._vel[k] + self.position_gain * err
+        wrench = self._adm.wrench_for(v_des)
+        action = wrench / self._scale
+        if self.clip:
+            action = np.clip(action, -1.0, 1.0)
+        self._adm.step(action * self._scale)
+        self._k += 1
+        return action.astype(np.float32)

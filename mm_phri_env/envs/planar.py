@@ -1,0 +1,156 @@
+"""``mm_phri_env/PlanarMM-v0``: the paper's planar 2P3R mobile manipulator, guided by a wrench."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium.utils import EzPickle
+
+from mm_phri_env.control import AdmittanceParams
+from mm_phri_env.envs.base import MMPhriEnv
+from mm_phri_env.kinematics import planar_2p3r
+from mm_phri_env.redundancy import Resolver
+from mm_phri_env.rewards import RewardWeights
+from mm_phri_env.sim import PlanarPlant
+from mm_phri_env.tasks import Task
+from mm_phri_env.tasks.base import wrap_angle
+
+#: Default wrench at action ±1: (Fx [N], Fy [N], τz [N·m]).
+DEFAULT_WRENCH_SCALE = (150.0, 150.0, 20.0)
+
+
+class PlanarMMEnv(MMPhriEnv, EzPickle):
+    """A person pushes the end effector of the planar mobile manipulator of the paper.
+
+    The robot (Table 2 of the paper) is two prismatic platform joints and a 3-link arm in the x–y
+    plane. Each step the action, a normalised planar wrench, goes through the F/T sensor model and
+    the admittance controller (Table 3) to a task velocity; the redundancy resolver turns it into
+    joint velocities, which MuJoCo executes through velocity servos. The platform executes its share
+    through a base model (first-order lag by default), so using it costs end-effector accuracy.
+
+    ## Action
+    ``Box(-1, 1, (3,), float32)``: (Fx, Fy, τz) as fractions of ``wrench_scale``. Values outside
+    [-1, 1] are clipped; NaN or inf raise ``NonFiniteInputError``; a wrong shape raises
+    ``InvalidShapeError`` (a ``ValueError``).
+
+    ## Observation
+    ``Box(low, high, (22,), float32)`` with generous finite bounds (see ``_obs_bounds``):
+
+    | index | quantity | unit |
+    |---|---|---|
+    | 0–3 | end-effector x, y, cos φ, sin φ | m, m, –, – |
+    | 4–6 | end-effector velocity vx, vy, ωz (executed) | m/s, rad/s |
+    | 7–9 | target − end effector: dx, dy, dφ (wrapped) | m, rad |
+    | 10–14 | q: platform_y, platform_x, R1, R2, R3 | m, rad |
+    | 15–19 | q̇ (executed) | m/s, rad/s |
+    | 20 | arm manipulability m | – |
+    | 21 | activation γ (0.5 for MPP) | – |
+
+    The target is the task's current reference sample (the paper's path: where the person means
+    the end effector to be now).
+
+    ## Rewards
+    ``reward = Σ info["reward_components"]`` with weights ``reward_weights`` (defaults of
+    :class:`mm_phri_env.rewards.RewardWeights`): ``progress`` (10 per whole task), ``completion``
+    (10 on success), ``platform`` (−1 per metre of commanded platform travel), ``manipulability``
+    (0.1 per second at m = 2.36) and ``effort`` (−0.01 per second of full-scale wrench squared).
+
+    ## Episode end
+    ``terminated`` when the task is complete (``info["is_success"]``) or unrecoverable
+    (``info["unrecoverable"]``): the end effector more than ``lost_distance`` (1.5 m) from the
+    current reference point, or a joint outside ``robot.q_lower``/``q_upper``. Truncation comes from
+    the ``TimeLimit`` wrapper: 5000 steps (50 s at 100 Hz; the paper's path takes 40.3 s).
+
+    ## Arguments
+    | argument | default | meaning |
+    |---|---|---|
+    | resolver | ``"pg-exp1"`` | preset name or a ``Resolver`` |
+    | resolver_kwargs | ``None`` | overrides for a preset (``limit_speed=True`` is the env's default) |
+    | task | ``"paper-rectangle"`` | ``"paper-rectangle"``, ``"random-reach"`` or a ``Task`` |
+    | task_kwargs | ``None`` | keyword arguments of the task |
+    | admittance | ``None`` | ``AdmittanceParams``; None: Table 3 |
+    | wrench_scale | ``(150.0, 150.0, 20.0)`` | wrench at action ±1 [N, N, N·m] |
+    | sensor_noise | ``0.0`` | F/T noise standard deviation [N, N·m] |
+    | sensor_bias | ``0.0`` | F/T constant bias [N, N·m] |
+    | sensor_cutoff_hz | ``None`` | F/T low-pass cut-off [Hz]; None: unfiltered |
+    | base_model | ``"lagged"`` | ``"ideal"``, ``"lagged"``, a dict or a ``BaseModel`` |
+    | reward_weights | ``None`` | dict of ``RewardWeights`` overrides |
+    | start | ``"task"`` | ``"task"`` (task's start), ``"zero"`` (q = 0, singular) or a q |
+    | control_dt | ``0.01`` | control period [s] |
+    | sim_dt | ``0.002`` | MuJoCo time step [s]; control_dt must be a multiple |
+    | render_mode | ``None`` | ``"rgb_array"`` or ``"human"`` |
+    | width | ``640`` | rendered width [px] |
+    | height | ``480`` | rendered height [px] |
+    | camera | ``"top"`` | camera name in the scene |
+
+    ## Version history
+    * v0: first release.
+    """
+
+    def __init__(
+        self,
+        resolver: str | Resolver = "pg-exp1",
+        resolver_kwargs: dict[str, Any] | None = None,
+        task: str | Task = "paper-rectangle",
+        task_kwargs: dict[str, Any] | None = None,
+        admittance: AdmittanceParams | None = None,
+        wrench_scale: tuple[float, float, float] = DEFAULT_WRENCH_SCALE,
+        sensor_noise: float = 0.0,
+        sensor_bias: float = 0.0,
+        sensor_cutoff_hz: float | None = None,
+        base_model: Any = "lagged",
+        reward_weights: dict[str, float] | RewardWeights | None = None,
+        start: str | np.ndarray = "task",
+        control_dt: float = 0.01,
+        sim_dt: float = 0.002,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+        camera: str = "top",
+    ) -> None:
+        EzPickle.__init__(
+            self, resolver, resolver_kwargs, task, task_kwargs, admittance, wrench_scale,
+            sensor_noise, sensor_bias, sensor_cutoff_hz, base_model, reward_weights, start,
+            control_dt, sim_dt, render_mode, width, height, camera,
+        )
+        robot = planar_2p3r()
+        plant = PlanarPlant(timestep=sim_dt, base_model=base_model)
+        super().__init__(
+            robot, plant, resolver=resolver, resolver_kwargs=resolver_kwargs, task=task,
+            task_kwargs=task_kwargs, admittance=admittance, wrench_scale=np.asarray(wrench_scale),
+            sensor_noise=sensor_noise, sensor_bias=sensor_bias, sensor_cutoff_hz=sensor_cutoff_hz,
+            reward_weights=reward_weights, start=start, control_dt=control_dt,
+            render_mode=render_mode, width=width, height=height, camera=camera,
+        )
+
+    def _obs_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        r = self.robot
+        # joint bounds: the limits (an episode ends when a joint leaves them) plus one step's
+        # worth of margin, so the terminal observation is still inside the space
+        q_hi = np.maximum(np.abs(r.q_lower), np.abs(r.q_upper)) + 1.0
+        high = np.concatenate([
+            [15.0, 15.0, 1.0, 1.0],        # end-effector x, y [m], cos φ, sin φ
+            [20.0, 20.0, 50.0],            # end-effector velocity [m/s], [rad/s]
+            [30.0, 30.0, np.pi],           # target − end effector [m], [rad]
+            q_hi,                          # q [m], [rad]
+            np.full(r.n, 50.0),            # q̇ [m/s], [rad/s]
+            [3.0, 1.0],                    # m, γ
+        ])
+        low = -high
+        low[-2:] = 0.0
+        return low, high
+
+    def _get_obs(self) -> np.ndarray:
+        x, y, phi = self.plant.ee_pose
+        target = self._status.target
+        rel = np.array([target[0] - x, target[1] - y, wrap_angle(target[2] - phi)])
+        obs = np.concatenate([
+            [x, y, np.cos(phi), np.sin(phi)],
+            self.plant.ee_velocity,
+            rel,
+            self.plant.q,
+            self.plant.qdot,
+            [self._last["manipulability"], self._last["gamma"]],
+        ])
+        return obs.astype(np.float32)

@@ -1,0 +1,92 @@
+"""Reward terms as pure functions; environments weight them and report each in ``info``.
+
+Every function returns an unweighted term with a documented range; the environment multiplies it
+by its weight and puts the product in ``info["reward_components"]``, whose values sum to the reward.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from mm_phri_env.exceptions import InvalidParameterError, check_nonnegative, check_positive
+
+
+def progress(previous: float, current: float) -> float:
+    """Task progress made this step: ``current − previous`` (both fractions in [0, 1]).
+
+    Raises:
+        InvalidParameterError: if a fraction is outside [0, 1].
+    """
+    for name, v in (("previous", previous), ("current", current)):
+        if not 0.0 <= v <= 1.0:
+            raise InvalidParameterError(f"{name} progress must lie in [0, 1], got {v}")
+    return float(current - previous)
+
+
+def completion(success: bool) -> float:
+    """1 on the step the task is completed, else 0."""
+    return 1.0 if success else 0.0
+
+
+def platform_motion(platform_velocity: np.ndarray, dt: float) -> float:
+    """Minus the distance the platform was commanded to travel this step, ``−‖v_p‖·dt`` [m] (≤ 0)."""
+    check_positive("dt", dt)
+    return -float(np.linalg.norm(platform_velocity)) * dt
+
+
+def manipulability_term(m: float, m_max: float, dt: float) -> float:
+    """The arm's manipulability as a fraction of ``m_max``, times dt: in [0, dt] [s]."""
+    check_positive("m_max", m_max)
+    check_positive("dt", dt)
+    check_nonnegative("m", m)
+    return float(min(m / m_max, 1.0)) * dt
+
+
+def effort(action: np.ndarray, dt: float) -> float:
+    """Minus the squared normalised wrench times dt, ``−‖a‖²·dt`` (≤ 0): the person's effort."""
+    check_positive("dt", dt)
+    return -float(np.dot(action, action)) * dt
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the reward terms (all ≥ 0; penalties carry their sign in the term).
+
+    Attributes:
+        progress: Per unit of task progress (the whole task is worth this much).
+        completion: Bonus on completing the task.
+        platform: Per metre of commanded platform travel.
+        manipulability: Per second spent at the maximal manipulability.
+        effort: Per second of full-scale wrench in every axis, squared.
+    """
+
+    progress: float = 10.0
+    completion: float = 10.0
+    platform: float = 1.0
+    manipulability: float = 0.1
+    effort: float = 0.01
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            check_nonnegative(f"reward weight {f.name}", getattr(self, f.name))
+
+    @classmethod
+    def from_mapping(cls, weights: Mapping[str, float] | RewardWeights | None) -> RewardWeights:
+        """Build from a dict of overrides (None: defaults).
+
+        Raises:
+            InvalidParameterError: on an unknown key or a negative weight.
+        """
+        if weights is None:
+            return cls()
+        if isinstance(weights, RewardWeights):
+            return weights
+        valid = [f.name for f in fields(cls)]
+        bad = sorted(set(weights) - set(valid))
+        if bad:
+            raise InvalidParameterError(
+                f"unknown reward weight(s) {', '.join(bad)}; valid: {', '.join(valid)}")
+        return cls(**weights)

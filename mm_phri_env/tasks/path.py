@@ -1,0 +1,48 @@
+"""Path-following tasks: the paper's rectangles."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mm_phri_env.exceptions import check_positive
+from mm_phri_env.kinematics.planar_ik import planar_arm_ik
+from mm_phri_env.kinematics.robots import Robot
+from mm_phri_env.tasks.base import Task
+from mm_phri_env.tasks.trajectories import (
+    PAPER_ACCEL,
+    PAPER_SPEED,
+    PAPER_WAYPOINTS,
+    Reference,
+    waypoint_path,
+)
+
+
+class PaperRectangleTask(Task):
+    """Follow the paper's 11 points (two rectangles) with trapezoidal segments, heading held.
+
+    The default start has the platform at the origin and the arm, elbow up, on the first point with
+    heading ``orientation``. The first rectangle is inside the arm's 3.0 m reach, the second is not.
+
+    Args:
+        speed: Peak speed of each segment [m/s].
+        accel: Acceleration of each segment [m/s²].
+        orientation: End-effector heading held along the path [rad].
+        tolerance: Distance counting as "reached" [m].
+        lost_distance: Distance from the current reference point that ends the episode [m].
+    """
+
+    name = "paper-rectangle"
+
+    def __init__(self, speed: float = PAPER_SPEED, accel: float = PAPER_ACCEL,
+                 orientation: float = np.pi / 2, tolerance: float = 0.05,
+                 lost_distance: float = 1.5) -> None:
+        super().__init__(tolerance, lost_distance)
+        self.speed = check_positive("speed", speed)
+        self.accel = check_positive("accel", accel)
+        self.orientation = float(orientation)
+
+    def _draw(self, robot: Robot, dt: float, rng: np.random.Generator) -> tuple[np.ndarray, Reference]:
+        del rng  # the paper's path is fixed
+        q0 = planar_arm_ik(robot, PAPER_WAYPOINTS[0], self.orientation)
+        ref = waypoint_path(PAPER_WAYPOINTS, dt, self.speed, self.accel, orientation=self.orientation)
+        return q0, ref

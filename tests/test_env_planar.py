@@ -1,0 +1,204 @@
+import inspect
+import pickle
+import re
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import mm_phri_env  # noqa: F401  (registers the ids)
+from agents import TrajectoryOperator
+from mm_phri_env.envs.planar import PlanarMMEnv
+from mm_phri_env.exceptions import (
+    InvalidParameterError,
+    InvalidShapeError,
+    NonFiniteInputError,
+    UnknownNameError,
+)
+
+ENV_ID = "mm_phri_env/PlanarMM-v0"
+INFO_KEYS = {"manipulability", "gamma", "qdot", "ee_pose", "reward_components", "is_success"}
+
+
+@pytest.mark.parametrize("sim_dt", [0.002, 0.005])
+@pytest.mark.parametrize("task", ["paper-rectangle", "random-reach"])
+def test_gymnasium_check_env_passes_without_warnings(sim_dt, task):
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make(ENV_ID, sim_dt=sim_dt, task=task)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped, skip_render_check=True)
+    assert not [str(w.message) for w in caught]
+    assert env.unwrapped.frame_skip == round(0.01 / sim_dt)
+
+
+def test_sb3_check_env_passes_without_warnings():
+    from stable_baselines3.common.env_checker import check_env
+
+    env = gym.make(ENV_ID)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped, warn=True)
+    assert not [str(w.message) for w in caught]
+
+
+def _episode(seed, steps=200, task="random-reach", **kw):
+    env = gym.make(ENV_ID, task=task, sensor_noise=1.0,
+                   base_model={"kind": "lagged", "slip_std": 0.05}, **kw)
+    obs, info = env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    out = [obs]
+    for _ in range(steps):
+        obs, r, term, trunc, info = env.step(rng.uniform(-1, 1, 3).astype(np.float32))
+        out.append(np.r_[obs, r])
+        if term or trunc:
+            break
+    return np.concatenate(out)
+
+
+def test_same_seed_same_episode():
+    a, b, c = _episode(3), _episode(3), _episode(4)
+    np.testing.assert_array_equal(a, b)
+    assert a.shape != c.shape or not np.array_equal(a, c)
+
+
+def test_reward_is_the_sum_of_components_and_info_keys():
+    env = gym.make(ENV_ID)
+    obs, info = env.reset(seed=0)
+    assert INFO_KEYS <= info.keys()
+    assert {"reference", "admittance", "wrench_scale", "dt"} <= info.keys()
+    op = TrajectoryOperator()
+    op.reset(info)
+    for _ in range(300):
+        obs, r, term, trunc, info = env.step(op.act(obs, info))
+        assert INFO_KEYS <= info.keys()
+        comps = info["reward_components"]
+        assert set(comps) == {"progress", "completion", "platform", "manipulability", "effort"}
+        assert r == pytest.approx(sum(comps.values()), abs=1e-12)
+        assert obs.shape == (22,) and obs.dtype == np.float32
+    assert info["progress"] > 0
+
+
+def test_bad_actions():
+    env = gym.make(ENV_ID)
+    env.reset(seed=0)
+    with pytest.raises(NonFiniteInputError, match="NaN or inf"):
+        env.step(np.array([np.nan, 0, 0], dtype=np.float32))
+    with pytest.raises(NonFiniteInputError):
+        env.step(np.array([0, np.inf, 0], dtype=np.float32))
+    with pytest.raises(InvalidShapeError, match=r"\(3,\)"):
+        env.step(np.zeros(2, dtype=np.float32))
+
+
+def test_out_of_range_actions_are_clipped():
+    results = []
+    for a in ([1.0, -1.0, 1.0], [7.0, -3.0, 2.5]):
+        env = gym.make(ENV_ID)
+        env.reset(seed=0)
+        for _ in range(20):
+            obs, *_ , info = env.step(np.array(a, dtype=np.float32))
+        results.append((obs, info["wrench"]))
+    np.testing.assert_array_equal(results[0][0], results[1][0])
+    np.testing.assert_allclose(results[1][1], [150.0, -150.0, 20.0])
+
+
+@pytest.mark.slow
+def test_ten_thousand_random_steps_are_finite_and_warning_free():
+    env = gym.make(ENV_ID, task="random-reach")
+    env.reset(seed=1)
+    rng = np.random.default_rng(1)
+    resets = 0
+    for _ in range(10_000):
+        obs, r, term, trunc, info = env.step(rng.uniform(-1.2, 1.2, 3).astype(np.float32))
+        assert np.isfinite(obs).all() and np.isfinite(r)
+        assert np.isfinite(info["qdot"]).all()
+        assert env.unwrapped.plant.warnings_count == 0
+        if term or trunc:
+            env.reset()
+            resets += 1
+    assert resets >= 1
+
+
+def test_start_at_the_singular_zero_configuration():
+    env = gym.make(ENV_ID, start="zero", task="random-reach")
+    obs, info = env.reset(seed=0)
+    assert info["manipulability"] < 1e-9
+    np.testing.assert_allclose(info["q"], 0, atol=1e-12)
+    for _ in range(100):
+        obs, r, *_ = env.step(np.array([0.3, 0.3, 0.1], dtype=np.float32))
+        assert np.isfinite(obs).all() and np.isfinite(r)
+
+
+def test_pickle_and_subproc_vec_env():
+    env = gym.make(ENV_ID, task="random-reach")
+    env.reset(seed=0)
+    clone = pickle.loads(pickle.dumps(env.unwrapped))
+    o1, _ = clone.reset(seed=5)
+    o2, _ = env.unwrapped.reset(seed=5)
+    np.testing.assert_array_equal(o1, o2)
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    # "module:id" makes each worker import the package (and so register the id) itself
+    vec = SubprocVecEnv([lambda: gym.make(f"mm_phri_env:{ENV_ID}", task="random-reach")
+                         for _ in range(2)])
+    try:
+        vec.seed(0)
+        obs = vec.reset()
+        assert obs.shape == (2, 22)
+        for _ in range(5):
+            obs, rew, done, infos = vec.step(np.zeros((2, 3), dtype=np.float32))
+        assert np.isfinite(obs).all() and len(infos) == 2
+    finally:
+        vec.close()
+
+
+def test_headless_rendering_returns_a_nonblank_frame():
+    env = gym.make(ENV_ID, render_mode="rgb_array", width=320, height=240)
+    env.reset(seed=0)
+    for _ in range(10):
+        env.step(np.array([0.5, 0.0, 0.0], dtype=np.float32))
+    frame = env.render()
+    assert frame.shape == (240, 320, 3) and frame.dtype == np.uint8
+    assert frame.std() > 10
+    env.close()
+
+
+def test_trajectory_operator_follows_the_paper_path():
+    env = gym.make(ENV_ID, base_model="ideal")
+    obs, info = env.reset(seed=0)
+    op = TrajectoryOperator()
+    op.reset(info)
+    errs = []
+    done = False
+    while not done:
+        obs, r, term, trunc, info = env.step(op.act(obs, info))
+        errs.append(info["tracking_error"])
+        done = term or trunc
+    assert info["is_success"] and not info["unrecoverable"]
+    assert max(errs) < 0.02
+
+
+def test_documented_defaults_match_the_signature():
+    doc = PlanarMMEnv.__doc__
+    table = re.findall(r"^\s*\| (\w+) \| ``(.+?)`` \|", doc, flags=re.M)
+    sig = inspect.signature(PlanarMMEnv.__init__).parameters
+    assert {name for name, _ in table} == set(sig) - {"self"}
+    for name, text in table:
+        assert eval(text) == sig[name].default, name
+
+
+def test_bad_configuration_errors():
+    with pytest.raises(UnknownNameError, match="pg-exp1"):
+        gym.make(ENV_ID, resolver="pg-exp7")
+    with pytest.raises(UnknownNameError, match="paper-rectangle"):
+        gym.make(ENV_ID, task="maze")
+    with pytest.raises(InvalidParameterError, match="multiple"):
+        gym.make(ENV_ID, control_dt=0.0105)
+    with pytest.raises(UnknownNameError, match="rgb_array"):
+        PlanarMMEnv(render_mode="video")  # (gym.make would warn about the mode first)
+    with pytest.raises(InvalidParameterError, match="reward weight"):
+        gym.make(ENV_ID, reward_weights={"speed": 1.0})
+    with pytest.raises(InvalidParameterError, match="wrench_scale"):
+        gym.make(ENV_ID, wrench_scale=(1.0, -1.0, 1.0))
