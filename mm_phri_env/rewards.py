@@ -6,6 +6,7 @@ by its weight and puts the product in ``info["reward_components"]``, whose value
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 
@@ -34,7 +35,8 @@ def completion(success: bool) -> float:
 def platform_motion(platform_velocity: np.ndarray, dt: float) -> float:
     """Minus the distance the platform was commanded to travel this step, ``−‖v_p‖·dt`` [m] (≤ 0)."""
     check_positive("dt", dt)
-    return -float(np.linalg.norm(platform_velocity)) * dt
+    v = np.asarray(platform_velocity, dtype=np.float64)
+    return -math.sqrt(float(v @ v)) * dt
 
 
 def manipulability_term(m: float, m_max: float, dt: float) -> float:

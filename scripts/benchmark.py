@@ -101,6 +101,9 @@ def bench_env(min_time: float) -> list[tuple]:
                                               task="random-reach"),
         "PlanarMM-v0 (pg-exp1)": lambda: gym.make("mm_phri_env/PlanarMM-v0", resolver="pg-exp1",
                                                   task="random-reach"),
+        # the same at Reacher's 2 physics steps per env step (5 ms MuJoCo step, 100 Hz control)
+        "PlanarMM-v0 (pg-exp1, sim_dt=0.005)": lambda: gym.make(
+            "mm_phri_env/PlanarMM-v0", resolver="pg-exp1", task="random-reach", sim_dt=0.005),
     }
     rates = {name: env_rate(make, min_time) for name, make in makers.items()}
     base = rates["Reacher-v5"]

@@ -124,6 +124,10 @@ class AdmittanceController:
             e = scipy.linalg.expm(aug * self.dt)
             self._phi[i] = e[:2, :2]
             self._gamma[i] = e[:2, 2]
+        # the per-axis coefficients as contiguous vectors for the step
+        self._p00, self._p01 = self._phi[:, 0, 0].copy(), self._phi[:, 0, 1].copy()
+        self._p10, self._p11 = self._phi[:, 1, 0].copy(), self._phi[:, 1, 1].copy()
+        self._g0, self._g1 = self._gamma[:, 0].copy(), self._gamma[:, 1].copy()
         self.position = np.zeros(n)
         self.velocity = np.zeros(n)
 
@@ -160,13 +164,14 @@ class AdmittanceController:
         f = as_vectors("wrench", wrench, self.n)
         if f.ndim != 1:
             raise InvalidParameterError(f"wrench must be one (n_t,) vector, got shape {f.shape}")
+        return self.advance(f)
+
+    def advance(self, wrench: np.ndarray) -> np.ndarray:
+        """Like :meth:`step`, for a wrench the caller has already validated (no checks)."""
         x, v = self.position, self.velocity
-        phi, g = self._phi, self._gamma
-        new_x = phi[:, 0, 0] * x + phi[:, 0, 1] * v + g[:, 0] * f
-        new_v = phi[:, 1, 0] * x + phi[:, 1, 1] * v + g[:, 1] * f
-        self.position = new_x
-        self.velocity = new_v
-        return new_v.copy()
+        self.position = self._p00 * x + self._p01 * v + self._g0 * wrench
+        self.velocity = self._p10 * x + self._p11 * v + self._g1 * wrench
+        return self.velocity.copy()
 
     def wrench_for(self, velocity_next: object) -> np.ndarray:
         """The constant wrench that brings the velocity to ``velocity_next`` in one period.

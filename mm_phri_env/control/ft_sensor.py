@@ -53,6 +53,7 @@ class ForceTorqueSensor:
             self.cutoff_hz = check_positive("cutoff_hz", cutoff_hz)
             self.alpha = float(1.0 - np.exp(-2.0 * np.pi * self.cutoff_hz * self.dt))
         self._rng = np.random.default_rng(seed)
+        self._noisy = bool(np.any(self.noise_std > 0))
         self._state: np.ndarray | None = None
 
     def reset(self, seed: int | None = None, rng: np.random.Generator | None = None) -> None:
@@ -70,8 +71,12 @@ class ForceTorqueSensor:
             InvalidShapeError: on a wrong shape.
             NonFiniteInputError: on NaN or inf.
         """
-        u = as_fixed("wrench", wrench, self.n, broadcast=False) + self.bias
-        if np.any(self.noise_std > 0):
+        return self.sense(as_fixed("wrench", wrench, self.n, broadcast=False))
+
+    def sense(self, wrench: np.ndarray) -> np.ndarray:
+        """Like calling the sensor, for a wrench the caller has already validated (no checks)."""
+        u = wrench + self.bias
+        if self._noisy:
             u = u + self.noise_std * self._rng.standard_normal(self.n)
         if self._state is None:
             self._state = self.bias.copy()  # at rest before contact the filter has settled on the bias

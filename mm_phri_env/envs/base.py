@@ -138,14 +138,15 @@ class MMPhriEnv(gym.Env):
         self.sensor.reset(rng=self.np_random)
         self._progress = 0.0
         self._steps = 0
-        sol = self.resolver.solve(self.plant.q, np.zeros(self.robot.n_task))
-        self._status = self.task.update(self.plant.ee_pose)
+        self._read_plant()
+        sol = self.resolver.solve(self._q, np.zeros(self.robot.n_task))
+        self._status = self.task.update(self._ee)
         self.task._step = 0  # the look-up above is not a step
         self._last = {"manipulability": float(sol.manipulability), "gamma": float(sol.gamma),
                       "qdot": np.zeros(self.robot.n), "xdot": np.zeros(self.robot.n_task)}
         self._trace.clear()
-        self._trace.append(self.plant.ee_pose[:2].copy())
-        info = self._info(reward_components={k: 0.0 for k in self._reward_names()})
+        self._trace.append(self._ee[:2])
+        info = self._info(reward_components=dict.fromkeys(self._reward_names(), 0.0))
         info["reference"] = {"t": ref.t.copy(), "pose": ref.pose.copy(),
                              "velocity": ref.velocity.copy(), "segment": ref.segment.copy()}
         info["admittance"] = self.admittance_params
@@ -168,43 +169,53 @@ class MMPhriEnv(gym.Env):
                 f"action must have shape {self.action_space.shape}, got {a.shape}")
         if not np.isfinite(a).all():
             raise NonFiniteInputError(f"action contains NaN or inf: {a!r}")
-        a = np.clip(a, -1.0, 1.0)
+        # the action is validated here, where it enters; the stages below take it as it is
+        a = np.minimum(np.maximum(a, -1.0), 1.0)
         wrench = a * self.wrench_scale
-        sensed = self.sensor(wrench)
-        xdot = self.admittance.step(sensed)
-        sol = self.resolver.solve(self.plant.q, xdot)
-        self.plant.apply(sol.qdot, self.control_dt)
+        sensed = self.sensor.sense(wrench)
+        xdot = self.admittance.advance(sensed)
+        sol = self.resolver.solve(self._q, xdot)
+        self.plant.drive(sol.qdot, self.control_dt)
         self.plant.step(self.frame_skip)
         self._steps += 1
-        status = self.task.update(self.plant.ee_pose)
+        self._read_plant()
+        status = self.task.update(self._ee)
         prev = self._progress
         self._progress = max(prev, status.progress)
         dt = self.control_dt
+        w = self.weights
+        m = float(sol.manipulability)
         comps = {
-            "progress": self.weights.progress * R.progress(prev, self._progress),
-            "completion": self.weights.completion * R.completion(status.success),
-            "platform": self.weights.platform * R.platform_motion(
-                sol.qdot[: self.robot.n_platform], dt),
-            "manipulability": self.weights.manipulability * R.manipulability_term(
-                float(sol.manipulability), self._m_max(), dt),
-            "effort": self.weights.effort * R.effort(a, dt),
+            "progress": w.progress * R.progress(prev, self._progress),
+            "completion": w.completion * R.completion(status.success),
+            "platform": w.platform * R.platform_motion(sol.qdot[: self.robot.n_platform], dt),
+            "manipulability": w.manipulability * R.manipulability_term(m, self._m_max(), dt),
+            "effort": w.effort * R.effort(a, dt),
         }
         reward = float(sum(comps.values()))
-        q = self.plant.q
-        out_of_range = bool(np.any(q < self.robot.q_lower) or np.any(q > self.robot.q_upper))
-        unrecoverable = status.lost or out_of_range or not np.isfinite(q).all()
+        q = self._q
+        # NaN fails both comparisons, so a non-finite q counts as out of range too
+        inside = bool(((q >= self.robot.q_lower) & (q <= self.robot.q_upper)).all())
+        unrecoverable = status.lost or not inside
         terminated = bool(status.success or unrecoverable)
         self._status = status
-        self._last = {"manipulability": float(sol.manipulability), "gamma": float(sol.gamma),
-                      "qdot": sol.qdot.copy(), "xdot": xdot, "wrench": wrench,
-                      "sensed_wrench": sensed, "scale": float(sol.scale),
-                      "primary": sol.primary.copy(), "secondary": sol.secondary.copy()}
-        self._trace.append(self.plant.ee_pose[:2].copy())
+        self._last = {"manipulability": m, "gamma": float(sol.gamma), "qdot": sol.qdot,
+                      "xdot": xdot, "wrench": wrench, "sensed_wrench": sensed,
+                      "scale": float(sol.scale), "primary": sol.primary,
+                      "secondary": sol.secondary}
+        self._trace.append(self._ee[:2])
         info = self._info(reward_components=comps)
-        info["unrecoverable"] = bool(unrecoverable)
+        info["unrecoverable"] = unrecoverable
         if self.render_mode == "human":
             self.render()
         return self._get_obs(), reward, terminated, False, info
+
+    def _read_plant(self) -> None:
+        """Read the plant's state once per step (every consumer below shares these copies)."""
+        self._q = self.plant.q
+        self._qd = self.plant.qdot
+        self._ee = self.plant.ee_pose
+        self._ee_vel = self.plant.ee_velocity
 
     @staticmethod
     def _reward_names() -> tuple[str, ...]:
@@ -215,23 +226,24 @@ class MMPhriEnv(gym.Env):
 
     def _info(self, reward_components: dict[str, float]) -> dict[str, Any]:
         st = self._status
+        last = self._last
         info = {
-            "manipulability": self._last["manipulability"],
-            "gamma": self._last["gamma"],
-            "qdot": self._last["qdot"],
-            "q": self.plant.q.copy(),
-            "q_velocity": self.plant.qdot.copy(),
-            "ee_pose": self.plant.ee_pose.copy(),
-            "target": st.target.copy(),
+            "manipulability": last["manipulability"],
+            "gamma": last["gamma"],
+            "qdot": last["qdot"],
+            "q": self._q,
+            "q_velocity": self._qd,
+            "ee_pose": self._ee,
+            "target": st.target,
             "tracking_error": st.error,
             "progress": self._progress,
             "is_success": bool(st.success),
-            "reward_components": dict(reward_components),
+            "reward_components": reward_components,
             "step": self._steps,
         }
         for key in ("xdot", "wrench", "sensed_wrench", "scale", "primary", "secondary"):
-            if key in self._last:
-                info[key] = self._last[key]
+            if key in last:
+                info[key] = last[key]
         return info
 
     # -- rendering ------------------------------------------------------------------------------

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -14,7 +15,6 @@ from mm_phri_env.redundancy import Resolver
 from mm_phri_env.rewards import RewardWeights
 from mm_phri_env.sim import PlanarPlant
 from mm_phri_env.tasks import Task
-from mm_phri_env.tasks.base import wrap_angle
 
 #: Default wrench at action ±1: (Fx [N], Fy [N], τz [N·m]).
 DEFAULT_WRENCH_SCALE = (150.0, 150.0, 20.0)
@@ -123,6 +123,7 @@ class PlanarMMEnv(MMPhriEnv, EzPickle):
             reward_weights=reward_weights, start=start, control_dt=control_dt,
             render_mode=render_mode, width=width, height=height, camera=camera,
         )
+        self._obs_buffer = np.empty(22)
 
     def _obs_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         r = self.robot
@@ -142,15 +143,14 @@ class PlanarMMEnv(MMPhriEnv, EzPickle):
         return low, high
 
     def _get_obs(self) -> np.ndarray:
-        x, y, phi = self.plant.ee_pose
+        x, y, phi = self._ee
         target = self._status.target
-        rel = np.array([target[0] - x, target[1] - y, wrap_angle(target[2] - phi)])
-        obs = np.concatenate([
-            [x, y, np.cos(phi), np.sin(phi)],
-            self.plant.ee_velocity,
-            rel,
-            self.plant.q,
-            self.plant.qdot,
-            [self._last["manipulability"], self._last["gamma"]],
-        ])
+        obs = self._obs_buffer
+        obs[0], obs[1], obs[2], obs[3] = x, y, math.cos(phi), math.sin(phi)
+        obs[4:7] = self._ee_vel
+        obs[7], obs[8] = target[0] - x, target[1] - y
+        obs[9] = (target[2] - phi + math.pi) % (2 * math.pi) - math.pi
+        obs[10:15] = self._q
+        obs[15:20] = self._qd
+        obs[20], obs[21] = self._last["manipulability"], self._last["gamma"]
         return obs.astype(np.float32)

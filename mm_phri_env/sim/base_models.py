@@ -91,6 +91,7 @@ class LaggedBase(BaseModel):
         self.slip_std = check_nonnegative("slip_std", slip_std)
         self._velocity: np.ndarray | None = None
         self._rng = np.random.default_rng()
+        self._alpha_dt, self._alpha = float("nan"), 0.0
 
     def reset(self, rng: np.random.Generator | None = None) -> None:
         """Bring the lag state to rest and adopt ``rng`` for the slip (None: a fresh unseeded one)."""
@@ -117,7 +118,9 @@ class LaggedBase(BaseModel):
             raise InvalidShapeError(
                 f"command must have shape {self._velocity.shape} until the next reset, got {cmd.shape}"
             )
-        self._velocity += -np.expm1(-dt / self.time_constant) * (cmd - self._velocity)
+        if dt != self._alpha_dt:  # the step's lag factor, cached for the (usually fixed) dt
+            self._alpha_dt, self._alpha = dt, -np.expm1(-dt / self.time_constant)
+        self._velocity += self._alpha * (cmd - self._velocity)
         if self.slip_std == 0.0:
             return self._velocity.copy()
         return self._velocity * (1.0 + self.slip_std * self._rng.standard_normal(cmd.shape))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import mujoco
@@ -20,6 +21,13 @@ def _object_id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str, kind: str, 
     idx = mujoco.mj_name2id(model, obj, name)
     if idx < 0:
         raise UnknownNameError(kind, name, [mujoco.mj_id2name(model, obj, i) or "" for i in range(count)])
+    return idx
+
+
+def _as_slice(idx: np.ndarray) -> slice | np.ndarray:
+    """``idx`` as a slice when it is a run of consecutive integers, else unchanged."""
+    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        return slice(int(idx[0]), int(idx[0]) + idx.size)
     return idx
 
 
@@ -93,6 +101,11 @@ class PlanarPlant:
         ranges = m.actuator_ctrlrange[self._act_ids]  # (n, 2)
         self._ctrl_lower = np.where(limited, ranges[:, 0], -np.inf)
         self._ctrl_upper = np.where(limited, ranges[:, 1], np.inf)
+        self._vel6 = np.zeros(6)
+        # index arrays that are runs of consecutive addresses become slices (cheaper per step)
+        self._qpos_idx = _as_slice(self._qpos_adr)
+        self._dof_idx = _as_slice(self._dof_adr)
+        self._act_idx = _as_slice(self._act_ids)
         mujoco.mj_forward(m, self._data)
 
     # -- commands -------------------------------------------------------------------------------
@@ -136,11 +149,15 @@ class PlanarPlant:
             NonFiniteInputError: if ``qdot_cmd`` holds NaN or inf.
             InvalidParameterError: if ``dt_control`` is not > 0.
         """
-        cmd = as_fixed("qdot_cmd", qdot_cmd, self.n, broadcast=False).copy()
-        dt_control = check_positive("dt_control", dt_control)
+        cmd = as_fixed("qdot_cmd", qdot_cmd, self.n, broadcast=False)
+        return self.drive(cmd, check_positive("dt_control", dt_control))
+
+    def drive(self, qdot_cmd: np.ndarray, dt_control: float) -> np.ndarray:
+        """Like :meth:`apply`, for a command the caller has already validated (no checks)."""
+        cmd = qdot_cmd.copy()
         cmd[: self.N_PLATFORM] = self.base_model(cmd[: self.N_PLATFORM], dt_control)
-        ctrl = np.clip(cmd, self._ctrl_lower, self._ctrl_upper)
-        self._data.ctrl[self._act_ids] = ctrl
+        ctrl = np.minimum(np.maximum(cmd, self._ctrl_lower), self._ctrl_upper)
+        self._data.ctrl[self._act_idx] = ctrl
         return ctrl
 
     def step(self, n_substeps: int = 1) -> None:
@@ -151,9 +168,10 @@ class PlanarPlant:
         """
         if int(n_substeps) != n_substeps or n_substeps < 1:
             raise InvalidParameterError(f"n_substeps must be a positive integer, got {n_substeps!r}")
+        m, d = self._model, self._data
         for _ in range(int(n_substeps)):
-            mujoco.mj_step(self._model, self._data)
-        mujoco.mj_forward(self._model, self._data)
+            mujoco.mj_step(m, d)
+        mujoco.mj_forward(m, d)
 
     # -- state ----------------------------------------------------------------------------------
 
@@ -185,19 +203,19 @@ class PlanarPlant:
     @property
     def q(self) -> np.ndarray:
         """Joint positions (n,) [m] or [rad], a copy."""
-        return self._data.qpos[self._qpos_adr].copy()
+        return self._data.qpos[self._qpos_idx].copy()
 
     @property
     def qdot(self) -> np.ndarray:
         """Joint velocities (n,) [m/s] or [rad/s], a copy."""
-        return self._data.qvel[self._dof_adr].copy()
+        return self._data.qvel[self._dof_idx].copy()
 
     @property
     def ee_pose(self) -> np.ndarray:
         """End-effector (x [m], y [m], φ [rad]) from ``ee_site``, φ = atan2(R[1, 0], R[0, 0])."""
         pos = self._data.site_xpos[self._ee_site]
         R = self._data.site_xmat[self._ee_site]  # (9,), row-major
-        return np.array([pos[0], pos[1], np.arctan2(R[3], R[0])])
+        return np.array([pos[0], pos[1], math.atan2(R[3], R[0])])
 
     @property
     def ee_velocity(self) -> np.ndarray:
@@ -205,9 +223,9 @@ class PlanarPlant:
 
         Equal to ``robot.task_jacobian(q) @ qdot``.
         """
-        vel = np.zeros(6)  # (ωx, ωy, ωz, vx, vy, vz)
+        vel = self._vel6  # (ωx, ωy, ωz, vx, vy, vz), a reused buffer
         mujoco.mj_objectVelocity(self._model, self._data, mujoco.mjtObj.mjOBJ_SITE, self._ee_site, vel, 0)
-        return np.array([vel[3], vel[4], vel[2]])
+        return vel[[3, 4, 2]]
 
     @property
     def base_xy(self) -> np.ndarray:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from typing import NamedTuple
 
@@ -9,6 +10,9 @@ import numpy as np
 
 from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.tasks.trajectories import Reference
+
+#: How many reference samples ahead of the furthest one reached the progress search looks.
+_LOOK_AHEAD = 100
 
 
 def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
@@ -59,6 +63,8 @@ class Task(ABC):
     def reset(self, robot: Robot, dt: float, rng: np.random.Generator) -> Reference:
         """Draw this episode's path; returns the :class:`Reference` the operator is told about."""
         self.start_q, self.reference = self._draw(robot, dt, rng)
+        self._x = np.ascontiguousarray(self.reference.pose[:, 0])
+        self._y = np.ascontiguousarray(self.reference.pose[:, 1])
         self._reached = 0
         self._step = 0
         return self.reference
@@ -70,13 +76,15 @@ class Task(ABC):
         self._step += 1
         last = ref.pose.shape[0] - 1
         k = min(self._step, last)
-        window = ref.pose[self._reached : min(self._reached + 200, last) + 1, :2]
-        dist = np.linalg.norm(window - ee_pose[:2], axis=1)
-        close = np.nonzero(dist < self.tolerance)[0]
+        ex, ey = float(ee_pose[0]), float(ee_pose[1])
+        a, b = self._reached, min(self._reached + _LOOK_AHEAD, last) + 1
+        dx = self._x[a:b] - ex
+        dy = self._y[a:b] - ey
+        close = np.flatnonzero(dx * dx + dy * dy < self.tolerance**2)
         if close.size:
-            self._reached = self._reached + int(close[-1])
-        err = float(np.linalg.norm(ref.pose[k, :2] - ee_pose[:2]))
-        final = float(np.linalg.norm(ref.pose[last, :2] - ee_pose[:2]))
+            self._reached = a + int(close[-1])
+        err = math.hypot(self._x[k] - ex, self._y[k] - ey)
+        final = math.hypot(self._x[last] - ex, self._y[last] - ey)
         success = self._reached >= last and final < self.tolerance
         return TaskStatus(
             target=ref.pose[k].copy(),
