@@ -1,7 +1,8 @@
 """Compiled per-sample kernels of the redundancy layer.
 
 Everything a PG solve needs for one configuration runs here in one call: forward kinematics, the
-Jacobian and its Hessian, the arm's manipulability and its gradient (eq. 4), the activation (eq. 7),
+Jacobian, the arm's manipulability and its gradient (eq. 4, contracted with the Hessian's
+rigid-motion structure without forming it), the activation (eq. 7),
 the weights (eq. 6) and the two weighted pseudoinverse solves (eq. 5), then eq. 3 and the optional
 uniform speed scaling. The public, validated API is in the sibling modules.
 
@@ -15,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from mm_phri_env.kinematics._kernels import frames_into, hessian_into, jacobian_into
+from mm_phri_env.kinematics._kernels import frames_into, jacobian_into
 
 MAX_SWEEPS = 40
 # QR is used when every |R_jj| exceeds this fraction of the largest; otherwise the SVD.
@@ -75,7 +76,8 @@ def jacobi_rows(Q, V, sig):  # pragma: no cover - compiled
                     vj = V[k, j]
                     V[k, i] = cs * vi - sn * vj
                     V[k, j] = sn * vi + cs * vj
-        if not rotated:
+        # two rows are orthogonal after one exact rotation: skip the confirming sweep
+        if not rotated or r == 2:
             break
     for i in range(r):
         s = 0.0
@@ -118,26 +120,27 @@ def _svd_pinv_solve(A, b, rcond, Q, V, sig, x):  # pragma: no cover - compiled
 def _qr_min_norm_solve(A, b, M, rdiag, vnorm, x):  # pragma: no cover - compiled
     """Minimum-norm solution of A x = b (A (t, c), t <= c) by Householder QR of Aᵀ.
 
-    Returns False (and leaves x undefined) when |R_jj| falls below ``QR_RANK_TOL · max|R_jj|``,
-    i.e. A is (close to) rank deficient; the caller then falls back to the SVD.
+    ``M`` (t, c) holds Aᵀ transposed, i.e. row j of ``M`` is column j of Aᵀ, so every loop runs
+    along contiguous memory. Returns False (and leaves x undefined) when |R_jj| falls below
+    ``QR_RANK_TOL · max|R_jj|``, i.e. A is (close to) rank deficient; the caller then falls back
+    to the SVD.
     """
     t, c = A.shape
     for i in range(t):
         for k in range(c):
-            M[k, i] = A[i, k]
+            M[i, k] = A[i, k]
     rmax = 0.0
     for j in range(t):
         nrm = 0.0
         for k in range(j, c):
-            nrm += M[k, j] * M[k, j]
+            nrm += M[j, k] * M[j, k]
         nrm = np.sqrt(nrm)
         if nrm == 0.0:
             return False
         alpha = -nrm if M[j, j] >= 0.0 else nrm
+        # v = column j below the diagonal with v_j = M_jj - alpha; |v|² = 2 nrm (nrm + |M_jj|)
+        vv = 2.0 * nrm * (nrm + abs(M[j, j]))
         M[j, j] -= alpha
-        vv = 0.0
-        for k in range(j, c):
-            vv += M[k, j] * M[k, j]
         rdiag[j] = alpha
         vnorm[j] = vv
         if abs(alpha) > rmax:
@@ -145,18 +148,18 @@ def _qr_min_norm_solve(A, b, M, rdiag, vnorm, x):  # pragma: no cover - compiled
         for col in range(j + 1, t):
             d = 0.0
             for k in range(j, c):
-                d += M[k, j] * M[k, col]
+                d += M[j, k] * M[col, k]
             f = 2.0 * d / vv
             for k in range(j, c):
-                M[k, col] -= f * M[k, j]
+                M[col, k] -= f * M[j, k]
     for j in range(t):
         if abs(rdiag[j]) <= QR_RANK_TOL * rmax:
             return False
-    # Rᵀ y = b (forward substitution); R[l, i] = M[l, i] for l < i, R[i, i] = rdiag[i]
+    # Rᵀ y = b (forward substitution); R[p, i] = M[i, p] for p < i, R[i, i] = rdiag[i]
     for i in range(t):
         s = b[i]
         for p in range(i):
-            s -= M[p, i] * x[p]
+            s -= M[i, p] * x[p]
         x[i] = s / rdiag[i]
     for k in range(t, c):
         x[k] = 0.0
@@ -164,10 +167,10 @@ def _qr_min_norm_solve(A, b, M, rdiag, vnorm, x):  # pragma: no cover - compiled
     for j in range(t - 1, -1, -1):
         d = 0.0
         for k in range(j, c):
-            d += M[k, j] * x[k]
+            d += M[j, k] * x[k]
         f = 2.0 * d / vnorm[j]
         for k in range(j, c):
-            x[k] -= f * M[k, j]
+            x[k] -= f * M[j, k]
     return True
 
 
@@ -176,7 +179,7 @@ def pinv_solve(A, b, rcond, Q, V, sig, x, M, rdiag, vnorm):  # pragma: no cover 
     """X = A⁺ b for A (r, c), r <= c, singular values below ``rcond · σ_max`` treated as zero.
 
     Full-row-rank, well-conditioned A (the common case) takes a Householder QR of Aᵀ; otherwise a
-    one-sided Jacobi SVD. ``Q`` (r, c), ``V`` (r, r), ``sig`` (r,), ``M`` (c, r), ``rdiag`` (r,)
+    one-sided Jacobi SVD. ``Q`` (r, c), ``V`` (r, r), ``sig`` (r,), ``M`` (r, c), ``rdiag`` (r,)
     and ``vnorm`` (r,) are work buffers.
     """
     if _qr_min_norm_solve(A, b, M, rdiag, vnorm, x):
@@ -186,7 +189,7 @@ def pinv_solve(A, b, rcond, Q, V, sig, x, M, rdiag, vnorm):  # pragma: no cover 
 
 @njit(cache=True, nogil=True, inline="always")
 def manipulability_and_gradient(
-    J, H, n_p, m_rows, rcond, want_grad, Am, Q, V, sig, grad
+    J, axes, prismatic, n_p, m_rows, rcond, want_grad, Am, Q, V, sig, G, grad
 ):  # pragma: no cover - compiled
     """Yoshikawa's index of the arm Jacobian on ``m_rows`` and its gradient (eq. 4).
 
@@ -213,7 +216,15 @@ def manipulability_and_gradient(
         return m
     for k in range(n):
         grad[k] = 0.0
+    # G (na, 6) = Σ_j (Π_{l≠j} σ_l) w_j ṽ_jᵀ = m·A⁺ scattered onto the six Jacobian rows, so that
+    # ∂m/∂q_k = Σ_i ⟨∂J_i/∂q_k, G_i⟩ over the arm columns i (eq. 4). With the rigid-motion form of
+    # ∂J_i/∂q_k (see hessian_into) this needs no Hessian:
+    #   revolute k ≤ i:  ⟨[z_k × Jv_i; z_k × Jω_i], G_i⟩ = z_k · (Jv_i × Gv_i + Jω_i × Gω_i)
+    #   revolute i < k:  ⟨[z_i × Jv_k; 0], G_i⟩         = Jv_k · (Gv_i × z_i)
     tol = rcond * smax
+    for b in range(na):
+        for c in range(6):
+            G[b, c] = 0.0
     for j in range(r):
         if sig[j] <= tol or sig[j] == 0.0:
             continue
@@ -225,18 +236,31 @@ def manipulability_and_gradient(
         scale = cj / sig[j]
         if scale == 0.0:
             continue
-        for kk in range(n):
-            s = 0.0
-            for a in range(r):
-                row = m_rows[a]
-                va = V[a, j]
-                if va == 0.0:
-                    continue
-                acc = 0.0
-                for b in range(na):
-                    acc += H[kk, row, n_p + b] * Q[j, b]
-                s += va * acc
-            grad[kk] += scale * s
+        for a in range(r):
+            f = scale * V[a, j]
+            row = m_rows[a]
+            for b in range(na):
+                G[b, row] += f * Q[j, b]
+    for b in range(na):
+        i = n_p + b
+        if prismatic[i]:
+            continue  # the arm's own prismatic joints (none in this package's robots)
+        gvx, gvy, gvz = G[b, 0], G[b, 1], G[b, 2]
+        gwx, gwy, gwz = G[b, 3], G[b, 4], G[b, 5]
+        jvx, jvy, jvz = J[0, i], J[1, i], J[2, i]
+        jwx, jwy, jwz = J[3, i], J[4, i], J[5, i]
+        cx = jvy * gvz - jvz * gvy + jwy * gwz - jwz * gwy
+        cy = jvz * gvx - jvx * gvz + jwz * gwx - jwx * gwz
+        cz = jvx * gvy - jvy * gvx + jwx * gwy - jwy * gwx
+        for k in range(i + 1):
+            if not prismatic[k]:
+                grad[k] += axes[k, 0] * cx + axes[k, 1] * cy + axes[k, 2] * cz
+        zx, zy, zz = axes[i, 0], axes[i, 1], axes[i, 2]
+        dx = gvy * zz - gvz * zy
+        dy = gvz * zx - gvx * zz
+        dz = gvx * zy - gvy * zx
+        for k in range(i + 1, n):
+            grad[k] += J[0, k] * dx + J[1, k] * dy + J[2, k] * dz
     return m
 
 
@@ -264,7 +288,7 @@ def make_workspace(n, n_p, t, r):  # pragma: no cover - compiled
         np.empty(n),
         np.empty(t),
         np.empty(n),
-        np.empty((n, t)),
+        np.empty((t, n)),
         np.empty(t),
         np.empty(t),
     )
@@ -303,7 +327,7 @@ def solve_batch(
     A4 = np.eye(4)
     tmp = np.empty((4, 4))
     J = np.empty((6, n))
-    H = np.zeros((n, 6, n))
+    G = np.zeros((na, 6))
     Am = np.empty((r, na))
     Qm = np.empty((r, na))
     Vm = np.empty((r, r))
@@ -316,7 +340,7 @@ def solve_batch(
     y = np.empty(n)
     b = np.empty(t)
     winv = np.empty(n)
-    M = np.empty((n, t))
+    M = np.empty((t, n))
     rd = np.empty(t)
     vn = np.empty(t)
     for smp in range(N):
@@ -329,10 +353,10 @@ def solve_batch(
         pg = opts[O_PG] != 0
         sec_mode = opts[O_SECONDARY] if pg else SECONDARY_NONE
         want_grad = sec_mode != SECONDARY_NONE and params[P_K0] != 0.0
-        if want_grad:
-            hessian_into(prismatic, axes, J, H)
         rcond = params[P_RCOND]
-        m = manipulability_and_gradient(J, H, n_p, m_rows, rcond, want_grad, Am, Qm, Vm, sm, grad)
+        m = manipulability_and_gradient(
+            J, axes, prismatic, n_p, m_rows, rcond, want_grad, Am, Qm, Vm, sm, G, grad
+        )
         # Activation (eq. 7), clamped so that W stays positive definite.
         if pg:
             gmin = params[P_GMIN]
@@ -398,14 +422,13 @@ def manipulability_batch(dh, prismatic, base, tool, n_p, m_rows, Q, rcond, want_
     N = Q.shape[0]
     n = dh.shape[0]
     ws = make_workspace(n, n_p, 1, m_rows.shape[0])
-    axes, origins, T, A4, tmp, J, H, Am, Qm, Vm, sm, grad = ws[:12]
+    axes, origins, T, A4, tmp, J, _, Am, Qm, Vm, sm, grad = ws[:12]
+    G = np.zeros((n - n_p, 6))
     for s in range(N):
         frames_into(dh, prismatic, base, tool, Q[s], axes, origins, T, A4, tmp)
         jacobian_into(prismatic, axes, origins, T, J)
-        if want_grad:
-            hessian_into(prismatic, axes, J, H)
         out_m[s] = manipulability_and_gradient(
-            J, H, n_p, m_rows, rcond, want_grad, Am, Qm, Vm, sm, grad
+            J, axes, prismatic, n_p, m_rows, rcond, want_grad, Am, Qm, Vm, sm, G, grad
         )
         if want_grad:
             for k in range(n):
