@@ -114,8 +114,10 @@ class AdmittanceController:
         # per axis: d/dt (x, v) = [[0, 1], [-K/M, -C/M]] (x, v) + [0, 1/M] F
         self._phi = np.empty((n, 2, 2))
         self._gamma = np.empty((n, 2))
+        stiffness = params.stiffness
+        assert stiffness is not None  # __post_init__ fills it
         for i in range(n):
-            m, c, k = params.mass[i], params.damping[i], params.stiffness[i]
+            m, c, k = params.mass[i], params.damping[i], stiffness[i]
             aug = np.zeros((3, 3))
             aug[0, 1] = 1.0
             aug[1, 0] = -k / m

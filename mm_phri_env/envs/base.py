@@ -10,7 +10,7 @@ from __future__ import annotations
 import itertools
 from abc import abstractmethod
 from collections import deque
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium as gym
 import mujoco
@@ -35,7 +35,7 @@ RENDER_MODES = ("human", "rgb_array")
 class MMPhriEnv(gym.Env):
     """Base class; see :class:`mm_phri_env.envs.planar.PlanarMMEnv` for the documented interface."""
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": list(RENDER_MODES), "render_fps": 25}
+    metadata: dict[str, Any] = {"render_modes": list(RENDER_MODES), "render_fps": 25}  # noqa: RUF012
 
     def __init__(
         self,
@@ -132,6 +132,7 @@ class MMPhriEnv(gym.Env):
         elif self._start == "zero":
             q0 = np.zeros(self.robot.n)
         else:
+            assert self.task.start_q is not None  # set by task.reset
             q0 = self.task.start_q
         self.plant.reset(q0, self.np_random)
         self.admittance.reset()

@@ -236,7 +236,7 @@ def claim_c2(logs: Mapping[str, RunLog]) -> dict[str, Any]:
         m_star, peak = float(centres[k]), float(means[k])
         m_low, low = float(centres[0]), float(means[0])
     else:
-        m_star = peak = m_low = low = None
+        m_star = peak = m_low = low = None  # type: ignore[assignment]
     lim_low = None if peak is None else C2_LOW_BIN_RATIO * peak
     measured = dict(zip(_C2_KEYS, (rho, m_star, m_low, peak, low, _ratio(low, peak),
                                    float(centres.size), float(log.n_steps), float(log.m.min()),

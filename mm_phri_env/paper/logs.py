@@ -172,7 +172,8 @@ class RunLog:
         """A copy holding the first ``n`` steps (1 ≤ n ≤ T)."""
         if not 1 <= n <= self.n_steps:
             raise InvalidParameterError(f"n must lie in 1..{self.n_steps}, got {n}")
-        return RunLog(self.method, *(getattr(self, f)[:n] for f in _COLUMNS),
+        cols = {f: getattr(self, f)[:n] for f in _COLUMNS}
+        return RunLog(method=self.method, **cols,
                       secondary=None if self.secondary is None else self.secondary[:n])
 
     def save_npz(self, path: str | PathLike[str]) -> Path:
@@ -185,9 +186,11 @@ class RunLog:
         if p.suffix != ".npz":
             p = p.with_name(p.name + ".npz")
         p.parent.mkdir(parents=True, exist_ok=True)
-        extra = {} if self.secondary is None else {"secondary": self.secondary}
-        np.savez_compressed(p, method=np.array(self.method),
-                            **{f: getattr(self, f) for f in _COLUMNS}, **extra)
+        arrays: dict[str, np.ndarray] = {f: getattr(self, f) for f in _COLUMNS}
+        if self.secondary is not None:
+            arrays["secondary"] = self.secondary
+        arrays["method"] = np.array(self.method)
+        np.savez_compressed(p, **arrays)  # type: ignore[arg-type]
         return p
 
     @classmethod
@@ -203,7 +206,8 @@ class RunLog:
             if missing:
                 raise InvalidShapeError(f"{path}: not a RunLog file, missing {', '.join(missing)}")
             sec = data["secondary"] if "secondary" in data.files else None
-            return cls(str(data["method"]), *(data[f] for f in _COLUMNS), secondary=sec)
+            cols = {f: data[f] for f in _COLUMNS}
+            return cls(method=str(data["method"]), **cols, secondary=sec)
 
 
 def load_npz(path: str | PathLike[str]) -> RunLog:

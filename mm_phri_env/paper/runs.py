@@ -49,7 +49,7 @@ def run_method(
     dt = info["dt"]
     for k in range(steps + 1):
         if k in snapshot_steps:
-            frames[k] = env.render()
+            frames[k] = np.asarray(env.render())
         if k == steps:
             break
         q_start = info["q"]  # the configuration the resolver solved at in this step

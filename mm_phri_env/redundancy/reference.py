@@ -76,6 +76,7 @@ def reference_solve(
     m = float(np.sqrt(max(np.linalg.det(A @ A.T), 0.0)))
     if beta is None:
         return np.linalg.pinv(J) @ xdot, m, 0.5
+    assert tau is not None, "PG needs tau"
     gamma = float(np.clip(beta ** ((m - m_a) / tau), gamma_min, 1 - gamma_min))
     w = np.r_[np.full(n_p, 1 - gamma), np.full(robot.n_arm, gamma)]
     s = 1 / np.sqrt(w)

@@ -73,7 +73,7 @@ def _profile(tau: np.ndarray, t_acc: float, t_flat: float, v: float, a: float):
 
 
 def waypoint_path(
-    waypoints: Sequence[Sequence[float]],
+    waypoints: np.ndarray | Sequence[Sequence[float]] | Sequence[np.ndarray],
     dt: float,
     v_max: float = PAPER_SPEED,
     a_max: float = PAPER_ACCEL,
