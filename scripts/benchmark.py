@@ -101,7 +101,7 @@ def bench_env(min_time: float) -> list[tuple]:
                                               task="random-reach"),
         "PlanarMM-v0 (pg-exp1)": lambda: gym.make("mm_phri_env/PlanarMM-v0", resolver="pg-exp1",
                                                   task="random-reach"),
-        # the same at Reacher's 2 physics steps per env step (5 ms MuJoCo step, 100 Hz control)
+        # two MuJoCo steps per env step like Reacher-v5 (here 5 ms each, control still at 100 Hz)
         "PlanarMM-v0 (pg-exp1, sim_dt=0.005)": lambda: gym.make(
             "mm_phri_env/PlanarMM-v0", resolver="pg-exp1", task="random-reach", sim_dt=0.005),
     }

@@ -11,7 +11,8 @@ through ``env.step``, then writes into ``--out``:
 * ``figure6_velocities.png``  |q̇_i| against m per joint for MPP, Experiments 1 and 2
 * ``figure7_manipulability.png``  m over time, Experiment 3 simple against dynamic
 * ``claims.json`` (and ``claims.md``)  per claim: criterion, measured numbers, holds or not,
-  the likely cause where not; plus each method's end-effector tracking error
+  the likely cause where not; plus each method's end-effector tracking error and how each run
+  ended (steps, success)
 * ``logs/<method>.npz``        the per-step logs behind all of it
 """
 
@@ -58,13 +59,14 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
-    logs, frames = {}, {}
+    logs, frames, outcomes = {}, {}, {}
     for method in tqdm(PAPER_METHODS, desc="paper runs"):
         snaps = SNAPSHOT_STEPS if method in ("mpp", "pg-exp1") else ()
-        log, shots = run_method(method, seed=args.seed, snapshot_steps=snaps)
-        logs[method] = log
-        if shots:
-            frames[method] = [shots[s] for s in SNAPSHOT_STEPS]
+        run = run_method(method, seed=args.seed, snapshot_steps=snaps)
+        logs[method] = run.log
+        outcomes[method] = run.outcome
+        if run.frames:
+            frames[method] = [run.frames[s] for s in SNAPSHOT_STEPS]
     save_logs(logs, out / "logs")
     figure2_activation(out / "figure2_activation.png")
     figure4_snapshots(frames, list(SNAPSHOT_STEPS), out / "figure4_snapshots.png")
@@ -73,6 +75,7 @@ def main(argv: list[str] | None = None) -> None:
                            out / "figure7_manipulability.png")
     claims = evaluate_claims(logs)
     claims["tracking_error"] = tracking_errors(logs)
+    claims["runs"] = outcomes
     write_claims_json(claims, out / "claims.json")
     verdicts = {k: v for k, v in claims.items() if k.startswith("C")}
     (out / "claims.md").write_text(claims_markdown(verdicts))
@@ -81,6 +84,9 @@ def main(argv: list[str] | None = None) -> None:
     for name, e in claims["tracking_error"].items():
         print(f"  {name:16s} first rectangle {1e3 * e['mean_first_rectangle']:5.1f}, "
               f"rest {1e3 * e['mean_rest']:5.1f}, max {1e3 * e['max']:5.1f}")
+    for name, o in outcomes.items():
+        if not o["is_success"]:
+            print(f"warning: the {name} run did not complete the path: {o}")
     print(f"wrote figures, claims.json and logs to {out}/")
 
 

@@ -13,6 +13,7 @@ from mm_phri_env.envs.planar import PlanarMMEnv
 from mm_phri_env.exceptions import (
     InvalidParameterError,
     InvalidShapeError,
+    MMPhriError,
     NonFiniteInputError,
     UnknownNameError,
 )
@@ -62,6 +63,40 @@ def test_same_seed_same_episode():
     a, b, c = _episode(3), _episode(3), _episode(4)
     np.testing.assert_array_equal(a, b)
     assert a.shape != c.shape or not np.array_equal(a, c)
+
+
+def test_reward_terms_are_what_they_say():
+    env = gym.make(ENV_ID, task="random-reach")
+    env.reset(seed=2)
+    a = np.array([0.5, -2.0, 0.25], dtype=np.float32)  # the effort uses the clipped action
+    obs, r, term, trunc, info = env.step(a)
+    c = info["reward_components"]
+    dt = 0.01
+    assert c["platform"] == pytest.approx(-1.0 * np.linalg.norm(info["qdot"][:2]) * dt)
+    assert c["effort"] == pytest.approx(-0.01 * (0.25 + 1.0 + 0.0625) * dt)
+    assert c["manipulability"] == pytest.approx(0.1 * min(info["manipulability"] / 2.36, 1) * dt)
+    assert c["completion"] == 0.0
+    weighted = gym.make(ENV_ID, task="random-reach", reward_weights={"effort": 1.0, "platform": 0})
+    weighted.reset(seed=2)
+    _, _, _, _, info2 = weighted.step(a)
+    assert info2["reward_components"]["effort"] == pytest.approx(100 * c["effort"])
+    assert info2["reward_components"]["platform"] == 0.0
+
+
+def test_completion_is_paid_once_on_success():
+    env = gym.make(ENV_ID, base_model="ideal")
+    obs, info = env.reset(seed=0)
+    op = TrajectoryOperator()
+    op.reset(info)
+    total_progress = 0.0
+    while True:
+        obs, r, term, trunc, info = env.step(op.act(obs, info))
+        total_progress += info["reward_components"]["progress"]
+        if term or trunc:
+            break
+    assert info["is_success"]
+    assert info["reward_components"]["completion"] == 10.0
+    assert total_progress == pytest.approx(10.0)  # the whole task is worth the progress weight
 
 
 def test_reward_is_the_sum_of_components_and_info_keys():
@@ -121,14 +156,25 @@ def test_ten_thousand_random_steps_are_finite_and_warning_free():
     assert resets >= 1
 
 
-def test_start_at_the_singular_zero_configuration():
-    env = gym.make(ENV_ID, start="zero", task="random-reach")
+@pytest.mark.parametrize("task", ["paper-rectangle", "random-reach"])
+def test_start_at_the_singular_zero_configuration(task):
+    env = gym.make(ENV_ID, start="zero", task=task)
     obs, info = env.reset(seed=0)
     assert info["manipulability"] < 1e-9
     np.testing.assert_allclose(info["q"], 0, atol=1e-12)
-    for _ in range(100):
-        obs, r, *_ = env.step(np.array([0.3, 0.3, 0.1], dtype=np.float32))
+    ref = info["reference"]
+    # the intended path starts where the end effector is, with an approach segment (index -1)
+    np.testing.assert_allclose(ref["pose"][0, :2], [0.0, 3.0], atol=1e-9)
+    assert ref["segment"][0] == -1 and ref["segment"][-1] >= 0
+    op = TrajectoryOperator()
+    op.reset(info)
+    for k in range(600):
+        obs, r, term, trunc, info = env.step(op.act(obs, info))
         assert np.isfinite(obs).all() and np.isfinite(r)
+        assert not info["unrecoverable"], (k, info["tracking_error"])
+        if term:
+            break
+    assert info["manipulability"] > 0.1  # it left the singular configuration
 
 
 def test_pickle_and_subproc_vec_env():
@@ -189,6 +235,52 @@ def test_documented_defaults_match_the_signature():
         assert eval(text) == sig[name].default, name
 
 
+def test_time_limit_counts_steps():
+    env = gym.make(ENV_ID, control_dt=0.004, sim_dt=0.002, max_episode_steps=12000)
+    assert env.spec.max_episode_steps == 12000
+    assert gym.make(ENV_ID).spec.max_episode_steps == 5000
+
+
+def test_render_fps_follows_the_control_rate_and_large_frames_work():
+    env = gym.make(ENV_ID, control_dt=0.02, render_mode="rgb_array", width=1600, height=900)
+    assert env.unwrapped.metadata["render_fps"] == 50
+    env.reset(seed=0)
+    assert env.render().shape == (900, 1600, 3)
+    env.close()
+
+
+def test_human_render_without_a_display_raises(monkeypatch):
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("the display check is for Linux")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    env = PlanarMMEnv(render_mode="human")
+    with pytest.raises(MMPhriError, match="needs a display"):
+        env.reset(seed=0)
+
+
+def test_instances_as_arguments():
+    from mm_phri_env.kinematics import mobile_ur10e, planar_2p3r
+    from mm_phri_env.redundancy import make_resolver
+    from mm_phri_env.sim import LaggedBase
+    from mm_phri_env.tasks import RandomReachTask
+
+    env = gym.make(ENV_ID, resolver=make_resolver("mpp", planar_2p3r()), task=RandomReachTask())
+    env.reset(seed=0)
+    env.step(np.zeros(3, dtype=np.float32))
+    with pytest.raises(InvalidParameterError, match="resolver was built for"):
+        gym.make(ENV_ID, resolver=make_resolver("pg-exp1", mobile_ur10e()))
+    with pytest.raises(InvalidParameterError, match="task_kwargs"):
+        gym.make(ENV_ID, task=RandomReachTask(), task_kwargs={"max_radius": 0.1})
+    base = LaggedBase(0.2)
+    e1, e2 = PlanarMMEnv(base_model=base), PlanarMMEnv(base_model=base)
+    assert e1.plant.base_model is not e2.plant.base_model  # no shared lag state
+    adm = gym.make(ENV_ID, admittance={"mass": [10, 10, 1], "damping": [60, 60, 8]})
+    np.testing.assert_allclose(adm.unwrapped.admittance_params.mass, [10, 10, 1])
+
+
 def test_bad_configuration_errors():
     with pytest.raises(UnknownNameError, match="pg-exp1"):
         gym.make(ENV_ID, resolver="pg-exp7")
@@ -202,3 +294,15 @@ def test_bad_configuration_errors():
         gym.make(ENV_ID, reward_weights={"speed": 1.0})
     with pytest.raises(InvalidParameterError, match="wrench_scale"):
         gym.make(ENV_ID, wrench_scale=(1.0, -1.0, 1.0))
+    with pytest.raises(InvalidParameterError, match="wrench_scale"):
+        gym.make(ENV_ID, wrench_scale=(np.inf, 1.0, 1.0))
+    with pytest.raises(InvalidParameterError, match="joint limits"):
+        gym.make(ENV_ID, start=[0, 0, 10.0, 0, 0])
+    with pytest.raises(UnknownNameError, match="top"):
+        gym.make(ENV_ID, camera="nope")
+    with pytest.raises(InvalidParameterError, match="tolerance"):
+        gym.make(ENV_ID, task_kwargs={"tolerance": -1})
+    with pytest.raises(InvalidParameterError, match="admittance"):
+        gym.make(ENV_ID, admittance=[20, 20, 1])
+    with pytest.raises(InvalidParameterError, match="mass"):
+        gym.make(ENV_ID, admittance={"mass": [0, 1, 1], "damping": [1, 1, 1]})

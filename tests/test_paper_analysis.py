@@ -205,6 +205,14 @@ def test_c2_holds_for_the_ideal_velocity_shapes():
     assert meas["m_min"] == pytest.approx(0.01) and meas["m_max"] == pytest.approx(2.0)
 
 
+def test_c2_caveat_when_the_arm_speed_only_falls():
+    ideal = evaluate_claims(c2_log())["C2"]
+    assert ideal["holds"] and ideal["note"] == ""  # a hump with its peak inside the range
+    r = evaluate_claims(c2_log(arm=lambda m: 0.5 * m))["C2"]  # monotone: peak in the top bin
+    assert r["holds"]
+    assert "at the top" in r["note"] and "barely seen" in r["note"]
+
+
 @pytest.mark.parametrize(("kwargs", "failed"), [
     ({"platform": lambda m: 0.2 * m}, "a"),                          # platform faster at high m
     ({"arm": lambda m: bump(m, 0.6)}, "b_peak"),                      # arm peaks below m = 1

@@ -8,6 +8,8 @@ the rewards, seeding and rendering.
 from __future__ import annotations
 
 import itertools
+import os
+import sys
 from abc import abstractmethod
 from collections import deque
 from typing import Any
@@ -21,6 +23,7 @@ from mm_phri_env.control import AdmittanceController, AdmittanceParams, ForceTor
 from mm_phri_env.exceptions import (
     InvalidParameterError,
     InvalidShapeError,
+    MMPhriError,
     NonFiniteInputError,
     UnknownNameError,
     check_positive,
@@ -30,6 +33,9 @@ from mm_phri_env.redundancy import Resolver, make_resolver
 from mm_phri_env.tasks import Task, make_task
 
 RENDER_MODES = ("human", "rgb_array")
+#: Colours of the drawn overlays: the intended path (grey) and the end-effector trace (orange).
+PATH_RGBA = (0.55, 0.55, 0.55, 0.8)
+TRACE_RGBA = (1.0, 0.55, 0.0, 1.0)
 
 
 class MMPhriEnv(gym.Env):
@@ -46,7 +52,7 @@ class MMPhriEnv(gym.Env):
         resolver_kwargs: dict[str, Any] | None,
         task: str | Task,
         task_kwargs: dict[str, Any] | None,
-        admittance: AdmittanceParams | None,
+        admittance: AdmittanceParams | dict[str, Any] | None,
         wrench_scale: np.ndarray,
         sensor_noise: float | np.ndarray,
         sensor_bias: float | np.ndarray,
@@ -72,21 +78,35 @@ class MMPhriEnv(gym.Env):
         if isinstance(resolver, Resolver):
             if resolver_kwargs:
                 raise InvalidParameterError("resolver_kwargs only apply to a preset name")
-            self.resolver = resolver
+            r = resolver.robot
+            if (r.n, r.n_platform, r.task_rows) != (robot.n, robot.n_platform, robot.task_rows):
+                raise InvalidParameterError(
+                    f"the resolver was built for {r!r}, the environment's robot is {robot!r}")
+            self.resolver = resolver  # used as given: its own limit_speed setting applies
         else:
             self.resolver = make_resolver(resolver, robot, **{"limit_speed": True,
                                                                **(resolver_kwargs or {})})
+        if isinstance(task, Task) and task_kwargs:
+            raise InvalidParameterError("task_kwargs only apply to a task name")
         self.task = make_task(task, **(task_kwargs or {}))
-        self.admittance_params = admittance or AdmittanceParams.table3(
-            "planar" if robot.n_task == 3 else "spatial")
+        if admittance is None:
+            admittance = AdmittanceParams.table3("planar" if robot.n_task == 3 else "spatial")
+        elif isinstance(admittance, dict):
+            admittance = AdmittanceParams(**admittance)
+        elif not isinstance(admittance, AdmittanceParams):
+            raise InvalidParameterError(
+                f"admittance must be AdmittanceParams, a dict of its fields or None, got "
+                f"{type(admittance).__name__}")
+        self.admittance_params = admittance
         if self.admittance_params.n != robot.n_task:
             raise InvalidParameterError(
                 f"admittance has {self.admittance_params.n} axes, the task has {robot.n_task}")
         self.admittance = AdmittanceController(self.admittance_params, self.control_dt)
         self.wrench_scale = np.asarray(wrench_scale, dtype=np.float64)
-        if self.wrench_scale.shape != (robot.n_task,) or not np.all(self.wrench_scale > 0):
+        if (self.wrench_scale.shape != (robot.n_task,) or not np.all(self.wrench_scale > 0)
+                or not np.isfinite(self.wrench_scale).all()):
             raise InvalidParameterError(
-                f"wrench_scale must be {robot.n_task} positive numbers, got {wrench_scale!r}")
+                f"wrench_scale must be {robot.n_task} finite positive numbers, got {wrench_scale!r}")
         self.sensor = ForceTorqueSensor(robot.n_task, self.control_dt, sensor_noise, sensor_bias,
                                         sensor_cutoff_hz)
         self.weights = R.RewardWeights.from_mapping(reward_weights)
@@ -98,11 +118,25 @@ class MMPhriEnv(gym.Env):
             q0 = np.asarray(start, dtype=np.float64)
             if q0.shape != (robot.n,) or not np.isfinite(q0).all():
                 raise InvalidShapeError(f"start must be 'task', 'zero' or a finite ({robot.n},) q")
+            if np.any(q0 < robot.q_lower) or np.any(q0 > robot.q_upper):
+                raise InvalidParameterError(
+                    f"start {q0} lies outside the joint limits [{robot.q_lower}, {robot.q_upper}]")
             self._start = q0
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise UnknownNameError("render_mode", render_mode, RENDER_MODES)
         self.render_mode = render_mode
         self.width, self.height, self.camera = int(width), int(height), camera
+        if self.width < 1 or self.height < 1:
+            raise InvalidParameterError(f"width and height must be >= 1, got {width}, {height}")
+        cameras = [plant.model.camera(i).name for i in range(plant.model.ncam)]
+        if camera not in cameras:
+            raise UnknownNameError("camera", camera, cameras)
+        # the offscreen buffer must hold the requested frame
+        vis = plant.model.vis.global_
+        vis.offwidth = max(int(vis.offwidth), self.width)
+        vis.offheight = max(int(vis.offheight), self.height)
+        # playback speed of recorded frames: one frame per control step
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.control_dt)}
         self._renderer: mujoco.Renderer | None = None
         self._viewer: Any = None
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(robot.n_task,), dtype=np.float32)
@@ -140,9 +174,11 @@ class MMPhriEnv(gym.Env):
         self._progress = 0.0
         self._steps = 0
         self._read_plant()
+        if isinstance(self._start, np.ndarray) or self._start == "zero":
+            # the path starts where the end effector is
+            ref = self.task.start_from(self._ee, self.control_dt)
         sol = self.resolver.solve(self._q, np.zeros(self.robot.n_task))
-        self._status = self.task.update(self._ee)
-        self.task._step = 0  # the look-up above is not a step
+        self._status = self.task.status(self._ee)
         self._last = {"manipulability": float(sol.manipulability), "gamma": float(sol.gamma),
                       "qdot": np.zeros(self.robot.n), "xdot": np.zeros(self.robot.n_task)}
         self._trace.clear()
@@ -232,9 +268,10 @@ class MMPhriEnv(gym.Env):
             "manipulability": last["manipulability"],
             "gamma": last["gamma"],
             "qdot": last["qdot"],
-            "q": self._q,
-            "q_velocity": self._qd,
-            "ee_pose": self._ee,
+            # copies: the env keeps using its own arrays in the next step
+            "q": self._q.copy(),
+            "q_velocity": self._qd.copy(),
+            "ee_pose": self._ee.copy(),
             "target": st.target,
             "tracking_error": st.error,
             "progress": self._progress,
@@ -252,7 +289,7 @@ class MMPhriEnv(gym.Env):
         """Render the current state.
 
         ``rgb_array``: an (height, width, 3) uint8 frame from ``camera`` with the end-effector trace
-        (red) and the intended path (grey) drawn in; ``human``: a passive MuJoCo viewer window
+        (orange) and the intended path (grey) drawn in; ``human``: a passive MuJoCo viewer window
         (needs a display). Without a render mode: a warning and None.
         """
         if self.render_mode is None:
@@ -260,20 +297,31 @@ class MMPhriEnv(gym.Env):
             return None
         if self.render_mode == "human":
             if self._viewer is None:
+                if sys.platform.startswith("linux") and not (
+                        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+                    # MuJoCo's viewer would end the process on a machine without a screen
+                    raise MMPhriError(
+                        "render_mode='human' needs a display (DISPLAY or WAYLAND_DISPLAY is "
+                        "unset); use render_mode='rgb_array' with MUJOCO_GL=egl headless")
                 from mujoco import viewer  # imported on first use: it needs a display
 
                 self._viewer = viewer.launch_passive(self.plant.model, self.plant.data)
             self._viewer.sync()
             return None
         if self._renderer is None:
-            self._renderer = mujoco.Renderer(self.plant.model, self.height, self.width)
+            try:
+                self._renderer = mujoco.Renderer(self.plant.model, self.height, self.width)
+            except Exception as err:  # MuJoCo raises a bare FatalError without a GL context
+                raise MMPhriError(
+                    f"could not create MuJoCo's offscreen renderer ({err}); on a machine without "
+                    f"a screen set MUJOCO_GL=egl (or osmesa) before importing mujoco") from err
         r = self._renderer
         r.update_scene(self.plant.data, camera=self.camera)
         ref = self.task.reference
         if ref is not None:
             pts = ref.pose[:: max(1, ref.pose.shape[0] // 300), :2]
-            self._draw_polyline(r.scene, pts, (0.55, 0.55, 0.55, 0.8), 0.012)
-        self._draw_polyline(r.scene, np.array(self._trace)[::2], (0.85, 0.1, 0.1, 1.0), 0.02)
+            self._draw_polyline(r.scene, pts, PATH_RGBA, 0.012)
+        self._draw_polyline(r.scene, np.array(self._trace)[::2], TRACE_RGBA, 0.02)
         return r.render()
 
     @staticmethod

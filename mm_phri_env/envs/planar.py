@@ -48,7 +48,12 @@ class PlanarMMEnv(MMPhriEnv, EzPickle):
     | 21 | activation γ (0.5 for MPP) | – |
 
     The target is the task's current reference sample (the paper's path: where the person means
-    the end effector to be now).
+    the end effector to be now). m and γ, like ``info["manipulability"]``, ``info["gamma"]`` and
+    ``info["qdot"]``, belong to the resolver's solve of the step just taken, i.e. to the
+    configuration at its start; the pose, velocity and q entries are read after it.
+
+    Under PG the null-space term climbs the manipulability gradient, so the joints move a little
+    even when nobody pushes (the end effector stays put).
 
     ## Rewards
     ``reward = Σ info["reward_components"]`` with weights ``reward_weights`` (defaults of
@@ -60,16 +65,20 @@ class PlanarMMEnv(MMPhriEnv, EzPickle):
     ``terminated`` when the task is complete (``info["is_success"]``) or unrecoverable
     (``info["unrecoverable"]``): the end effector more than ``lost_distance`` (1.5 m) from the
     current reference point, or a joint outside ``robot.q_lower``/``q_upper``. Truncation comes from
-    the ``TimeLimit`` wrapper: 5000 steps (50 s at 100 Hz; the paper's path takes 40.3 s).
+    the ``TimeLimit`` wrapper: 5000 steps (50 s at 100 Hz; the paper's path takes 40.3 s). The
+    limit counts steps, not seconds: with another ``control_dt`` pass ``max_episode_steps`` to
+    ``gym.make`` (e.g. 12000 at ``control_dt=0.004``), or the paper's path cannot be finished.
+    With ``start`` other than ``"task"`` the intended path begins with an approach segment from
+    where the end effector starts (segment index −1).
 
     ## Arguments
     | argument | default | meaning |
     |---|---|---|
-    | resolver | ``"pg-exp1"`` | preset name or a ``Resolver`` |
+    | resolver | ``"pg-exp1"`` | preset name or a ``Resolver`` (used as given, its own ``limit_speed``) |
     | resolver_kwargs | ``None`` | overrides for a preset (``limit_speed=True`` is the env's default) |
     | task | ``"paper-rectangle"`` | ``"paper-rectangle"``, ``"random-reach"`` or a ``Task`` |
     | task_kwargs | ``None`` | keyword arguments of the task |
-    | admittance | ``None`` | ``AdmittanceParams``; None: Table 3 |
+    | admittance | ``None`` | ``AdmittanceParams`` or a dict of its fields; None: Table 3 |
     | wrench_scale | ``(150.0, 150.0, 20.0)`` | wrench at action ±1 [N, N, N·m] |
     | sensor_noise | ``0.0`` | F/T noise standard deviation [N, N·m] |
     | sensor_bias | ``0.0`` | F/T constant bias [N, N·m] |
@@ -94,7 +103,7 @@ class PlanarMMEnv(MMPhriEnv, EzPickle):
         resolver_kwargs: dict[str, Any] | None = None,
         task: str | Task = "paper-rectangle",
         task_kwargs: dict[str, Any] | None = None,
-        admittance: AdmittanceParams | None = None,
+        admittance: AdmittanceParams | dict[str, Any] | None = None,
         wrench_scale: tuple[float, float, float] = DEFAULT_WRENCH_SCALE,
         sensor_noise: float = 0.0,
         sensor_bias: float = 0.0,

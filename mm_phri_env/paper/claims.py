@@ -136,15 +136,17 @@ def spearman(x: np.ndarray, y: np.ndarray) -> float | None:
 
 
 def _result(claim: str, measured: dict[str, float | None],
-            checks: dict[str, tuple[bool, str]], cause: str = "") -> dict[str, Any]:
+            checks: dict[str, tuple[bool, str]], cause: str = "",
+            caveat: str = "") -> dict[str, Any]:
     """Assemble one claim's entry; ``checks`` maps a condition to (passed, text when it fails).
 
-    ``cause`` is the likely cause drawn from the logs when the claim fails ("" if none was found).
+    ``cause`` is the likely cause drawn from the logs when the claim fails ("" if none was found);
+    ``caveat`` is what a reader should know when it holds (the note is then the caveat).
     """
     holds = bool(checks) and all(ok for ok, _ in checks.values())
     failed = [f"({k}) {text}" for k, (ok, text) in checks.items() if not ok]
     why = cause or "not diagnosed from the logs"
-    note = "" if holds else "Does not hold: " + "; ".join(failed) + f". Likely cause: {why}"
+    note = caveat if holds else "Does not hold: " + "; ".join(failed) + f". Likely cause: {why}"
     return {
         "statement": STATEMENTS[claim],
         "criterion": CRITERIA[claim],
@@ -231,10 +233,18 @@ def claim_c2(logs: Mapping[str, RunLog]) -> dict[str, Any]:
     log = logs["pg-exp1"]
     rho = spearman(log.m, log.platform_speed)
     centres, means, _ = binned_means(log.m, log.arm_speed)
+    caveat = ""
     if centres.size:
         k = int(np.argmax(means))
         m_star, peak = float(centres[k]), float(means[k])
         m_low, low = float(centres[0]), float(means[0])
+        above = centres.size - 1 - k  # populated bins above the peak
+        if above <= 1:
+            caveat = (f"Holds by the fixed criterion, but the arm-speed peak is in the populated bin "
+                      f"{'at the top' if above == 0 else 'second from the top'} (m = {m_star:.3g} "
+                      f"of {float(centres[-1]):.3g}): over the range visited the arm speed mostly "
+                      f"falls as m falls, and the rise to the peak that the paper describes is "
+                      f"barely seen.")
     else:
         m_star = peak = m_low = low = None  # type: ignore[assignment]
     lim_low = None if peak is None else C2_LOW_BIN_RATIO * peak
@@ -254,7 +264,7 @@ def claim_c2(logs: Mapping[str, RunLog]) -> dict[str, Any]:
                    f"lowest-m bin (centre {_fmt(m_low)}) mean arm speed = {_fmt(low)} rad/s is not < "
                    f"{C2_LOW_BIN_RATIO:g}× peak = {_fmt(lim_low)} rad/s"),
     }
-    return _result("C2", measured, checks)
+    return _result("C2", measured, checks, caveat=caveat)
 
 
 _C3_KEYS = ("mean_platform_speed_high_m_pg_exp1", "mean_platform_speed_high_m_pg_exp2",

@@ -183,10 +183,16 @@ def figure7_manipulability(
     return _finish(fig, path)
 
 
+#: The key to the overlays the environment draws into its frames.
+FIGURE4_CAPTION = ("Top view. Grey: the intended path; orange: the end-effector trace; "
+                   "blue links, red last link; white disc: the arm base on the platform.")
+
+
 def figure4_snapshots(
     frames: Mapping[str, Sequence[np.ndarray]],
     steps: Sequence[int],
     path: str | PathLike[str] | None = None,
+    caption: str | None = FIGURE4_CAPTION,
 ) -> Figure:
     """Fig. 4: rendered frames, one row per method and one column per step.
 
@@ -195,6 +201,7 @@ def figure4_snapshots(
             floats in [0, 1]. Rows follow the mapping's order.
         steps: Control-step index of each column (used in the titles).
         path: Where to save the image; ``None`` saves nothing.
+        caption: A key to the overlays, printed under the grid (None: none).
 
     Returns:
         The figure (len(frames) × len(steps) axes, axes hidden).
@@ -218,7 +225,7 @@ def figure4_snapshots(
     first = np.asarray(next(iter(frames.values()))[0])
     aspect = first.shape[0] / first.shape[1]
     n_rows, n_cols = len(frames), len(steps)
-    fig = _new_figure((3.2 * n_cols, 3.2 * aspect * n_rows + 0.4))
+    fig = _new_figure((3.2 * n_cols, 3.2 * aspect * n_rows + (0.7 if caption else 0.4)))
     axes = fig.subplots(n_rows, n_cols, squeeze=False)
     for r, (name, seq) in enumerate(frames.items()):
         for c, (img, step) in enumerate(zip(seq, steps, strict=True)):
@@ -226,4 +233,6 @@ def figure4_snapshots(
             ax.imshow(np.asarray(img))
             ax.set_title(f"{SHORT_NAME.get(name, name)}, step {int(step)}")
             ax.set_axis_off()
+    if caption:
+        fig.supxlabel(caption, fontsize=9)
     return _finish(fig, path)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 from pathlib import Path
 
@@ -80,7 +81,8 @@ class PlanarPlant:
         if timestep is not None:
             self._model.opt.timestep = check_positive("timestep", timestep)
         self._data = mujoco.MjData(self._model)
-        self.base_model: BaseModel = make_base_model(base_model)
+        # an instance is copied, so two plants built from one never share its state
+        self.base_model: BaseModel = copy.deepcopy(make_base_model(base_model))
 
         m = self._model
         joint_ids = [_object_id(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint", m.njnt) for j in self.JOINT_NAMES]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mm_phri_env.exceptions import check_positive
+from mm_phri_env.exceptions import InvalidParameterError
 from mm_phri_env.kinematics.planar_ik import planar_arm_ik
 from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.tasks.base import Task
@@ -36,9 +36,9 @@ class PaperRectangleTask(Task):
     def __init__(self, speed: float = PAPER_SPEED, accel: float = PAPER_ACCEL,
                  orientation: float = np.pi / 2, tolerance: float = 0.05,
                  lost_distance: float = 1.5) -> None:
-        super().__init__(tolerance, lost_distance)
-        self.speed = check_positive("speed", speed)
-        self.accel = check_positive("accel", accel)
+        super().__init__(tolerance, lost_distance, speed, accel)
+        if not np.isfinite(orientation):
+            raise InvalidParameterError(f"orientation must be finite, got {orientation!r}")
         self.orientation = float(orientation)
 
     def _draw(self, robot: Robot, dt: float, rng: np.random.Generator) -> tuple[np.ndarray, Reference]:

@@ -33,14 +33,12 @@ class RandomReachTask(Task):
     def __init__(self, min_radius: float = 0.8, max_radius: float = 5.0,
                  speed: float = PAPER_SPEED, accel: float = PAPER_ACCEL,
                  tolerance: float = 0.05, lost_distance: float = 1.5) -> None:
-        super().__init__(tolerance, lost_distance)
+        super().__init__(tolerance, lost_distance, speed, accel)
         self.min_radius = check_positive("min_radius", min_radius)
         self.max_radius = check_positive("max_radius", max_radius)
         if self.max_radius <= self.min_radius:
             raise InvalidParameterError(
                 f"max_radius ({max_radius}) must exceed min_radius ({min_radius})")
-        self.speed = check_positive("speed", speed)
-        self.accel = check_positive("accel", accel)
         self.target: np.ndarray | None = None
 
     def _draw(self, robot: Robot, dt: float, rng: np.random.Generator) -> tuple[np.ndarray, Reference]:

@@ -27,7 +27,8 @@ class Reference(NamedTuple):
         t: Sample times (T,) [s].
         pose: Positions, and the held orientation, per sample (T, k) [m], [rad].
         velocity: Reference velocity (T, k) [m/s], [rad/s].
-        segment: Index of the segment each sample belongs to (T,).
+        segment: Index of the segment each sample belongs to (T,); −1 marks an approach segment
+            put in front by :meth:`mm_phri_env.tasks.Task.start_from`.
     """
 
     t: np.ndarray

@@ -14,8 +14,13 @@ from mm_phri_env.paper.runs import PAPER_METHODS, run_method
 
 
 @pytest.fixture(scope="module")
-def logs():
-    return {m: run_method(m)[0] for m in PAPER_METHODS}
+def runs():
+    return {m: run_method(m) for m in PAPER_METHODS}
+
+
+@pytest.fixture(scope="module")
+def logs(runs):
+    return {m: r.log for m, r in runs.items()}
 
 
 @pytest.fixture(scope="module")
@@ -23,7 +28,9 @@ def claims(logs):
     return evaluate_claims(logs)
 
 
-def test_runs_complete_the_path(logs):
+def test_runs_complete_the_path(runs, logs):
+    for run in runs.values():
+        assert run.outcome["is_success"] and not run.outcome["unrecoverable"], run.outcome
     for log in logs.values():
         assert log.segment[-1] == 9  # reached the last segment
         # followed the path; the lagging platform costs centimetres (see the next test)
