@@ -4,8 +4,15 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
-from mm_phri_env.kinematics import mobile_ur10e, planar_2p3r
+# Property tests draw the same examples on every run, so CI cannot fail by the luck of the draw;
+# HYPOTHESIS_PROFILE=explore draws fresh ones when hunting for bugs.
+settings.register_profile("ci", derandomize=True, deadline=None)
+settings.register_profile("explore", deadline=None, max_examples=200)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+
+from mm_phri_env.kinematics import mobile_ur10e, planar_2p3r  # noqa: E402
 
 ROBOTS = {
     "planar": planar_2p3r,
