@@ -31,7 +31,7 @@ O_PG, O_SECONDARY, O_LIMIT = range(3)
 SECONDARY_NONE, SECONDARY_SIMPLE, SECONDARY_DYNAMIC = 0, 1, 2
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def jacobi_rows(Q, V, sig):  # pragma: no cover - compiled
     """Orthogonalise the rows of ``Q`` (r, c) in place by plane rotations.
 
@@ -120,6 +120,8 @@ def _svd_pinv_solve(A, b, rcond, Q, V, sig, x):  # pragma: no cover - compiled
 def _qr_min_norm_solve(A, b, M, rdiag, vnorm, x):  # pragma: no cover - compiled
     """Minimum-norm solution of A x = b (A (t, c), t <= c) by Householder QR of Aᵀ.
 
+    ``vnorm[j]`` keeps 2 / |v_j|² of each reflector (a product is cheaper than a division).
+
     ``M`` (t, c) holds Aᵀ transposed, i.e. row j of ``M`` is column j of Aᵀ, so every loop runs
     along contiguous memory. Returns False (and leaves x undefined) when |R_jj| falls below
     ``QR_RANK_TOL · max|R_jj|``, i.e. A is (close to) rank deficient; the caller then falls back
@@ -139,17 +141,17 @@ def _qr_min_norm_solve(A, b, M, rdiag, vnorm, x):  # pragma: no cover - compiled
             return False
         alpha = -nrm if M[j, j] >= 0.0 else nrm
         # v = column j below the diagonal with v_j = M_jj - alpha; |v|² = 2 nrm (nrm + |M_jj|)
-        vv = 2.0 * nrm * (nrm + abs(M[j, j]))
+        two_over_vv = 1.0 / (nrm * (nrm + abs(M[j, j])))  # 2 / |v|²
         M[j, j] -= alpha
         rdiag[j] = alpha
-        vnorm[j] = vv
+        vnorm[j] = two_over_vv
         if abs(alpha) > rmax:
             rmax = abs(alpha)
         for col in range(j + 1, t):
             d = 0.0
             for k in range(j, c):
                 d += M[j, k] * M[col, k]
-            f = 2.0 * d / vv
+            f = d * two_over_vv
             for k in range(j, c):
                 M[col, k] -= f * M[j, k]
     for j in range(t):
@@ -168,7 +170,7 @@ def _qr_min_norm_solve(A, b, M, rdiag, vnorm, x):  # pragma: no cover - compiled
         d = 0.0
         for k in range(j, c):
             d += M[j, k] * x[k]
-        f = 2.0 * d / vnorm[j]
+        f = d * vnorm[j]
         for k in range(j, c):
             x[k] -= f * M[j, k]
     return True
