@@ -24,8 +24,8 @@ QR_RANK_TOL = 1e-8
 _EPS = np.finfo(np.float64).eps
 
 # Layout of the float parameter vector passed to solve_batch.
-P_BETA, P_TAU, P_MA, P_GMIN, P_EPS, P_K0, P_DYN, P_RCOND, P_FIXED_GAMMA = range(9)
-N_PARAMS = 9
+P_BETA, P_TAU, P_MA, P_GMIN, P_EPS, P_K0, P_DYN, P_RCOND, P_FIXED_GAMMA, P_LOG_BETA = range(10)
+N_PARAMS = 10
 # Layout of the integer option vector.
 O_PG, O_SECONDARY, O_LIMIT = range(3)
 SECONDARY_NONE, SECONDARY_SIMPLE, SECONDARY_DYNAMIC = 0, 1, 2
@@ -363,7 +363,7 @@ def solve_batch(
         if pg:
             gmin = params[P_GMIN]
             expo = (m - params[P_MA]) / params[P_TAU]
-            gamma = params[P_BETA] ** expo
+            gamma = np.exp(expo * params[P_LOG_BETA])  # β^expo, with ln β computed once
             if gamma < gmin:
                 gamma = gmin
             elif gamma > 1.0 - gmin:

@@ -77,6 +77,7 @@ class ProjectedGradient(Resolver):
         opts[K.O_PG] = 1
         opts[K.O_SECONDARY] = SECONDARY_MODES[self.secondary]
         params[K.P_BETA] = self.beta
+        params[K.P_LOG_BETA] = np.log(self.beta)
         params[K.P_TAU] = self.tau
         params[K.P_MA] = self.m_a
         params[K.P_GMIN] = self.gamma_min
