@@ -17,29 +17,12 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, nogil=True)
-def mat4_mul_into(A, B, out):  # pragma: no cover - compiled
-    """Out = A @ B for 4x4 homogeneous transforms (bottom row assumed [0, 0, 0, 1])."""
-    for r in range(3):
-        a0 = A[r, 0]
-        a1 = A[r, 1]
-        a2 = A[r, 2]
-        a3 = A[r, 3]
-        for c in range(4):
-            out[r, c] = a0 * B[0, c] + a1 * B[1, c] + a2 * B[2, c]
-        out[r, 3] += a3
-    out[3, 0] = 0.0
-    out[3, 1] = 0.0
-    out[3, 2] = 0.0
-    out[3, 3] = 1.0
-
-
 @njit(cache=True, nogil=True, inline="always")
-def frames_into(dh, prismatic, base, tool, q, axes, origins, T, A, tmp):  # pragma: no cover
+def frames_into(dh, prismatic, base, tool, q, axes, origins, T):  # pragma: no cover
     """Fill joint axes/origins (n, 3) and the end-effector transform ``T`` (4, 4) for one q.
 
     The running transform is kept in scalars (rotation r.. and position p.) rather than 4x4
-    buffers; ``A`` and ``tmp`` are unused scratch kept for signature stability.
+    buffers.
     """
     n = dh.shape[0]
     r00 = base[0, 0]
@@ -193,12 +176,10 @@ def kinematics_batch(dh, prismatic, base, tool, Q, want_jac, want_hess, T_out, J
     n = dh.shape[0]
     axes = np.empty((n, 3))
     origins = np.empty((n, 3))
-    A = np.eye(4)
-    tmp = np.empty((4, 4))
     T = np.empty((4, 4))
     J = np.empty((6, n))
     for s in range(N):
-        frames_into(dh, prismatic, base, tool, Q[s], axes, origins, T, A, tmp)
+        frames_into(dh, prismatic, base, tool, Q[s], axes, origins, T)
         for r in range(4):
             for c in range(4):
                 T_out[s, r, c] = T[r, c]

@@ -191,7 +191,7 @@ def pinv_solve(A, b, rcond, Q, V, sig, x, M, rdiag, vnorm):  # pragma: no cover 
 
 @njit(cache=True, nogil=True, inline="always")
 def manipulability_and_gradient(
-    J, axes, prismatic, n_p, m_rows, rcond, want_grad, Am, Q, V, sig, G, grad
+    J, axes, prismatic, n_p, m_rows, rcond, want_grad, Q, V, sig, G, grad
 ):  # pragma: no cover - compiled
     """Yoshikawa's index of the arm Jacobian on ``m_rows`` and its gradient (eq. 4).
 
@@ -205,8 +205,7 @@ def manipulability_and_gradient(
     na = n - n_p
     for i in range(r):
         for k in range(na):
-            Am[i, k] = J[m_rows[i], n_p + k]
-            Q[i, k] = Am[i, k]
+            Q[i, k] = J[m_rows[i], n_p + k]
     jacobi_rows(Q, V, sig)
     m = 1.0
     smax = 0.0
@@ -267,36 +266,6 @@ def manipulability_and_gradient(
 
 
 @njit(cache=True, nogil=True)
-def make_workspace(n, n_p, t, r):  # pragma: no cover - compiled
-    """Allocate the per-sample work buffers of :func:`solve_one`."""
-    na = n - n_p
-    return (
-        np.empty((n, 3)),
-        np.empty((n, 3)),
-        np.empty((4, 4)),
-        np.eye(4),
-        np.empty((4, 4)),
-        np.empty((6, n)),
-        np.zeros((n, 6, n)),
-        np.empty((r, na)),
-        np.empty((r, na)),
-        np.empty((r, r)),
-        np.empty(r),
-        np.zeros(n),
-        np.empty((t, n)),
-        np.empty((t, n)),
-        np.empty((t, t)),
-        np.empty(t),
-        np.empty(n),
-        np.empty(t),
-        np.empty(n),
-        np.empty((t, n)),
-        np.empty(t),
-        np.empty(t),
-    )
-
-
-@njit(cache=True, nogil=True)
 def _finite_row(a):  # pragma: no cover - compiled
     for k in range(a.shape[0]):
         if not np.isfinite(a[k]):
@@ -326,11 +295,8 @@ def solve_batch(
     axes = np.empty((n, 3))
     origins = np.empty((n, 3))
     T = np.empty((4, 4))
-    A4 = np.eye(4)
-    tmp = np.empty((4, 4))
     J = np.empty((6, n))
     G = np.zeros((na, 6))
-    Am = np.empty((r, na))
     Qm = np.empty((r, na))
     Vm = np.empty((r, r))
     sm = np.empty(r)
@@ -350,14 +316,14 @@ def solve_batch(
         q = Q[smp]
         xdot = X[smp]
         o = out[smp]
-        frames_into(dh, prismatic, base, tool, q, axes, origins, T, A4, tmp)
+        frames_into(dh, prismatic, base, tool, q, axes, origins, T)
         jacobian_into(prismatic, axes, origins, T, J)
         pg = opts[O_PG] != 0
         sec_mode = opts[O_SECONDARY] if pg else SECONDARY_NONE
         want_grad = sec_mode != SECONDARY_NONE and params[P_K0] != 0.0
         rcond = params[P_RCOND]
         m = manipulability_and_gradient(
-            J, axes, prismatic, n_p, m_rows, rcond, want_grad, Am, Qm, Vm, sm, G, grad
+            J, axes, prismatic, n_p, m_rows, rcond, want_grad, Qm, Vm, sm, G, grad
         )
         # Activation (eq. 7), clamped so that W stays positive definite.
         if pg:
@@ -423,14 +389,21 @@ def manipulability_batch(dh, prismatic, base, tool, n_p, m_rows, Q, rcond, want_
     """M (N,) and, when ``want_grad``, ∂m/∂q (N, n) for every row of Q."""
     N = Q.shape[0]
     n = dh.shape[0]
-    ws = make_workspace(n, n_p, 1, m_rows.shape[0])
-    axes, origins, T, A4, tmp, J, _, Am, Qm, Vm, sm, grad = ws[:12]
+    r = m_rows.shape[0]
+    axes = np.empty((n, 3))
+    origins = np.empty((n, 3))
+    T = np.empty((4, 4))
+    J = np.empty((6, n))
+    Qm = np.empty((r, n - n_p))
+    Vm = np.empty((r, r))
+    sm = np.empty(r)
     G = np.zeros((n - n_p, 6))
+    grad = np.zeros(n)
     for s in range(N):
-        frames_into(dh, prismatic, base, tool, Q[s], axes, origins, T, A4, tmp)
+        frames_into(dh, prismatic, base, tool, Q[s], axes, origins, T)
         jacobian_into(prismatic, axes, origins, T, J)
         out_m[s] = manipulability_and_gradient(
-            J, axes, prismatic, n_p, m_rows, rcond, want_grad, Am, Qm, Vm, sm, G, grad
+            J, axes, prismatic, n_p, m_rows, rcond, want_grad, Qm, Vm, sm, G, grad
         )
         if want_grad:
             for k in range(n):
