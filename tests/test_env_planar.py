@@ -252,8 +252,7 @@ def test_render_fps_follows_the_control_rate_and_large_frames_work():
 def test_human_render_without_a_display_raises(monkeypatch):
     import sys
 
-    if not sys.platform.startswith("linux"):
-        pytest.skip("the display check is for Linux")
+    monkeypatch.setattr(sys, "platform", "linux")  # the check is Linux's; run it everywhere
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     env = PlanarMMEnv(render_mode="human")

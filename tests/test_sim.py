@@ -323,10 +323,7 @@ def test_plant_rejects_bad_construction(tmp_path):
 
 def test_top_camera_renders_the_robot(plant, tmp_path):
     plant.reset(plant.model.key_qpos[0])
-    try:
-        renderer = mujoco.Renderer(plant.model, 240, 320)
-    except Exception as exc:  # no OpenGL context on this machine
-        pytest.skip(f"cannot render: {exc}")
+    renderer = mujoco.Renderer(plant.model, 240, 320)  # headless: MUJOCO_GL=egl (conftest)
     with renderer:
         renderer.update_scene(plant.data, camera="top")
         image = renderer.render()
