@@ -4,8 +4,11 @@ The operator knows the intended path (from ``info["reference"]`` at reset) and t
 pushes against. Each step it picks the constant wrench that brings its own copy of the admittance
 to the reference velocity plus a small position correction in one control period:
 
-    v_des = v_ref[k+1] + k_p · (p_ref[k+1] − p_ee)
+    v_des = v_ref[k+1] + k_p · pose_error(p_ref[k+1], p_ee)
     F     = admittance.wrench_for(v_des)         (feed-forward: exact inverse of the discrete model)
+
+``pose_error`` is the error in task-velocity coordinates for either pose layout (planar x, y, φ;
+spatial position and quaternion), so the same operator pushes both robots.
 
 and returns F / wrench_scale. With an ideal sensor and tracking arm, the end effector follows the
 path to within millimetres; sensor noise, filter lag and platform lag show up as tracking error
@@ -20,6 +23,7 @@ import numpy as np
 
 from mm_phri_env.control import AdmittanceController
 from mm_phri_env.exceptions import InvalidParameterError, check_nonnegative
+from mm_phri_env.kinematics.poses import pose_error
 
 
 class TrajectoryOperator:
@@ -41,20 +45,21 @@ class TrajectoryOperator:
         self._k = 0
 
     def reset(self, info: dict[str, Any], rng: np.random.Generator | None = None) -> None:
-        """Read the path, admittance, wrench scale and period from the reset ``info``.
+        """Read the path, admittance, wrench scale and control period from the reset ``info``.
 
         Raises:
             InvalidParameterError: if ``info`` lacks one of them.
         """
         del rng  # deterministic
-        missing = [k for k in ("reference", "admittance", "wrench_scale", "dt") if k not in info]
+        missing = [k for k in ("reference", "admittance", "wrench_scale", "control_dt")
+                   if k not in info]
         if missing:
             raise InvalidParameterError(
                 f"reset info lacks {', '.join(missing)}; pass the info returned by env.reset()")
         self._pose = np.asarray(info["reference"]["pose"])
         self._vel = np.asarray(info["reference"]["velocity"])
         self._scale = np.asarray(info["wrench_scale"], dtype=np.float64)
-        self._adm = AdmittanceController(info["admittance"], float(info["dt"]))
+        self._adm = AdmittanceController(info["admittance"], float(info["control_dt"]))
         self._k = 0
 
     def act(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
@@ -63,9 +68,7 @@ class TrajectoryOperator:
             raise InvalidParameterError("call reset(info) before act()")
         k = min(self._k + 1, self._pose.shape[0] - 1)
         ee = np.asarray(info["ee_pose"], dtype=np.float64)
-        err = self._pose[k] - ee
-        err[2] = (err[2] + np.pi) % (2 * np.pi) - np.pi
-        v_des = self._vel[k] + self.position_gain * err
+        v_des = self._vel[k] + self.position_gain * pose_error(self._pose[k], ee)
         wrench = self._adm.wrench_for(v_des)
         action = wrench / self._scale
         if self.clip:

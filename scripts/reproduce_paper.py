@@ -27,6 +27,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np
 from tqdm import tqdm
 
+from agents import TrajectoryOperator
 from mm_phri_env.paper.claims import claims_markdown, evaluate_claims, write_claims_json
 from mm_phri_env.paper.figures import (
     figure2_activation,
@@ -62,7 +63,7 @@ def main(argv: list[str] | None = None) -> None:
     logs, frames, outcomes = {}, {}, {}
     for method in tqdm(PAPER_METHODS, desc="paper runs"):
         snaps = SNAPSHOT_STEPS if method in ("mpp", "pg-exp1") else ()
-        run = run_method(method, seed=args.seed, snapshot_steps=snaps)
+        run = run_method(method, TrajectoryOperator(), seed=args.seed, snapshot_steps=snaps)
         logs[method] = run.log
         outcomes[method] = run.outcome
         if run.frames:

@@ -41,7 +41,7 @@ def test_spring_response_is_exact_and_stable_at_coarse_steps():
             x = 10 / k * (1 - np.exp(-zeta * wn * t) * (np.cos(wd * t)
                           + zeta / np.sqrt(1 - zeta**2) * np.sin(wd * t)))
             np.testing.assert_allclose(adm.position, [x], atol=1e-10)
-    adm = AdmittanceController(AdmittanceParams.table3("planar"), dt=100.0)  # absurdly coarse
+    adm = AdmittanceController(AdmittanceParams.table3("planar"), control_dt=100.0)  # absurdly coarse
     for _ in range(100):
         v = adm.step([1.0, 1.0, 1.0])
     assert np.all(np.isfinite(v)) and np.allclose(v, [1 / 120, 1 / 120, 1 / 17])
@@ -61,17 +61,17 @@ def test_ft_sensor_bias_filter_and_noise():
     alpha = 1 - np.exp(-2 * np.pi * fc * dt)
     u = np.array([10.0, 5.0, 1.0])
     for k in range(1, 30):
-        y = s(u)
+        y = s.sense(u)
         expect = [1.0, 0.0, -0.5] + u * (1 - (1 - alpha) ** k)
         np.testing.assert_allclose(y, expect, atol=1e-12)
     noisy = ForceTorqueSensor(3, dt, noise_std=2.0, seed=3)
-    samples = np.array([noisy(np.zeros(3)) for _ in range(20000)])
+    samples = np.array([noisy.sense(np.zeros(3)) for _ in range(20000)])
     np.testing.assert_allclose(samples.std(axis=0), 2.0, rtol=0.03)
     np.testing.assert_allclose(samples.mean(axis=0), 0.0, atol=0.05)
     a = ForceTorqueSensor(3, dt, noise_std=1.0, seed=1)
     b = ForceTorqueSensor(3, dt, noise_std=1.0, seed=2)
     b.reset(seed=1)
-    np.testing.assert_array_equal(a(np.ones(3)), b(np.ones(3)))
+    np.testing.assert_array_equal(a.sense(np.ones(3)), b.sense(np.ones(3)))
 
 
 def test_bad_parameters():

@@ -74,7 +74,8 @@ def test_reward_terms_are_what_they_say():
     dt = 0.01
     assert c["platform"] == pytest.approx(-1.0 * np.linalg.norm(info["qdot"][:2]) * dt)
     assert c["effort"] == pytest.approx(-0.01 * (0.25 + 1.0 + 0.0625) * dt)
-    assert c["manipulability"] == pytest.approx(0.1 * min(info["manipulability"] / 2.36, 1) * dt)
+    m_scale = env.unwrapped.robot.manipulability_scale
+    assert c["manipulability"] == pytest.approx(0.1 * min(info["manipulability"] / m_scale, 1) * dt)
     assert c["completion"] == 0.0
     weighted = gym.make(ENV_ID, task="random-reach", reward_weights={"effort": 1.0, "platform": 0})
     weighted.reset(seed=2)
@@ -103,7 +104,7 @@ def test_reward_is_the_sum_of_components_and_info_keys():
     env = gym.make(ENV_ID)
     obs, info = env.reset(seed=0)
     assert INFO_KEYS <= info.keys()
-    assert {"reference", "admittance", "wrench_scale", "dt"} <= info.keys()
+    assert {"reference", "admittance", "wrench_scale", "control_dt"} <= info.keys()
     op = TrajectoryOperator()
     op.reset(info)
     for _ in range(300):

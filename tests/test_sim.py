@@ -55,7 +55,7 @@ def test_every_all_name_exists():
 def test_joint_names_and_ordering_match_the_dh_model(plant):
     m = plant.model
     assert tuple(m.joint(i).name for i in range(m.njnt)) == ROBOT.joint_names
-    assert plant.JOINT_NAMES == ROBOT.joint_names
+    assert plant.robot.joint_names == ROBOT.joint_names
     assert list(m.jnt_qposadr) == list(range(5)) and list(m.jnt_dofadr) == list(range(5))
     assert tuple(m.actuator(i).name for i in range(m.nu)) == tuple("act_" + j for j in ROBOT.joint_names)
 
@@ -90,7 +90,7 @@ def test_fk_and_jacobian_match_planar_2p3r(plant):
         np.testing.assert_allclose(plant.ee_pose[:2], T[:2, 3], atol=1e-9)
         assert abs(wrap(plant.ee_pose[2] - phi)) < 1e-12
         np.testing.assert_allclose(d.site_xpos[base], [q[1], q[0], 0.0], atol=1e-12)
-        np.testing.assert_allclose(plant.base_xy, [q[1], q[0]], atol=1e-12)
+        np.testing.assert_allclose(plant.base_position, [q[1], q[0]], atol=1e-12)
 
         jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
         mujoco.mj_jacSite(m, d, jacp, jacr, ee)
@@ -111,14 +111,14 @@ def test_home_keyframe_is_the_paper_start(plant):
 @pytest.mark.parametrize("timestep", TIMESTEPS)
 @pytest.mark.parametrize("scene", SCENES)
 def test_one_second_of_random_commands_runs_clean(scene, timestep):
-    plant = PlanarPlant(ASSETS_DIR / scene, timestep=timestep)
+    plant = PlanarPlant(ASSETS_DIR / scene, sim_dt=timestep)
     rng = np.random.default_rng(1)
     plant.reset(plant.model.key_qpos[0], rng)
     dt_control = 0.01
     substeps = round(dt_control / timestep)
     hi = np.array([5.0, 5.0, 10.0, 10.0, 10.0])
     for _ in range(round(1.0 / dt_control)):
-        plant.apply(rng.uniform(-hi, hi), dt_control)
+        plant.drive(rng.uniform(-hi, hi), dt_control)
         plant.step(substeps)
     assert plant.time == pytest.approx(1.0)
     assert plant.warnings_count == 0
@@ -131,10 +131,10 @@ def test_one_second_of_random_commands_runs_clean(scene, timestep):
 
 @pytest.mark.parametrize("timestep", TIMESTEPS)
 def test_constant_arm_velocity_is_tracked(timestep):
-    plant = PlanarPlant(timestep=timestep)
+    plant = PlanarPlant(sim_dt=timestep)
     plant.reset(np.zeros(5))  # straight arm: the largest inertia about arm_r1
     cmd = np.array([0.0, 0.0, 2.0, -1.5, 3.0])
-    plant.apply(cmd, 0.05)
+    plant.drive(cmd, 0.05)
     plant.step(round(0.05 / timestep))
     np.testing.assert_allclose(plant.qdot[2:], cmd[2:], rtol=1e-2)
     # the platform servos hold still against the swinging arm's reaction (force / kv)
@@ -143,10 +143,10 @@ def test_constant_arm_velocity_is_tracked(timestep):
 
 @pytest.mark.parametrize("timestep", TIMESTEPS)
 def test_constant_platform_velocity_is_tracked(timestep):
-    plant = PlanarPlant(timestep=timestep)
+    plant = PlanarPlant(sim_dt=timestep)
     plant.reset(np.zeros(5))
     cmd = np.array([0.8, -0.6, 0.0, 0.0, 0.0])
-    plant.apply(cmd, 0.05)
+    plant.drive(cmd, 0.05)
     plant.step(round(0.05 / timestep))
     np.testing.assert_allclose(plant.qdot[:2], cmd[:2], rtol=1e-2)
 
@@ -154,17 +154,17 @@ def test_constant_platform_velocity_is_tracked(timestep):
 def test_derived_quantities_follow_the_state_after_a_step(plant):
     rng = np.random.default_rng(2)
     plant.reset(random_configurations(rng, 1)[0], rng)
-    plant.apply(np.array([0.5, -0.3, 1.0, -0.7, 0.4]), 0.01)
+    plant.drive(np.array([0.5, -0.3, 1.0, -0.7, 0.4]), 0.01)
     plant.step(5)
     q, qdot = plant.q, plant.qdot
     T = ROBOT.fk(q)
     np.testing.assert_allclose(plant.ee_pose[:2], T[:2, 3], atol=1e-9)
     np.testing.assert_allclose(plant.ee_velocity, ROBOT.task_jacobian(q) @ qdot, atol=1e-9)
-    np.testing.assert_allclose(plant.base_xy, [q[1], q[0]], atol=1e-12)
+    np.testing.assert_allclose(plant.base_position, [q[1], q[0]], atol=1e-12)
 
 
 def test_reset_sets_the_state_and_clears_time_and_controls(plant):
-    plant.apply(np.ones(5), 0.01)
+    plant.drive(np.ones(5), 0.01)
     plant.step(3)
     q0 = np.array([0.5, -1.0, 0.2, -1.1, 0.4])
     plant.reset(q0)
@@ -178,15 +178,15 @@ def test_apply_routes_the_platform_through_the_base_model_and_clips():
     plant = PlanarPlant(base_model={"kind": "lagged", "time_constant": 0.2})
     plant.reset(np.zeros(5), np.random.default_rng(0))
     cmd = np.array([1.0, -2.0, 20.0, -0.5, 0.3])
-    ctrl = plant.apply(cmd, 0.01)
+    ctrl = plant.drive(cmd, 0.01)
     lag = -np.expm1(-0.01 / 0.2)
     np.testing.assert_allclose(ctrl, [lag, -2.0 * lag, 10.0, -0.5, 0.3], rtol=1e-14)
     np.testing.assert_array_equal(plant.data.ctrl, ctrl)
 
 
 def test_timestep_override():
-    assert PlanarPlant(timestep=0.005).timestep == 0.005
-    assert PlanarPlant().timestep == 0.002
+    assert PlanarPlant(sim_dt=0.005).sim_dt == 0.005
+    assert PlanarPlant().sim_dt == 0.002
 
 
 # -- base models ------------------------------------------------------------------------------------
@@ -196,7 +196,7 @@ def test_ideal_base_executes_exactly():
     base = IdealBase()
     base.reset(np.random.default_rng(0))
     cmd = np.array([0.3, -0.7])
-    out = base(cmd, 0.01)
+    out = base.execute(cmd, 0.01)
     np.testing.assert_array_equal(out, cmd)
     assert out is not cmd
 
@@ -208,24 +208,24 @@ def test_lagged_base_step_response(time_constant):
     dt = 0.01
     cmd = np.array([1.0, -2.0])
     for k in range(1, 301):
-        out = base(cmd, dt)
+        out = base.execute(cmd, dt)
         np.testing.assert_allclose(out, cmd * (1.0 - np.exp(-k * dt / time_constant)), rtol=0, atol=1e-12)
 
 
 def test_lagged_base_reset_brings_it_to_rest():
     base = LaggedBase(0.1)
     base.reset()
-    base(np.ones(2), 0.05)
+    base.execute(np.ones(2), 0.05)
     base.reset()
     assert base.velocity is None
-    np.testing.assert_allclose(base(np.ones(2), 0.05), 1 - np.exp(-0.5), atol=1e-15)
+    np.testing.assert_allclose(base.execute(np.ones(2), 0.05), 1 - np.exp(-0.5), atol=1e-15)
 
 
 def _slip_samples(seed, slip_std, count=20000):
     base = LaggedBase(time_constant=1e-6, slip_std=slip_std)  # the lag settles in one step
     base.reset(np.random.default_rng(seed))
     cmd = np.array([1.0, -0.5])
-    return np.array([base(cmd, 0.01) / cmd - 1.0 for _ in range(count)])
+    return np.array([base.execute(cmd, 0.01) / cmd - 1.0 for _ in range(count)])
 
 
 def test_slip_is_reproducible_by_seed():
@@ -265,8 +265,8 @@ def test_negative_slip_raises():
 
 
 def test_bad_dt_raises():
-    with pytest.raises(InvalidParameterError, match="dt"):
-        LaggedBase()(np.zeros(2), 0.0)
+    with pytest.raises(InvalidParameterError, match="control_dt"):
+        LaggedBase().execute(np.zeros(2), 0.0)
 
 
 def test_unknown_base_kind_raises():
@@ -287,18 +287,18 @@ def test_bad_base_spec_raises():
 
 def test_lagged_base_rejects_a_command_of_another_size():
     base = LaggedBase()
-    base(np.zeros(2), 0.01)
+    base.execute(np.zeros(2), 0.01)
     with pytest.raises(InvalidShapeError):
-        base(np.zeros(3), 0.01)
+        base.execute(np.zeros(3), 0.01)
 
 
 def test_plant_rejects_bad_commands(plant):
     with pytest.raises(InvalidShapeError):
-        plant.apply(np.zeros(4), 0.01)
+        plant.drive(np.zeros(4), 0.01)
     with pytest.raises(NonFiniteInputError):
-        plant.apply(np.array([0, 0, np.nan, 0, 0]), 0.01)
-    with pytest.raises(InvalidParameterError, match="dt_control"):
-        plant.apply(np.zeros(5), 0.0)
+        plant.drive(np.array([0, 0, np.nan, 0, 0]), 0.01)
+    with pytest.raises(InvalidParameterError, match="control_dt"):
+        plant.drive(np.zeros(5), 0.0)
     with pytest.raises(InvalidShapeError):
         plant.reset(np.zeros(3))
     with pytest.raises(InvalidParameterError, match="n_substeps"):
@@ -306,8 +306,8 @@ def test_plant_rejects_bad_commands(plant):
 
 
 def test_plant_rejects_bad_construction(tmp_path):
-    with pytest.raises(InvalidParameterError, match="timestep"):
-        PlanarPlant(timestep=0.0)
+    with pytest.raises(InvalidParameterError, match="sim_dt"):
+        PlanarPlant(sim_dt=0.0)
     with pytest.raises(InvalidParameterError, match="does not exist"):
         PlanarPlant(tmp_path / "missing.xml")
     # a copy of the robot without its end-effector site

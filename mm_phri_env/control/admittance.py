@@ -101,15 +101,18 @@ class AdmittanceController:
 
     Args:
         params: Mass, damping and stiffness per axis.
-        dt: Control period [s], > 0.
+        control_dt: Control period [s], > 0.
 
     Raises:
-        InvalidParameterError: if ``dt`` is not > 0.
+        InvalidParameterError: if ``params`` is not AdmittanceParams or ``control_dt`` is not > 0.
     """
 
-    def __init__(self, params: AdmittanceParams, dt: float) -> None:
+    def __init__(self, params: AdmittanceParams, control_dt: float) -> None:
+        if not isinstance(params, AdmittanceParams):
+            raise InvalidParameterError(
+                f"params must be AdmittanceParams, got {type(params).__name__}")
         self.params = params
-        self.dt = check_positive("dt", dt)
+        self.control_dt = check_positive("control_dt", control_dt)
         n = params.n
         # per axis: d/dt (x, v) = [[0, 1], [-K/M, -C/M]] (x, v) + [0, 1/M] F
         self._phi = np.empty((n, 2, 2))
@@ -123,7 +126,7 @@ class AdmittanceController:
             aug[1, 0] = -k / m
             aug[1, 1] = -c / m
             aug[1, 2] = 1.0 / m
-            e = scipy.linalg.expm(aug * self.dt)
+            e = scipy.linalg.expm(aug * self.control_dt)
             self._phi[i] = e[:2, :2]
             self._gamma[i] = e[:2, 2]
         # the per-axis coefficients as contiguous vectors for the step
@@ -166,9 +169,9 @@ class AdmittanceController:
         f = as_vectors("wrench", wrench, self.n)
         if f.ndim != 1:
             raise InvalidParameterError(f"wrench must be one (n_t,) vector, got shape {f.shape}")
-        return self.advance(f)
+        return self.step_unchecked(f)
 
-    def advance(self, wrench: np.ndarray) -> np.ndarray:
+    def step_unchecked(self, wrench: np.ndarray) -> np.ndarray:
         """Like :meth:`step`, for a wrench the caller has already validated (no checks)."""
         x, v = self.position, self.velocity
         self.position = self._p00 * x + self._p01 * v + self._g0 * wrench

@@ -18,7 +18,7 @@ class ForceTorqueSensor:
 
     Args:
         n: Number of wrench components.
-        dt: Sampling period [s], > 0.
+        control_dt: Sampling period (the control period) [s], > 0.
         noise_std: Standard deviation of the additive white noise per component [N], [N·m]; a
             scalar is broadcast; ≥ 0.
         bias: Constant offset per component [N], [N·m]; a scalar is broadcast.
@@ -26,13 +26,13 @@ class ForceTorqueSensor:
         seed: Seed of the noise generator (reseed with :meth:`reset`).
 
     Raises:
-        InvalidParameterError: on a negative noise level or a non-positive cut-off or dt.
+        InvalidParameterError: on a negative noise level or a non-positive cut-off or period.
     """
 
     def __init__(
         self,
         n: int,
-        dt: float,
+        control_dt: float,
         noise_std: float | np.ndarray = 0.0,
         bias: float | np.ndarray = 0.0,
         cutoff_hz: float | None = None,
@@ -41,7 +41,7 @@ class ForceTorqueSensor:
         if int(n) < 1:
             raise InvalidParameterError(f"n must be >= 1, got {n!r}")
         self.n = int(n)
-        self.dt = check_positive("dt", dt)
+        self.control_dt = check_positive("control_dt", control_dt)
         self.noise_std = as_fixed("noise_std", noise_std, self.n)
         if np.any(self.noise_std < 0):
             raise InvalidParameterError(f"noise_std must be >= 0, got {self.noise_std}")
@@ -51,7 +51,7 @@ class ForceTorqueSensor:
             self.cutoff_hz = None
         else:
             self.cutoff_hz = check_positive("cutoff_hz", cutoff_hz)
-            self.alpha = float(1.0 - np.exp(-2.0 * np.pi * self.cutoff_hz * self.dt))
+            self.alpha = float(1.0 - np.exp(-2.0 * np.pi * self.cutoff_hz * self.control_dt))
         self._rng = np.random.default_rng(seed)
         self._noisy = bool(np.any(self.noise_std > 0))
         self._state: np.ndarray | None = None
@@ -64,17 +64,17 @@ class ForceTorqueSensor:
             self._rng = np.random.default_rng(seed)
         self._state = None
 
-    def __call__(self, wrench: object) -> np.ndarray:
+    def sense(self, wrench: object) -> np.ndarray:
         """Sense one sample of ``wrench`` (n,); returns the filtered reading (n,).
 
         Raises:
             InvalidShapeError: on a wrong shape.
             NonFiniteInputError: on NaN or inf.
         """
-        return self.sense(as_fixed("wrench", wrench, self.n, broadcast=False))
+        return self.sense_unchecked(as_fixed("wrench", wrench, self.n, broadcast=False))
 
-    def sense(self, wrench: np.ndarray) -> np.ndarray:
-        """Like calling the sensor, for a wrench the caller has already validated (no checks)."""
+    def sense_unchecked(self, wrench: np.ndarray) -> np.ndarray:
+        """Like :meth:`sense`, for a wrench the caller has already validated (no checks)."""
         u = wrench + self.bias
         if self._noisy:
             u = u + self.noise_std * self._rng.standard_normal(self.n)

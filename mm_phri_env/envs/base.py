@@ -1,21 +1,20 @@
 """The environment base: one data path from the person's wrench to the robot's joints.
 
-``wrench = action · wrench_scale → F/T sensor → admittance → resolver → joint-speed limits → plant``.
-Subclasses choose the robot, the plant and the observation; the base owns the data path, the task,
-the rewards, seeding and rendering.
+``wrench = action · wrench_scale → plant's wrench transducer → F/T signal model → admittance →
+resolver → joint-speed limits → plant``. The base knows no particular robot: the robot supplies
+its kinematics, task layout, manipulability scale, admittance axes and home pose; the plant (any
+:class:`~mm_phri_env.sim.plant.Plant`) executes the joint velocities; the task supplies the path.
+Subclasses only choose the robot, the plant and their defaults.
 """
 
 from __future__ import annotations
 
-import itertools
-import os
-import sys
-from abc import abstractmethod
+import copy
+import math
 from collections import deque
 from typing import Any
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 
 from mm_phri_env import rewards as R
@@ -28,25 +27,36 @@ from mm_phri_env.exceptions import (
     UnknownNameError,
     check_positive,
 )
+from mm_phri_env.kinematics.poses import pose_error
 from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.redundancy import Resolver, make_resolver
+from mm_phri_env.rendering import RENDER_MODES, SceneRenderer
+from mm_phri_env.sim.plant import Plant
 from mm_phri_env.tasks import Task, make_task
 
-RENDER_MODES = ("human", "rgb_array")
-#: Colours of the drawn overlays: the intended path (grey) and the end-effector trace (orange).
-PATH_RGBA = (0.55, 0.55, 0.55, 0.8)
-TRACE_RGBA = (1.0, 0.55, 0.0, 1.0)
+#: Named start configurations: the task's own start, the robot's home pose, or q = 0.
+STARTS = ("task", "home", "zero")
+#: The reward terms, in the order of ``info["reward_components"]``.
+REWARD_NAMES = ("progress", "completion", "platform", "manipulability", "effort")
+#: Height at which planar paths and traces are drawn [m] (just above the floor).
+PLANAR_OVERLAY_HEIGHT = 0.01
 
 
 class MMPhriEnv(gym.Env):
-    """Base class; see :class:`mm_phri_env.envs.planar.PlanarMMEnv` for the documented interface."""
+    """Base class; see :class:`mm_phri_env.envs.planar.PlanarMMEnv` for the documented interface.
+
+    The observation is built from the robot's layout (``n_pos`` = 2 planar, 3 spatial; ``n_rot`` =
+    2 planar (cos φ, sin φ), 4 spatial (quaternion); ``t`` = n_task; ``n`` joints):
+    end-effector position and orientation, its velocity (t), the pose error to the target (t,
+    task-velocity coordinates), q (n), q̇ (n), m and γ.
+    """
 
     metadata: dict[str, Any] = {"render_modes": list(RENDER_MODES), "render_fps": 25}  # noqa: RUF012
 
     def __init__(
         self,
         robot: Robot,
-        plant: Any,
+        plant: Plant,
         *,
         resolver: str | Resolver,
         resolver_kwargs: dict[str, Any] | None,
@@ -65,14 +75,18 @@ class MMPhriEnv(gym.Env):
         height: int,
         camera: str,
     ) -> None:
+        if not isinstance(robot, Robot):
+            raise InvalidParameterError(f"robot must be a Robot, got {type(robot).__name__}")
+        if not isinstance(plant, Plant):
+            raise InvalidParameterError(f"plant must implement the Plant protocol, got {plant!r}")
         self.robot = robot
         self.plant = plant
         self.control_dt = check_positive("control_dt", control_dt)
-        sim_dt = float(plant.timestep)
+        sim_dt = float(plant.sim_dt)
         ratio = self.control_dt / sim_dt
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise InvalidParameterError(
-                f"control_dt ({control_dt}) must be a whole multiple of the MuJoCo time step "
+                f"control_dt ({control_dt}) must be a whole multiple of the physics step sim_dt "
                 f"({sim_dt})")
         self.frame_skip = round(ratio)
         if isinstance(resolver, Resolver):
@@ -88,9 +102,11 @@ class MMPhriEnv(gym.Env):
                                                                **(resolver_kwargs or {})})
         if isinstance(task, Task) and task_kwargs:
             raise InvalidParameterError("task_kwargs only apply to a task name")
-        self.task = make_task(task, **(task_kwargs or {}))
+        # an instance is copied: two environments made from one task never share its progress
+        self.task = copy.deepcopy(task) if isinstance(task, Task) else make_task(task, **(task_kwargs or {}))
+        self.task.check_robot(robot)
         if admittance is None:
-            admittance = AdmittanceParams.table3("planar" if robot.n_task == 3 else "spatial")
+            admittance = AdmittanceParams.table3(robot.linear_task_axes)
         elif isinstance(admittance, dict):
             admittance = AdmittanceParams(**admittance)
         elif not isinstance(admittance, AdmittanceParams):
@@ -111,13 +127,14 @@ class MMPhriEnv(gym.Env):
                                         sensor_cutoff_hz)
         self.weights = R.RewardWeights.from_mapping(reward_weights)
         if isinstance(start, str):
-            if start not in ("task", "zero"):
-                raise UnknownNameError("start", start, ("task", "zero"))
+            if start not in STARTS:
+                raise UnknownNameError("start", start, STARTS)
             self._start: str | np.ndarray = start
         else:
             q0 = np.asarray(start, dtype=np.float64)
             if q0.shape != (robot.n,) or not np.isfinite(q0).all():
-                raise InvalidShapeError(f"start must be 'task', 'zero' or a finite ({robot.n},) q")
+                raise InvalidShapeError(
+                    f"start must be one of {', '.join(STARTS)} or a finite ({robot.n},) q")
             if np.any(q0 < robot.q_lower) or np.any(q0 > robot.q_upper):
                 raise InvalidParameterError(
                     f"start {q0} lies outside the joint limits [{robot.q_lower}, {robot.q_upper}]")
@@ -126,34 +143,75 @@ class MMPhriEnv(gym.Env):
             raise UnknownNameError("render_mode", render_mode, RENDER_MODES)
         self.render_mode = render_mode
         self.width, self.height, self.camera = int(width), int(height), camera
-        if self.width < 1 or self.height < 1:
-            raise InvalidParameterError(f"width and height must be >= 1, got {width}, {height}")
-        cameras = [plant.model.camera(i).name for i in range(plant.model.ncam)]
-        if camera not in cameras:
-            raise UnknownNameError("camera", camera, cameras)
-        # the offscreen buffer must hold the requested frame
-        vis = plant.model.vis.global_
-        vis.offwidth = max(int(vis.offwidth), self.width)
-        vis.offheight = max(int(vis.offheight), self.height)
+        scene = plant.mujoco_scene()
+        self._scene_renderer: SceneRenderer | None = None
+        if scene is not None:
+            self._scene_renderer = SceneRenderer(*scene, render_mode or "rgb_array", width, height,
+                                                 camera)
+        elif render_mode is not None:
+            raise InvalidParameterError(
+                f"render_mode={render_mode!r} needs a plant with a MuJoCo scene; "
+                f"{type(plant).__name__} has none (use the MuJoCo plant to render)")
         # playback speed of recorded frames: one frame per control step
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.control_dt)}
-        self._renderer: mujoco.Renderer | None = None
-        self._viewer: Any = None
+        self._planar = robot.pose_layout == "planar"
+        self._m_scale = robot.manipulability_scale
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(robot.n_task,), dtype=np.float32)
         low, high = self._obs_bounds()
         self.observation_space = gym.spaces.Box(low.astype(np.float32), high.astype(np.float32),
                                                 dtype=np.float32)
+        self._obs_buffer = np.empty(low.shape[0])
         self._trace: deque[np.ndarray] = deque(maxlen=4000)
         self._last: dict[str, Any] = {}
+        self._ready = False
 
-    # -- subclass hooks -------------------------------------------------------------------------
-    @abstractmethod
+    # -- observation ----------------------------------------------------------------------------
     def _obs_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Lower and upper bounds of the flat observation."""
+        """Generous finite bounds of the flat observation (Gymnasium warns on infinite ones)."""
+        r = self.robot
+        t = r.n_task
+        # joint bounds: the limits (an episode ends when a joint leaves them) plus one step's
+        # worth of margin, so the terminal observation is still inside the space
+        q_hi = np.maximum(np.abs(r.q_lower), np.abs(r.q_upper)) + 1.0
+        lin = np.array(r.linear_task_axes)
+        high = np.concatenate([
+            np.full(r.n_position, 15.0),                       # end-effector position [m]
+            np.ones(2 if self._planar else 4),                 # cos φ, sin φ or the quaternion
+            np.where(lin, 20.0, 50.0),                         # end-effector velocity [m/s], [rad/s]
+            np.where(lin, 30.0, np.pi),                        # target − end effector [m], [rad]
+            q_hi,                                              # q [m], [rad]
+            np.full(r.n, 50.0),                                # q̇ [m/s], [rad/s]
+            [max(3.0, 1.5 * self.robot.manipulability_scale), 1.0],   # m, γ
+        ])
+        del t
+        low = -high
+        low[-2:] = 0.0
+        return low, high
 
-    @abstractmethod
     def _get_obs(self) -> np.ndarray:
-        """The observation for the current state."""
+        """The observation for the current state (layout in the class docstring)."""
+        obs = self._obs_buffer
+        ee = self._ee
+        r = self.robot
+        i = 0
+        if self._planar:
+            x, y, phi = ee
+            obs[0], obs[1], obs[2], obs[3] = x, y, math.cos(phi), math.sin(phi)
+            i = 4
+        else:
+            obs[:7] = ee
+            i = 7
+        t = r.n_task
+        obs[i: i + t] = self._ee_vel
+        i += t
+        obs[i: i + t] = pose_error(self._status.target, ee)
+        i += t
+        obs[i: i + r.n] = self._q
+        i += r.n
+        obs[i: i + r.n] = self._qd
+        i += r.n
+        obs[i], obs[i + 1] = self._last["manipulability"], self._last["gamma"]
+        return obs.astype(np.float32)
 
     # -- gymnasium API --------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -161,34 +219,38 @@ class MMPhriEnv(gym.Env):
         super().reset(seed=seed)
         del options
         ref = self.task.reset(self.robot, self.control_dt, self.np_random)
+        own_start = False
         if isinstance(self._start, np.ndarray):
             q0 = self._start.copy()
         elif self._start == "zero":
             q0 = np.zeros(self.robot.n)
+        elif self._start == "home":
+            q0 = self.robot.home_q.copy()
         else:
             assert self.task.start_q is not None  # set by task.reset
             q0 = self.task.start_q
+            own_start = True
         self.plant.reset(q0, self.np_random)
         self.admittance.reset()
         self.sensor.reset(rng=self.np_random)
         self._progress = 0.0
         self._steps = 0
         self._read_plant()
-        if isinstance(self._start, np.ndarray) or self._start == "zero":
-            # the path starts where the end effector is
+        if not own_start:  # the path starts where the end effector is
             ref = self.task.start_from(self._ee, self.control_dt)
         sol = self.resolver.solve(self._q, np.zeros(self.robot.n_task))
         self._status = self.task.status(self._ee)
         self._last = {"manipulability": float(sol.manipulability), "gamma": float(sol.gamma),
                       "qdot": np.zeros(self.robot.n), "xdot": np.zeros(self.robot.n_task)}
         self._trace.clear()
-        self._trace.append(self._ee[:2])
-        info = self._info(reward_components=dict.fromkeys(self._reward_names(), 0.0))
+        self._trace.append(self._ee_point())
+        self._ready = True
+        info = self._info(reward_components=dict.fromkeys(REWARD_NAMES, 0.0))
         info["reference"] = {"t": ref.t.copy(), "pose": ref.pose.copy(),
                              "velocity": ref.velocity.copy(), "segment": ref.segment.copy()}
         info["admittance"] = self.admittance_params
         info["wrench_scale"] = self.wrench_scale.copy()
-        info["dt"] = self.control_dt
+        info["control_dt"] = self.control_dt
         if self.render_mode == "human":
             self.render()
         return self._get_obs(), info
@@ -197,9 +259,12 @@ class MMPhriEnv(gym.Env):
         """Apply the person's normalised wrench for one control period.
 
         Raises:
+            MMPhriError: if the environment has not been reset.
             InvalidShapeError: if the action does not have the action space's shape.
             NonFiniteInputError: if it holds NaN or inf.
         """
+        if not self._ready:
+            raise MMPhriError("call reset() before step()")
         a = np.asarray(action, dtype=np.float64)
         if a.shape != self.action_space.shape:
             raise InvalidShapeError(
@@ -209,11 +274,12 @@ class MMPhriEnv(gym.Env):
         # the action is validated here, where it enters; the stages below take it as it is
         a = np.minimum(np.maximum(a, -1.0), 1.0)
         wrench = a * self.wrench_scale
-        sensed = self.sensor.sense(wrench)
-        xdot = self.admittance.advance(sensed)
+        measured = self.plant.apply_wrench_unchecked(wrench)
+        sensed = self.sensor.sense_unchecked(measured)
+        xdot = self.admittance.step_unchecked(sensed)
         sol = self.resolver.solve(self._q, xdot)
-        self.plant.drive(sol.qdot, self.control_dt)
-        self.plant.step(self.frame_skip)
+        self.plant.drive_unchecked(sol.qdot, self.control_dt)
+        self.plant.step_unchecked(self.frame_skip)
         self._steps += 1
         self._read_plant()
         status = self.task.update(self._ee)
@@ -226,7 +292,7 @@ class MMPhriEnv(gym.Env):
             "progress": w.progress * R.progress(prev, self._progress),
             "completion": w.completion * R.completion(status.success),
             "platform": w.platform * R.platform_motion(sol.qdot[: self.robot.n_platform], dt),
-            "manipulability": w.manipulability * R.manipulability_term(m, self._m_max(), dt),
+            "manipulability": w.manipulability * R.manipulability_term(m, self._m_scale, dt),
             "effort": w.effort * R.effort(a, dt),
         }
         reward = float(sum(comps.values()))
@@ -237,10 +303,10 @@ class MMPhriEnv(gym.Env):
         terminated = bool(status.success or unrecoverable)
         self._status = status
         self._last = {"manipulability": m, "gamma": float(sol.gamma), "qdot": sol.qdot,
-                      "xdot": xdot, "wrench": wrench, "sensed_wrench": sensed,
-                      "scale": float(sol.scale), "primary": sol.primary,
+                      "xdot": xdot, "wrench": wrench, "measured_wrench": measured,
+                      "sensed_wrench": sensed, "scale": float(sol.scale), "primary": sol.primary,
                       "secondary": sol.secondary}
-        self._trace.append(self._ee[:2])
+        self._trace.append(self._ee_point())
         info = self._info(reward_components=comps)
         info["unrecoverable"] = unrecoverable
         if self.render_mode == "human":
@@ -254,12 +320,11 @@ class MMPhriEnv(gym.Env):
         self._ee = self.plant.ee_pose
         self._ee_vel = self.plant.ee_velocity
 
-    @staticmethod
-    def _reward_names() -> tuple[str, ...]:
-        return ("progress", "completion", "platform", "manipulability", "effort")
-
-    def _m_max(self) -> float:
-        return 2.36 if self.robot.n_task == 3 else 0.36
+    def _ee_point(self) -> np.ndarray:
+        """The end effector's position as a world point (planar: on the overlay plane)."""
+        if self._planar:
+            return np.array([self._ee[0], self._ee[1], PLANAR_OVERLAY_HEIGHT])
+        return self._ee[:3].copy()
 
     def _info(self, reward_components: dict[str, float]) -> dict[str, Any]:
         st = self._status
@@ -272,6 +337,7 @@ class MMPhriEnv(gym.Env):
             "q": self._q.copy(),
             "q_velocity": self._qd.copy(),
             "ee_pose": self._ee.copy(),
+            "ee_velocity": self._ee_vel.copy(),
             "target": st.target,
             "tracking_error": st.error,
             "progress": self._progress,
@@ -279,7 +345,8 @@ class MMPhriEnv(gym.Env):
             "reward_components": reward_components,
             "step": self._steps,
         }
-        for key in ("xdot", "wrench", "sensed_wrench", "scale", "primary", "secondary"):
+        for key in ("xdot", "wrench", "measured_wrench", "sensed_wrench", "scale", "primary",
+                    "secondary"):
             if key in last:
                 info[key] = last[key]
         return info
@@ -289,60 +356,24 @@ class MMPhriEnv(gym.Env):
         """Render the current state.
 
         ``rgb_array``: an (height, width, 3) uint8 frame from ``camera`` with the end-effector trace
-        (orange) and the intended path (grey) drawn in; ``human``: a passive MuJoCo viewer window
-        (needs a display). Without a render mode: a warning and None.
+        (orange) and the intended path (grey) drawn in 3-D; ``human``: a passive MuJoCo viewer
+        window (needs a display). Without a render mode: a warning and None.
         """
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode=...")
             return None
-        if self.render_mode == "human":
-            if self._viewer is None:
-                if sys.platform.startswith("linux") and not (
-                        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-                    # MuJoCo's viewer would end the process on a machine without a screen
-                    raise MMPhriError(
-                        "render_mode='human' needs a display (DISPLAY or WAYLAND_DISPLAY is "
-                        "unset); use render_mode='rgb_array' with MUJOCO_GL=egl headless")
-                from mujoco import viewer  # imported on first use: it needs a display
-
-                self._viewer = viewer.launch_passive(self.plant.model, self.plant.data)
-            self._viewer.sync()
-            return None
-        if self._renderer is None:
-            try:
-                self._renderer = mujoco.Renderer(self.plant.model, self.height, self.width)
-            except Exception as err:  # MuJoCo raises a bare FatalError without a GL context
-                raise MMPhriError(
-                    f"could not create MuJoCo's offscreen renderer ({err}); on a machine without "
-                    f"a screen set MUJOCO_GL=egl (or osmesa) before importing mujoco") from err
-        r = self._renderer
-        r.update_scene(self.plant.data, camera=self.camera)
+        assert self._scene_renderer is not None  # checked in __init__
         ref = self.task.reference
+        path = None
         if ref is not None:
-            pts = ref.pose[:: max(1, ref.pose.shape[0] // 300), :2]
-            self._draw_polyline(r.scene, pts, PATH_RGBA, 0.012)
-        self._draw_polyline(r.scene, np.array(self._trace)[::2], TRACE_RGBA, 0.02)
-        return r.render()
-
-    @staticmethod
-    def _draw_polyline(scene: mujoco.MjvScene, pts: np.ndarray, rgba, width: float) -> None:
-        for p0, p1 in itertools.pairwise(pts):
-            if scene.ngeom >= scene.maxgeom:
-                return
-            if np.allclose(p0, p1):
-                continue
-            g = scene.geoms[scene.ngeom]
-            mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3),
-                                np.zeros(9), np.asarray(rgba, dtype=np.float32))
-            mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_CAPSULE, width,
-                                 np.array([p0[0], p0[1], 0.01]), np.array([p1[0], p1[1], 0.01]))
-            scene.ngeom += 1
+            if self._planar:
+                path = np.column_stack([ref.pose[:, :2], np.full(len(ref.pose), PLANAR_OVERLAY_HEIGHT)])
+            else:
+                path = ref.pose[:, :3]
+        trace = np.array(self._trace) if self._trace else np.zeros((0, 3))
+        return self._scene_renderer.render(path, trace)
 
     def close(self) -> None:
         """Release the renderer and viewer."""
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-        if self._viewer is not None:
-            self._viewer.close()
-            self._viewer = None
+        if self._scene_renderer is not None:
+            self._scene_renderer.close()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -10,11 +9,15 @@ from gymnasium.utils import EzPickle
 
 from mm_phri_env.control import AdmittanceParams
 from mm_phri_env.envs.base import MMPhriEnv
+from mm_phri_env.exceptions import UnknownNameError
 from mm_phri_env.kinematics import planar_2p3r
 from mm_phri_env.redundancy import Resolver
 from mm_phri_env.rewards import RewardWeights
-from mm_phri_env.sim import PlanarPlant
+from mm_phri_env.sim import KinematicPlant, PlanarPlant, Plant
 from mm_phri_env.tasks import Task
+
+#: The plants an environment can run on: MuJoCo's physics, or exact kinematic integration.
+PLANTS = ("mujoco", "kinematic")
 
 #: Default wrench at action ±1: (Fx [N], Fy [N], τz [N·m]).
 DEFAULT_WRENCH_SCALE = (150.0, 150.0, 20.0)
@@ -35,7 +38,7 @@ class PlanarMMEnv(MMPhriEnv, EzPickle):
     ``InvalidShapeError`` (a ``ValueError``).
 
     ## Observation
-    ``Box(low, high, (22,), float32)`` with generous finite bounds (see ``_obs_bounds``):
+    ``Box(low, high, (22,), float32)`` with generous finite bounds (see ``MMPhriEnv._obs_bounds``):
 
     | index | quantity | unit |
     |---|---|---|
@@ -59,7 +62,7 @@ class PlanarMMEnv(MMPhriEnv, EzPickle):
     ``reward = Σ info["reward_components"]`` with weights ``reward_weights`` (defaults of
     :class:`mm_phri_env.rewards.RewardWeights`): ``progress`` (10 per whole task), ``completion``
     (10 on success), ``platform`` (−1 per metre of commanded platform travel), ``manipulability``
-    (0.1 per second at m = 2.36) and ``effort`` (−0.01 per second of full-scale wrench squared).
+    (0.1 per second at the robot's ``manipulability_scale``, 2.3605) and ``effort`` (−0.01 per second of full-scale wrench squared).
 
     ## Episode end
     ``terminated`` when the task is complete (``info["is_success"]``) or unrecoverable
@@ -85,9 +88,10 @@ class PlanarMMEnv(MMPhriEnv, EzPickle):
     | sensor_cutoff_hz | ``None`` | F/T low-pass cut-off [Hz]; None: unfiltered |
     | base_model | ``"lagged"`` | ``"ideal"``, ``"lagged"``, a dict or a ``BaseModel`` |
     | reward_weights | ``None`` | dict of ``RewardWeights`` overrides |
-    | start | ``"task"`` | ``"task"`` (task's start), ``"zero"`` (q = 0, singular) or a q |
+    | start | ``"task"`` | ``"task"`` (task's start), ``"home"`` (the robot's rest pose), ``"zero"`` (q = 0, singular) or a q |
     | control_dt | ``0.01`` | control period [s] |
-    | sim_dt | ``0.002`` | MuJoCo time step [s]; control_dt must be a multiple |
+    | sim_dt | ``0.002`` | physics step [s]; control_dt must be a multiple |
+    | plant | ``"mujoco"`` | ``"mujoco"`` (velocity servos in MuJoCo) or ``"kinematic"`` (exact integration of q̇, no rendering) |
     | render_mode | ``None`` | ``"rgb_array"`` or ``"human"`` |
     | width | ``640`` | rendered width [px] |
     | height | ``480`` | rendered height [px] |
@@ -113,6 +117,7 @@ class PlanarMMEnv(MMPhriEnv, EzPickle):
         start: str | np.ndarray = "task",
         control_dt: float = 0.01,
         sim_dt: float = 0.002,
+        plant: str = "mujoco",
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
@@ -121,45 +126,19 @@ class PlanarMMEnv(MMPhriEnv, EzPickle):
         EzPickle.__init__(
             self, resolver, resolver_kwargs, task, task_kwargs, admittance, wrench_scale,
             sensor_noise, sensor_bias, sensor_cutoff_hz, base_model, reward_weights, start,
-            control_dt, sim_dt, render_mode, width, height, camera,
+            control_dt, sim_dt, plant, render_mode, width, height, camera,
         )
         robot = planar_2p3r()
-        plant = PlanarPlant(timestep=sim_dt, base_model=base_model)
+        if plant == "mujoco":
+            the_plant: Plant = PlanarPlant(sim_dt=sim_dt, base_model=base_model, robot=robot)
+        elif plant == "kinematic":
+            the_plant = KinematicPlant(robot, sim_dt=sim_dt, base_model=base_model)
+        else:
+            raise UnknownNameError("plant", plant, PLANTS)
         super().__init__(
-            robot, plant, resolver=resolver, resolver_kwargs=resolver_kwargs, task=task,
+            robot, the_plant, resolver=resolver, resolver_kwargs=resolver_kwargs, task=task,
             task_kwargs=task_kwargs, admittance=admittance, wrench_scale=np.asarray(wrench_scale),
             sensor_noise=sensor_noise, sensor_bias=sensor_bias, sensor_cutoff_hz=sensor_cutoff_hz,
             reward_weights=reward_weights, start=start, control_dt=control_dt,
             render_mode=render_mode, width=width, height=height, camera=camera,
         )
-        self._obs_buffer = np.empty(22)
-
-    def _obs_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        r = self.robot
-        # joint bounds: the limits (an episode ends when a joint leaves them) plus one step's
-        # worth of margin, so the terminal observation is still inside the space
-        q_hi = np.maximum(np.abs(r.q_lower), np.abs(r.q_upper)) + 1.0
-        high = np.concatenate([
-            [15.0, 15.0, 1.0, 1.0],        # end-effector x, y [m], cos φ, sin φ
-            [20.0, 20.0, 50.0],            # end-effector velocity [m/s], [rad/s]
-            [30.0, 30.0, np.pi],           # target − end effector [m], [rad]
-            q_hi,                          # q [m], [rad]
-            np.full(r.n, 50.0),            # q̇ [m/s], [rad/s]
-            [3.0, 1.0],                    # m, γ
-        ])
-        low = -high
-        low[-2:] = 0.0
-        return low, high
-
-    def _get_obs(self) -> np.ndarray:
-        x, y, phi = self._ee
-        target = self._status.target
-        obs = self._obs_buffer
-        obs[0], obs[1], obs[2], obs[3] = x, y, math.cos(phi), math.sin(phi)
-        obs[4:7] = self._ee_vel
-        obs[7], obs[8] = target[0] - x, target[1] - y
-        obs[9] = (target[2] - phi + math.pi) % (2 * math.pi) - math.pi
-        obs[10:15] = self._q
-        obs[15:20] = self._qd
-        obs[20], obs[21] = self._last["manipulability"], self._last["gamma"]
-        return obs.astype(np.float32)

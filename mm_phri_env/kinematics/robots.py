@@ -8,12 +8,15 @@ on an x–y platform (the RB-Vogui), with an optional yaw joint.
 from __future__ import annotations
 
 from collections.abc import Sequence
+import dataclasses
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
 from mm_phri_env.exceptions import InvalidParameterError, UnknownNameError, check_nonnegative
 from mm_phri_env.kinematics.chain import DHChain, DHJoint
+from mm_phri_env.kinematics.poses import TASK_LAYOUTS, pose_from_transform
 
 PI = np.pi
 
@@ -37,6 +40,14 @@ class Robot:
         q_lower: Lower joint limits (n,) [m] or [rad].
         q_upper: Upper joint limits (n,) [m] or [rad].
         qdot_max: Joint speed limits (n,) [m/s] or [rad/s].
+        manipulability_scale: The largest arm manipulability over all configurations on
+            ``manipulability_rows`` [-], > 0; rewards and observations are normalised by it.
+        home_q: The robot's rest configuration (n,) [m] or [rad]: where an episode starts when the
+            task has no start of its own; zeros if None.
+
+    The task pose layout follows from ``task_rows``: ``"planar"`` for (vx, vy, ωz), whose pose is
+    (x, y, φ); ``"spatial"`` for all six rows, whose pose is the position and the orientation as a
+    unit quaternion (x, y, z, qw, qx, qy, qz).
     """
 
     name: str
@@ -47,9 +58,25 @@ class Robot:
     q_lower: np.ndarray
     q_upper: np.ndarray
     qdot_max: np.ndarray
+    manipulability_scale: float = 1.0
+    home_q: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = self.chain.n
+        if self.task_rows not in TASK_LAYOUTS.values():
+            raise InvalidParameterError(
+                f"task_rows must be one of {sorted(TASK_LAYOUTS.values())} (layouts "
+                f"{', '.join(TASK_LAYOUTS)}), got {self.task_rows}")
+        scale = float(self.manipulability_scale)
+        if not (0.0 < scale < float("inf")):
+            raise InvalidParameterError(
+                f"manipulability_scale must be a finite number > 0, got {self.manipulability_scale!r}")
+        object.__setattr__(self, "manipulability_scale", scale)
+        home = np.zeros(n) if self.home_q is None else np.array(self.home_q, dtype=np.float64)
+        if home.shape != (n,) or not np.isfinite(home).all():
+            raise InvalidParameterError(f"home_q must be a finite ({n},) vector, got {self.home_q!r}")
+        home.setflags(write=False)
+        object.__setattr__(self, "home_q", home)
         if not 0 <= self.n_platform < n:
             raise InvalidParameterError(f"n_platform must be in [0, {n - 1}], got {self.n_platform}")
         for attr in ("task_rows", "manipulability_rows"):
@@ -71,6 +98,8 @@ class Robot:
             raise InvalidParameterError("q_lower must be below q_upper for every joint")
         if not np.all(self.qdot_max > 0):
             raise InvalidParameterError(f"qdot_max must be > 0, got {self.qdot_max}")
+        if np.any(self.home_q < self.q_lower) or np.any(self.home_q > self.q_upper):
+            raise InvalidParameterError(f"home_q {self.home_q} lies outside the joint limits")
 
     @property
     def n(self) -> int:
@@ -86,6 +115,26 @@ class Robot:
     def n_task(self) -> int:
         """Dimension of the end-effector task."""
         return len(self.task_rows)
+
+    @property
+    def pose_layout(self) -> str:
+        """``"planar"`` (pose x, y, φ) or ``"spatial"`` (pose x, y, z, qw, qx, qy, qz)."""
+        return "planar" if self.task_rows == TASK_LAYOUTS["planar"] else "spatial"
+
+    @property
+    def n_position(self) -> int:
+        """Number of position coordinates in the task pose: 2 (planar) or 3 (spatial)."""
+        return 2 if self.pose_layout == "planar" else 3
+
+    @property
+    def linear_task_axes(self) -> tuple[bool, ...]:
+        """For each task row, whether it is a linear (True) or an angular (False) axis."""
+        return tuple(r < 3 for r in self.task_rows)
+
+    @property
+    def platform_joint_names(self) -> tuple[str, ...]:
+        """Names of the platform joints."""
+        return self.joint_names[: self.n_platform]
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -108,12 +157,53 @@ class Robot:
         """The task rows of the Jacobian, (..., n_task, n)."""
         return self.chain.jacobian(q)[..., list(self.task_rows), :]
 
+    @functools.cached_property
+    def _platform_chain(self) -> DHChain:
+        return DHChain(self.chain.joints[: self.n_platform], base=self.chain.base)
+
+    def base_position(self, q: object) -> np.ndarray:
+        """Position (..., 3) [m] of the frame the platform joints end in (the arm's base)."""
+        Q = np.asarray(q, dtype=np.float64)
+        return self._platform_chain.fk(Q[..., : self.n_platform])[..., :3, 3]
+
+    def task_pose(self, q: object) -> np.ndarray:
+        """The end-effector pose in the task's layout (see :attr:`pose_layout`), batched like q.
+
+        Returns:
+            (..., 3) planar (x [m], y [m], φ [rad]) or (..., 7) spatial (position [m], unit
+            quaternion (w, x, y, z) with w ≥ 0).
+        """
+        T = self.chain.fk(q)
+        return pose_from_transform(T, self.pose_layout)
+
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, n={self.n}, n_platform={self.n_platform})"
 
 
 _PLANAR_ROWS = {"translational": (0, 1), "task": (0, 1, 5)}
 _SPATIAL_ROWS = {"task": (0, 1, 2, 3, 4, 5), "translational": (0, 1, 2)}
+#: The largest arm manipulability per row choice, found by a random search refined with
+#: Nelder-Mead (tests/test_manipulability.py checks that no sampled configuration exceeds them).
+_PLANAR_M_MAX = {(0, 1): 2.3605, (0, 1, 5): 1.3}
+_SPATIAL_M_MAX = {(0, 1, 2, 3, 4, 5): 0.3591, (0, 1, 2): 0.4925}
+
+
+def _manipulability_scale(robot: Robot, known: dict[tuple[int, ...], float]) -> Robot:
+    """``robot`` with its manipulability scale: a known maximum, or a sampled estimate."""
+    rows = robot.manipulability_rows
+    if rows in known:
+        scale = known[rows]
+    else:  # explicit rows: the best of a seeded random sample of arm configurations
+        from mm_phri_env.redundancy.manipulability import manipulability
+
+        rng = np.random.default_rng(0)
+        Q = rng.uniform(-PI, PI, size=(20000, robot.n))
+        Q[:, : robot.n_platform] = 0.0
+        scale = float(np.max(manipulability(robot, Q)))
+        if scale <= 0.0:
+            raise InvalidParameterError(
+                f"manipulability_rows {rows} give zero manipulability everywhere")
+    return dataclasses.replace(robot, manipulability_scale=scale)
 
 
 def _rows(choice: str | Sequence[int], table: dict[str, tuple[int, ...]]) -> tuple[int, ...]:
@@ -152,7 +242,7 @@ def planar_2p3r(
         DHJoint("revolute", a=0.7, name="arm_r3"),
     )
     chain = DHChain(joints, base=rot_x(-PI / 2))
-    return Robot(
+    robot = Robot(
         name="planar_2p3r",
         chain=chain,
         n_platform=2,
@@ -161,8 +251,14 @@ def planar_2p3r(
         q_lower=np.array([-10.0, -10.0, -2 * PI, -2 * PI, -2 * PI]),
         q_upper=np.array([10.0, 10.0, 2 * PI, 2 * PI, 2 * PI]),
         qdot_max=np.array([platform_speed] * 2 + [arm_speed] * 3),
+        home_q=PLANAR_HOME_Q,
     )
+    return _manipulability_scale(robot, _PLANAR_M_MAX)
 
+
+#: The planar robot's rest pose: platform at the origin, the arm elbow up with the end effector on
+#: the paper's first path point (1, 1.5) at heading π/2 (``planar_arm_ik``; the MJCF ``home`` key).
+PLANAR_HOME_Q = (0.0, 0.0, 0.29474933, -1.98651353, 1.69176421)
 
 # UR10e standard DH (Universal Robots' published parameters) [m], [rad].
 UR10E_D = (0.1807, 0.0, 0.0, 0.17415, 0.11985, 0.11655)
@@ -171,6 +267,9 @@ UR10E_ALPHA = (PI / 2, 0.0, 0.0, PI / 2, -PI / 2, 0.0)
 UR10E_LINK_MASSES = (7.369, 13.051, 3.989, 2.1, 1.98, 0.615)  # [kg]
 UR10E_QDOT_MAX = np.deg2rad([120.0, 120.0, 120.0, 180.0, 180.0, 180.0])  # [rad/s]
 UR10E_JOINT_NAMES = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
+
+#: The UR10e's rest pose on the platform (the MJCF ``home`` key) [rad]; set with the MJCF model.
+UR10E_HOME_ARM_Q = (0.0, -1.2, 1.8, -2.17, -1.5708, 0.0)
 
 # The platform deck height the arm is mounted at (the RB-Vogui's top plate is roughly here) [m].
 DEFAULT_MOUNT_HEIGHT = 0.75
@@ -225,7 +324,8 @@ def mobile_ur10e(
     upper += [2 * PI, 2 * PI, PI, 2 * PI, 2 * PI, 2 * PI]
     speed += list(UR10E_QDOT_MAX)
     n_platform = 3 if yaw else 2
-    return Robot(
+    home = ([0.0] * n_platform) + list(UR10E_HOME_ARM_Q)
+    robot = Robot(
         name="mobile_ur10e_yaw" if yaw else "mobile_ur10e",
         chain=DHChain(joints, base=base),
         n_platform=n_platform,
@@ -234,4 +334,6 @@ def mobile_ur10e(
         q_lower=np.array(lower),
         q_upper=np.array(upper),
         qdot_max=np.array(speed),
+        home_q=np.array(home),
     )
+    return _manipulability_scale(robot, _SPATIAL_M_MAX)

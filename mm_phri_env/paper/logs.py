@@ -1,7 +1,8 @@
 """Per-method run logs: the single data format the figures and the claims verdict read.
 
-A :class:`RunLog` holds one episode of one resolver on the paper's planar path, sampled once per
-control step. Row ``k`` of every array describes step ``k``: ``q[k]`` is the configuration at the
+A :class:`RunLog` holds one episode of one resolver, sampled once per control step: the paper's
+planar path by default, or any robot when its joint names, platform size and segment count are
+given (the UR10e runs behind Figure 8). Row ``k`` of every array describes step ``k``: ``q[k]`` is the configuration at the
 start of the step, ``qdot[k]`` the joint velocity commanded during it, ``m[k]`` and ``gamma[k]`` the
 manipulability and activation the resolver used, and ``segment[k]`` the path segment the reference
 was on. A roll-out that also stores the final configuration (``T + 1`` rows of ``q``) must drop it
@@ -23,9 +24,10 @@ from mm_phri_env.exceptions import (
     UnknownNameError,
 )
 
-#: Methods a log may belong to: the MPP baseline and the paper's simulated PG experiments.
-METHODS = ("mpp", "pg-exp1", "pg-exp2", "pg-exp3-simple", "pg-exp3-dynamic")
-#: Joint order of ``q``/``qdot``: two platform translations, then the three arm revolutes.
+#: Methods a log may belong to: the MPP baseline and the paper's PG experiments.
+METHODS = ("mpp", "pg-exp1", "pg-exp2", "pg-exp3-simple", "pg-exp3-dynamic", "pg-physical")
+#: Default joint order of ``q``/``qdot`` (the planar robot): two platform translations, then the
+#: three arm revolutes.
 JOINT_NAMES = ("platform_y", "platform_x", "arm_r1", "arm_r2", "arm_r3")
 N_JOINTS = len(JOINT_NAMES)
 #: Number of platform joints (the leading columns of ``q``/``qdot``).
@@ -35,15 +37,16 @@ N_PLATFORM = 2
 N_SEGMENTS = 10
 FIRST_RECTANGLE = (0, 1, 2, 3)
 
-# field name -> number of columns (None: a 1-D array of length T)
-_COLUMNS: dict[str, int | None] = {
+# field name -> number of columns (None: a 1-D array of length T; "n": one per joint; "pose": the
+# pose width, 3 planar or 7 spatial)
+_COLUMNS: dict[str, int | str | None] = {
     "t": None,
     "m": None,
     "gamma": None,
-    "qdot": N_JOINTS,
-    "q": N_JOINTS,
-    "ee": 3,
-    "reference": 3,
+    "qdot": "n",
+    "q": "n",
+    "ee": "pose",
+    "reference": "pose",
     "segment": None,
 }
 
@@ -57,12 +60,16 @@ class RunLog:
         t: Time of each step (T,) [s], non-decreasing.
         m: Arm manipulability at each step (T,) [m² for the default translational rows].
         gamma: Activation γ at each step (T,) [-].
-        qdot: Commanded joint velocities (T, 5), order :data:`JOINT_NAMES` [m/s, m/s, rad/s ×3].
-        q: Joint positions at the start of each step (T, 5) [m, m, rad ×3].
-        ee: End-effector pose (x, y, φ) (T, 3) [m, m, rad].
-        reference: Reference pose (x, y, φ) (T, 3) [m, m, rad].
-        segment: Path segment of each step (T,), integers in 0 .. :data:`N_SEGMENTS` − 1.
-        secondary: Optional null-space part of q̇ (T, 5) [m/s, rad/s]; used to explain C4.
+        qdot: Commanded joint velocities (T, n), order ``joint_names`` [m/s], [rad/s].
+        q: Joint positions at the start of each step (T, n) [m], [rad].
+        ee: End-effector pose (T, 3) planar (x, y, φ) or (T, 7) spatial (position, quaternion).
+        reference: Reference pose (T, 3) or (T, 7), the layout of ``ee``.
+        segment: Path segment of each step (T,), integers in 0 .. ``n_segments`` − 1, or −1 for
+            an approach segment from a start off the path.
+        secondary: Optional null-space part of q̇ (T, n) [m/s, rad/s]; used to explain C4.
+        joint_names: Names of the joints (n of them), platform first; the planar robot's by default.
+        n_platform: Number of platform joints (the leading columns of ``q``/``qdot``).
+        n_segments: Number of segments of the path (10 for the paper's path).
 
     The arrays are stored as read-only float64 copies (``segment`` as int64).
 
@@ -84,12 +91,27 @@ class RunLog:
     reference: np.ndarray
     segment: np.ndarray
     secondary: np.ndarray | None = None
+    joint_names: tuple[str, ...] = JOINT_NAMES
+    n_platform: int = N_PLATFORM
+    n_segments: int = N_SEGMENTS
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
             raise UnknownNameError("method", self.method, METHODS)
+        names = tuple(str(j) for j in self.joint_names)
+        object.__setattr__(self, "joint_names", names)
+        n = len(names)
+        if not 0 <= int(self.n_platform) < n or int(self.n_segments) < 1:
+            raise InvalidParameterError(
+                f"RunLog needs 0 <= n_platform < {n} joints and n_segments >= 1, got "
+                f"{self.n_platform} and {self.n_segments}")
+        pose_width = np.shape(self.ee)[-1] if np.ndim(self.ee) == 2 else 3
+        if pose_width not in (3, 7):
+            raise InvalidShapeError(f"RunLog.ee must have 3 or 7 columns, got shape {np.shape(self.ee)}")
+        width = {"n": n, "pose": pose_width}
         length: int | None = None
-        for name, cols in _COLUMNS.items():
+        for name, spec in _COLUMNS.items():
+            cols = None if spec is None else width[str(spec)]
             arr = np.array(getattr(self, name), dtype=np.float64)  # a copy: the caller keeps theirs
             expected = "(T,)" if cols is None else f"(T, {cols})"
             if arr.ndim != (1 if cols is None else 2) or (cols is not None and arr.shape[1] != cols):
@@ -106,9 +128,11 @@ class RunLog:
             if not np.isfinite(arr).all():
                 raise NonFiniteInputError(f"RunLog.{name} contains NaN or inf")
             if name == "segment":
-                if not (np.all(arr == np.round(arr)) and arr.min() >= 0 and arr.max() < N_SEGMENTS):
+                if not (np.all(arr == np.round(arr)) and arr.min() >= -1
+                        and arr.max() < self.n_segments):
                     raise InvalidParameterError(
-                        f"RunLog.segment must hold integers in 0..{N_SEGMENTS - 1}, got values in "
+                        f"RunLog.segment must hold integers in -1..{self.n_segments - 1} (−1: an "
+                        f"approach segment), got values in "
                         f"[{arr.min()}, {arr.max()}]"
                     )
                 arr = arr.astype(np.int64)
@@ -118,9 +142,9 @@ class RunLog:
             raise InvalidParameterError("RunLog.t must be non-decreasing")
         if self.secondary is not None:
             sec = np.array(self.secondary, dtype=np.float64)
-            if sec.shape != (length, N_JOINTS):
+            if sec.shape != (length, n):
                 raise InvalidShapeError(
-                    f"RunLog.secondary must have shape ({length}, {N_JOINTS}), got {sec.shape}")
+                    f"RunLog.secondary must have shape ({length}, {n}), got {sec.shape}")
             if not np.isfinite(sec).all():
                 raise NonFiniteInputError("RunLog.secondary contains NaN or inf")
             sec.setflags(write=False)
@@ -133,13 +157,13 @@ class RunLog:
 
     @property
     def platform_speed(self) -> np.ndarray:
-        """Commanded platform speed ‖q̇[:, :2]‖ (T,) [m/s]."""
-        return np.linalg.norm(self.qdot[:, :N_PLATFORM], axis=1)
+        """Commanded platform speed ‖q̇[:, :n_platform]‖ (T,) [m/s]."""
+        return np.linalg.norm(self.qdot[:, : self.n_platform], axis=1)
 
     @property
     def arm_speed(self) -> np.ndarray:
-        """Norm of the commanded arm joint velocities ‖q̇[:, 2:]‖ (T,) [rad/s]."""
-        return np.linalg.norm(self.qdot[:, N_PLATFORM:], axis=1)
+        """Norm of the commanded arm joint velocities ‖q̇[:, n_platform:]‖ (T,) [rad/s]."""
+        return np.linalg.norm(self.qdot[:, self.n_platform :], axis=1)
 
     def segment_mask(self, segments: object) -> np.ndarray:
         """Boolean mask (T,) of the steps whose segment is in ``segments`` (an int or an iterable)."""
@@ -160,7 +184,7 @@ class RunLog:
         Raises:
             InvalidShapeError: if ``mask`` is not of shape (T,).
         """
-        steps = np.linalg.norm(np.diff(self.q[:, :N_PLATFORM], axis=0), axis=1)  # (T - 1,)
+        steps = np.linalg.norm(np.diff(self.q[:, : self.n_platform], axis=0), axis=1)  # (T - 1,)
         if mask is None:
             return float(steps.sum())
         sel = np.asarray(mask, dtype=bool)
@@ -174,7 +198,9 @@ class RunLog:
             raise InvalidParameterError(f"n must lie in 1..{self.n_steps}, got {n}")
         cols = {f: getattr(self, f)[:n] for f in _COLUMNS}
         return RunLog(method=self.method, **cols,
-                      secondary=None if self.secondary is None else self.secondary[:n])
+                      secondary=None if self.secondary is None else self.secondary[:n],
+                      joint_names=self.joint_names, n_platform=self.n_platform,
+                      n_segments=self.n_segments)
 
     def save_npz(self, path: str | PathLike[str]) -> Path:
         """Write the log to a compressed ``.npz`` file (parent folders are created).
@@ -190,6 +216,9 @@ class RunLog:
         if self.secondary is not None:
             arrays["secondary"] = self.secondary
         arrays["method"] = np.array(self.method)
+        arrays["joint_names"] = np.array(self.joint_names)
+        arrays["n_platform"] = np.array(self.n_platform)
+        arrays["n_segments"] = np.array(self.n_segments)
         np.savez_compressed(p, **arrays)  # type: ignore[arg-type]
         return p
 
@@ -201,13 +230,19 @@ class RunLog:
             InvalidShapeError: if the file lacks one of the fields.
         """
         with np.load(Path(path), allow_pickle=False) as data:
+            optional = ("secondary", "joint_names", "n_platform", "n_segments")
             missing = [f.name for f in fields(cls)
-                       if f.name not in data.files and f.name != "secondary"]
+                       if f.name not in data.files and f.name not in optional]
             if missing:
                 raise InvalidShapeError(f"{path}: not a RunLog file, missing {', '.join(missing)}")
             sec = data["secondary"] if "secondary" in data.files else None
             cols = {f: data[f] for f in _COLUMNS}
-            return cls(method=str(data["method"]), **cols, secondary=sec)
+            extra = {}
+            if "joint_names" in data.files:
+                extra = {"joint_names": tuple(str(j) for j in data["joint_names"]),
+                         "n_platform": int(data["n_platform"]),
+                         "n_segments": int(data["n_segments"])}
+            return cls(method=str(data["method"]), **cols, secondary=sec, **extra)
 
 
 def load_npz(path: str | PathLike[str]) -> RunLog:

@@ -1,14 +1,25 @@
-"""The paper's simulation runs, through ``env.step`` with the trajectory-following operator."""
+"""The paper's runs: one episode of a resolver, pushed through ``env.step`` by a given operator.
+
+The library does not choose the operator: the caller passes one (the paper's runs use
+``agents.TrajectoryOperator``, the ideal path follower), so any simulated person can be put through
+the same runs.
+"""
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, Protocol
 
 import gymnasium as gym
 import numpy as np
 
-from agents.trajectory import TrajectoryOperator
+from mm_phri_env.exceptions import InvalidParameterError
 from mm_phri_env.paper.logs import RunLog
+
+
+class _Operator(Protocol):  # the shape of agents.Operator, without importing agents
+    def reset(self, info: dict[str, Any], rng: np.random.Generator | None = None) -> None: ...
+
+    def act(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray: ...
 
 
 class RunResult(NamedTuple):
@@ -28,41 +39,56 @@ class RunResult(NamedTuple):
 #: The five simulations of the paper (Sec. 3.1): MPP, Experiments 1 and 2, Experiment 3 twice.
 PAPER_METHODS = ("mpp", "pg-exp1", "pg-exp2", "pg-exp3-simple", "pg-exp3-dynamic")
 ENV_ID = "mm_phri_env/PlanarMM-v0"
+#: The physical experiment's runs (Figure 8, C5 and C6): the physical preset against MPP.
+PHYSICAL_METHODS = ("mpp", "pg-physical")
+UR10E_ENV_ID = "mm_phri_env/MobileUR10e-v0"
 
 
 def run_method(
     method: str,
+    operator: _Operator,
     seed: int = 0,
     snapshot_steps: tuple[int, ...] = (),
     env_kwargs: dict[str, Any] | None = None,
-    position_gain: float = 2.0,
+    env_id: str = ENV_ID,
 ) -> RunResult:
-    """One episode of ``paper-rectangle`` with resolver ``method``.
+    """One episode of ``env_id`` with resolver ``method``, pushed by ``operator``.
+
+    The episode lasts until the task ends or the intended path's last sample is due.
 
     Args:
         method: A resolver preset name.
-        seed: Seed of ``env.reset``.
+        operator: The simulated person (``reset(info, rng)``, ``act(obs, info)``).
+        seed: Seed of ``env.reset``; the operator gets a generator seeded with it too.
         snapshot_steps: Steps at which to render an RGB frame (needs MUJOCO_GL set headless).
-        env_kwargs: Extra keyword arguments of the environment.
-        position_gain: The operator's feedback gain [1/s].
+        env_kwargs: Keyword arguments of the environment (default task: ``paper-rectangle`` on
+            the planar env, ``edge-and-back`` on the UR10e).
+        env_id: The environment to run.
 
     Returns:
         The :class:`RunResult`: the log, the frames (step → RGB image, empty unless
         ``snapshot_steps``) and how the episode ended.
+
+    Raises:
+        InvalidParameterError: if ``operator`` lacks ``reset`` or ``act``.
     """
-    kwargs = {"task": "paper-rectangle", **(env_kwargs or {})}
+    if not (callable(getattr(operator, "reset", None)) and callable(getattr(operator, "act", None))):
+        raise InvalidParameterError(
+            f"operator must have reset(info, rng) and act(obs, info), got {operator!r}")
+    default_task = "paper-rectangle" if env_id == ENV_ID else "edge-and-back"
+    kwargs = {"task": default_task, **(env_kwargs or {})}
     if snapshot_steps:
         kwargs.setdefault("render_mode", "rgb_array")
-    env = gym.make(ENV_ID, resolver=method, **kwargs)
-    op = TrajectoryOperator(position_gain=position_gain)
+    env = gym.make(env_id, resolver=method, **kwargs)
+    robot = env.unwrapped.robot  # type: ignore[attr-defined]
     obs, info = env.reset(seed=seed)
     ref = info["reference"]
-    op.reset(info)
+    operator.reset(info, np.random.default_rng(seed))
     frames: dict[int, np.ndarray] = {}
     rows: dict[str, list] = {
         k: [] for k in ("t", "m", "gamma", "qdot", "q", "ee", "ref", "seg", "sec")}
     steps = ref["pose"].shape[0] - 1
-    dt = info["dt"]
+    dt = info["control_dt"]
     outcome = {"steps": 0, "is_success": False, "unrecoverable": False, "truncated": False}
     for k in range(steps + 1):
         if k in snapshot_steps:
@@ -72,7 +98,7 @@ def run_method(
         # row k describes step k at its start, time k·dt: the configuration and end-effector pose
         # the resolver saw, the reference sample due then, and what the step commanded
         q_start, ee_start = info["q"], info["ee_pose"]
-        obs, _, terminated, truncated, info = env.step(op.act(obs, info))
+        obs, _, terminated, truncated, info = env.step(operator.act(obs, info))
         rows["t"].append(k * dt)
         rows["q"].append(q_start)
         rows["ee"].append(ee_start)
@@ -87,6 +113,7 @@ def run_method(
         if terminated or truncated:
             break
     env.close()
+    segment = np.asarray(rows["seg"], dtype=int)
     log = RunLog(
         method=method,
         t=np.asarray(rows["t"]),
@@ -96,7 +123,10 @@ def run_method(
         q=np.asarray(rows["q"]),
         ee=np.asarray(rows["ee"]),
         reference=np.asarray(rows["ref"]),
-        segment=np.asarray(rows["seg"], dtype=int),
+        segment=segment,
         secondary=np.asarray(rows["sec"]),
+        joint_names=robot.joint_names,
+        n_platform=robot.n_platform,
+        n_segments=int(max(int(ref["segment"].max()) + 1, 1)),
     )
     return RunResult(log, frames, outcome)

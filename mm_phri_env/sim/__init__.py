@@ -1,6 +1,25 @@
-"""The MuJoCo plant: MJCF models, the velocity-servoed robot and platform execution models."""
+"""The plants: the protocol, MuJoCo and kinematic plants, MJCF models and platform base models."""
 
-from mm_phri_env.sim.base_models import BaseModel, IdealBase, LaggedBase, make_base_model
-from mm_phri_env.sim.plant import ASSETS_DIR, PlanarPlant
+from mm_phri_env.sim.base_models import (
+    BASE_MODELS,
+    BaseModel,
+    IdealBase,
+    LaggedBase,
+    make_base_model,
+)
+from mm_phri_env.sim.kinematic_plant import KinematicPlant
+from mm_phri_env.sim.mujoco_plant import ASSETS_DIR, MujocoPlant, PlanarPlant
+from mm_phri_env.sim.plant import Plant
 
-__all__ = ["ASSETS_DIR", "BaseModel", "IdealBase", "LaggedBase", "PlanarPlant", "make_base_model"]
+__all__ = [
+    "ASSETS_DIR",
+    "BASE_MODELS",
+    "BaseModel",
+    "IdealBase",
+    "KinematicPlant",
+    "LaggedBase",
+    "MujocoPlant",
+    "Plant",
+    "PlanarPlant",
+    "make_base_model",
+]

@@ -33,7 +33,13 @@ def _as_command(command: object) -> np.ndarray:
 
 
 class BaseModel(abc.ABC):
-    """A platform execution model: commanded velocity (n_p,) in, executed velocity (n_p,) out."""
+    """A platform execution model: commanded velocity (n_p,) in, executed velocity (n_p,) out.
+
+    Like every component of the data path, a base model has a validated public method,
+    :meth:`execute`, and an unchecked twin, :meth:`execute_unchecked`, that the environment calls
+    once it has validated the command itself (the package's naming rule: ``name`` checks its
+    input, ``name_unchecked`` trusts it). Subclasses implement :meth:`execute_unchecked`.
+    """
 
     def reset(self, rng: np.random.Generator | None = None) -> None:
         """Forget the internal state at the start of an episode.
@@ -43,17 +49,27 @@ class BaseModel(abc.ABC):
         """
         del rng  # deterministic and stateless unless a subclass says otherwise
 
-    @abc.abstractmethod
-    def __call__(self, command: np.ndarray, dt: float) -> np.ndarray:
-        """Execute one control step.
+    def execute(self, command: object, control_dt: float) -> np.ndarray:
+        """Execute one control period.
 
         Args:
             command: Commanded platform joint velocity (n_p,) [m/s] (or [rad/s] for a yaw joint).
-            dt: Length of the control step [s], > 0.
+            control_dt: Length of the control period [s], > 0.
 
         Returns:
             The executed platform joint velocity (n_p,), same units as ``command``.
+
+        Raises:
+            InvalidShapeError: if ``command`` is not 1-D (or changes length between resets).
+            NonFiniteInputError: if ``command`` holds NaN or inf.
+            InvalidParameterError: if ``control_dt`` is not > 0.
         """
+        control_dt = check_positive("control_dt", control_dt)
+        return self.execute_unchecked(_as_command(command), control_dt)
+
+    @abc.abstractmethod
+    def execute_unchecked(self, command: np.ndarray, control_dt: float) -> np.ndarray:
+        """Like :meth:`execute`, for a float64 (n_p,) command and a control_dt already checked."""
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
@@ -62,17 +78,17 @@ class BaseModel(abc.ABC):
 class IdealBase(BaseModel):
     """A platform that executes its command exactly."""
 
-    def __call__(self, command: np.ndarray, dt: float) -> np.ndarray:
-        """Return a copy of ``command`` (n_p,); ``dt`` [s] is only validated."""
-        check_positive("dt", dt)
-        return _as_command(command).copy()
+    def execute_unchecked(self, command: np.ndarray, control_dt: float) -> np.ndarray:
+        """Return a copy of ``command`` (n_p,)."""
+        del control_dt
+        return command.copy()
 
 
 class LaggedBase(BaseModel):
     """First-order lag per axis with optional multiplicative slip.
 
     The lag state follows ``T v̇ = cmd − v``, discretised exactly for a command held over the step:
-    ``v ← v + (1 − exp(−dt/T)) (cmd − v)``. The executed velocity is the lag state scaled per axis by
+    ``v ← v + (1 − exp(−control_dt/T)) (cmd − v)``. The executed velocity is the lag state scaled per axis by
     an independent slip factor, ``executed = v · (1 + slip_std · ε)`` with ε ~ N(0, 1) drawn afresh
     every call (meant for small values, say up to 0.2: a factor below 0 would reverse the motion).
     The slip acts on the output only; it does not feed back into the lag state (the drive
@@ -103,23 +119,21 @@ class LaggedBase(BaseModel):
         """The lag state (n_p,) [m/s] before slip; None until the first call after a reset."""
         return None if self._velocity is None else self._velocity.copy()
 
-    def __call__(self, command: np.ndarray, dt: float) -> np.ndarray:
-        """Advance the lag by ``dt`` [s] towards ``command`` (n_p,) and return the executed velocity.
+    def execute_unchecked(self, command: np.ndarray, control_dt: float) -> np.ndarray:
+        """Advance the lag by ``control_dt`` [s] towards ``command`` (n_p,); return the executed velocity.
 
         Raises:
-            InvalidParameterError: if ``dt`` is not > 0.
-            InvalidShapeError: if ``command`` is not 1-D or changes length between resets.
+            InvalidShapeError: if ``command`` changes length between resets.
         """
-        dt = check_positive("dt", dt)
-        cmd = _as_command(command)
+        cmd = command
         if self._velocity is None:
             self._velocity = np.zeros_like(cmd)
         elif self._velocity.shape != cmd.shape:
             raise InvalidShapeError(
                 f"command must have shape {self._velocity.shape} until the next reset, got {cmd.shape}"
             )
-        if dt != self._alpha_dt:  # the step's lag factor, cached for the (usually fixed) dt
-            self._alpha_dt, self._alpha = dt, -np.expm1(-dt / self.time_constant)
+        if control_dt != self._alpha_dt:  # the period's lag factor, cached for the (usually fixed) dt
+            self._alpha_dt, self._alpha = control_dt, -np.expm1(-control_dt / self.time_constant)
         self._velocity += self._alpha * (cmd - self._velocity)
         if self.slip_std == 0.0:
             return self._velocity.copy()

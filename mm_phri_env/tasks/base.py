@@ -9,27 +9,26 @@ from typing import NamedTuple
 import numpy as np
 
 from mm_phri_env.exceptions import InvalidParameterError, check_positive
+from mm_phri_env.kinematics.poses import layout_of, wrap_angle
 from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.tasks.trajectories import PAPER_ACCEL, PAPER_SPEED, Reference, waypoint_path
 
 #: How many reference samples ahead of the furthest one reached the progress search looks.
 _LOOK_AHEAD = 100
 
-
-def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
-    """Wrap an angle (or array) into [-π, π) [rad]."""
-    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+__all__ = ["Task", "TaskStatus", "wrap_angle"]
 
 
 class TaskStatus(NamedTuple):
     """The task's view of one step.
 
     Attributes:
-        target: The pose the person is heading for now (3,) [m, m, rad].
+        target: The pose the person is heading for now, in the robot's layout: (3,) planar
+            (x, y, φ) or (7,) spatial (x, y, z, qw, qx, qy, qz).
         progress: Fraction of the task completed so far, in [0, 1].
         success: Whether the task is complete.
         lost: Whether the end effector is so far off the task that the episode cannot recover.
-        error: Distance from the end effector to the current reference point [m].
+        error: Distance from the end effector's position to the current reference point [m].
     """
 
     target: np.ndarray
@@ -40,11 +39,18 @@ class TaskStatus(NamedTuple):
 
 
 class Task(ABC):
-    """A task on the planar robot: a start configuration and an intended path to follow.
+    """A start configuration and an intended path for the end effector to follow.
 
-    Subclasses draw their path in :meth:`_draw`; the base class tracks progress along it. Progress
-    is the furthest reference sample the end effector has come within ``tolerance`` of (searching
-    a short window ahead, so a path that crosses itself is followed in order), over the path length.
+    Subclasses draw their path in :meth:`_draw`, in the robot's pose layout (planar x, y, φ or
+    spatial position and quaternion); the base class tracks progress along it. Progress is the
+    furthest reference sample whose position the end effector has come within ``tolerance`` of
+    (searching a short window ahead, so a path that crosses itself is followed in order), over the
+    path length. Only positions count towards progress and success; the orientation held along
+    the path is what the person aims for, and its error is reported by the environment.
+
+    Class attributes:
+        name: The name the task is registered under.
+        layouts: The pose layouts (``"planar"``, ``"spatial"``) of the robots it works on.
 
     Args:
         tolerance: Distance counting as "reached" [m], > 0.
@@ -58,6 +64,7 @@ class Task(ABC):
     """
 
     name: str = "task"
+    layouts: tuple[str, ...] = ("planar", "spatial")
 
     def __init__(self, tolerance: float = 0.05, lost_distance: float = 1.5,
                  speed: float = PAPER_SPEED, accel: float = PAPER_ACCEL) -> None:
@@ -77,14 +84,32 @@ class Task(ABC):
     def _draw(self, robot: Robot, dt: float, rng: np.random.Generator) -> tuple[np.ndarray, Reference]:
         """Return the default start configuration (n,) and the intended path for this episode."""
 
-    def reset(self, robot: Robot, dt: float, rng: np.random.Generator) -> Reference:
-        """Draw this episode's path; returns the :class:`Reference` the operator is told about."""
-        self.start_q, ref = self._draw(robot, dt, rng)
+    def check_robot(self, robot: Robot) -> None:
+        """Refuse a robot whose pose layout this task does not support.
+
+        Raises:
+            InvalidParameterError: naming the task, the robot's layout and the supported ones.
+        """
+        if robot.pose_layout not in self.layouts:
+            raise InvalidParameterError(
+                f"task {self.name!r} works on {' and '.join(self.layouts)} robots; "
+                f"{robot.name} is {robot.pose_layout}")
+
+    def reset(self, robot: Robot, control_dt: float, rng: np.random.Generator) -> Reference:
+        """Draw this episode's path; returns the :class:`Reference` the operator is told about.
+
+        Args:
+            robot: The robot the path is for.
+            control_dt: Sample period of the path (the control period) [s].
+            rng: The episode's generator.
+        """
+        self.check_robot(robot)
+        self.start_q, ref = self._draw(robot, control_dt, rng)
         self._set_reference(ref)
         return ref
 
-    def start_from(self, ee_pose: np.ndarray, dt: float) -> Reference:
-        """Begin the path at ``ee_pose`` (x, y, φ) instead of the task's own start.
+    def start_from(self, ee_pose: np.ndarray, control_dt: float) -> Reference:
+        """Begin the path at ``ee_pose`` instead of the task's own start.
 
         When the end effector starts farther than ``tolerance`` from the path's first point (the
         env was given another start configuration), an approach segment from it to that point is
@@ -95,11 +120,14 @@ class Task(ABC):
         """
         ref = self.reference
         assert ref is not None, "reset() first"
-        if math.hypot(ref.pose[0, 0] - ee_pose[0], ref.pose[0, 1] - ee_pose[1]) <= self.tolerance:
+        d = self._dim
+        start = np.asarray(ee_pose, dtype=np.float64)[:d]
+        if float(np.linalg.norm(ref.pose[0, :d] - start)) <= self.tolerance:
             return ref
-        heading = float(ref.pose[0, 2])
-        approach = waypoint_path([ee_pose[:2], ref.pose[0, :2]], dt, self.speed, self.accel,
-                                 orientation=heading)
+        # the approach holds the path's own orientation: the person turns the tool on the way
+        held = float(ref.pose[0, 2]) if d == 2 else ref.pose[0, 3:]
+        approach = waypoint_path([start, ref.pose[0, :d]], control_dt, self.speed, self.accel,
+                                 orientation=held)
         k = approach.pose.shape[0] - 1  # its last sample is the path's first
         joined = Reference(
             t=np.concatenate([approach.t[:k], ref.t + approach.t[k]]),
@@ -112,8 +140,8 @@ class Task(ABC):
 
     def _set_reference(self, ref: Reference) -> None:
         self.reference = ref
-        self._x = np.ascontiguousarray(ref.pose[:, 0])
-        self._y = np.ascontiguousarray(ref.pose[:, 1])
+        self._dim = 2 if layout_of(ref.pose) == "planar" else 3
+        self._pos = np.ascontiguousarray(ref.pose[:, : self._dim])
         self._reached = 0
         self._step = 0
 
@@ -123,9 +151,9 @@ class Task(ABC):
         assert ref is not None, "reset() first"
         last = ref.pose.shape[0] - 1
         k = min(self._step, last)
-        ex, ey = float(ee_pose[0]), float(ee_pose[1])
-        err = math.hypot(self._x[k] - ex, self._y[k] - ey)
-        final = math.hypot(self._x[last] - ex, self._y[last] - ey)
+        p = ee_pose[: self._dim]
+        err = _distance(self._pos[k], p)
+        final = _distance(self._pos[last], p)
         success = self._reached >= last and final < self.tolerance
         return TaskStatus(
             target=ref.pose[k].copy(),
@@ -136,15 +164,22 @@ class Task(ABC):
         )
 
     def update(self, ee_pose: np.ndarray) -> TaskStatus:
-        """Advance one control step with the end effector at ``ee_pose`` (x, y, φ)."""
+        """Advance one control step with the end effector at ``ee_pose`` (the robot's layout)."""
         assert self.reference is not None, "reset() first"
         self._step += 1
         last = self.reference.pose.shape[0] - 1
-        ex, ey = float(ee_pose[0]), float(ee_pose[1])
         a, b = self._reached, min(self._reached + _LOOK_AHEAD, last) + 1
-        dx = self._x[a:b] - ex
-        dy = self._y[a:b] - ey
-        close = np.flatnonzero(dx * dx + dy * dy < self.tolerance**2)
+        diff = self._pos[a:b] - ee_pose[: self._dim]
+        close = np.flatnonzero(np.einsum("ij,ij->i", diff, diff) < self.tolerance**2)
         if close.size:
             self._reached = a + int(close[-1])
         return self.status(ee_pose)
+
+
+def _distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Euclidean distance of two 2- or 3-vectors, without numpy's call overhead."""
+    s = 0.0
+    for i in range(a.shape[0]):
+        d = float(a[i]) - float(b[i])
+        s += d * d
+    return math.sqrt(s)

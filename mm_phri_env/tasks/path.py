@@ -32,6 +32,7 @@ class PaperRectangleTask(Task):
     """
 
     name = "paper-rectangle"
+    layouts = ("planar",)
 
     def __init__(self, speed: float = PAPER_SPEED, accel: float = PAPER_ACCEL,
                  orientation: float = np.pi / 2, tolerance: float = 0.05,

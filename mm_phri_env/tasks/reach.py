@@ -29,6 +29,7 @@ class RandomReachTask(Task):
     """
 
     name = "random-reach"
+    layouts = ("planar",)
 
     def __init__(self, min_radius: float = 0.8, max_radius: float = 5.0,
                  speed: float = PAPER_SPEED, accel: float = PAPER_ACCEL,

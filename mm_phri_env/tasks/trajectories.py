@@ -25,8 +25,10 @@ class Reference(NamedTuple):
 
     Attributes:
         t: Sample times (T,) [s].
-        pose: Positions, and the held orientation, per sample (T, k) [m], [rad].
-        velocity: Reference velocity (T, k) [m/s], [rad/s].
+        pose: Poses per sample in the robot's layout: (T, 3) planar (x, y, φ) or (T, 7) spatial
+            (x, y, z, qw, qx, qy, qz) [m], [rad], [-].
+        velocity: Reference velocity on the task rows, (T, 3) planar or (T, 6) spatial
+            [m/s], [rad/s].
         segment: Index of the segment each sample belongs to (T,); −1 marks an approach segment
             put in front by :meth:`mm_phri_env.tasks.Task.start_from`.
     """
@@ -78,32 +80,38 @@ def waypoint_path(
     dt: float,
     v_max: float = PAPER_SPEED,
     a_max: float = PAPER_ACCEL,
-    orientation: float | None = None,
+    orientation: float | Sequence[float] | np.ndarray | None = None,
     start: Sequence[float] | None = None,
 ) -> Reference:
     """Sample straight segments through ``waypoints``, each with a rest-to-rest trapezoid.
 
     Args:
-        waypoints: (W, 2) positions [m].
+        waypoints: (W, 2) planar or (W, 3) spatial positions [m].
         dt: Sample period [s].
         v_max: Peak speed per segment [m/s].
         a_max: Acceleration limit [m/s²].
-        orientation: If given, a third column holding this constant orientation [rad] is added
-            (velocity 0): the paper holds the end effector's orientation.
+        orientation: If given, the orientation held along the path (velocity 0): a heading φ [rad]
+            for planar points (one column is added: the planar pose x, y, φ), or a unit quaternion
+            (w, x, y, z) for spatial points (four columns are added, and three zero angular
+            velocity columns: the spatial pose x, y, z, qw, qx, qy, qz).
         start: Optional start position; a first segment from it to the first waypoint is added.
 
     Returns:
         The sampled :class:`Reference`, starting at rest on the first point and ending at rest.
 
     Raises:
-        InvalidParameterError: on fewer than two points or bad limits.
+        InvalidParameterError: on fewer than two points, points that are not 2- or 3-D, an
+            orientation that does not fit them, or bad limits.
     """
     pts = np.asarray(waypoints, dtype=np.float64)
-    if start is not None:
-        pts = np.vstack([np.asarray(start, dtype=np.float64)[None, :2], pts])
-    if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] < 2 or not np.isfinite(pts).all():
-        raise InvalidParameterError(f"waypoints must be a finite (W >= 2, 2) array, got {pts!r}")
+    if start is not None and pts.ndim == 2:
+        pts = np.vstack([np.asarray(start, dtype=np.float64)[None, : pts.shape[1]], pts])
+    if (pts.ndim != 2 or pts.shape[1] not in (2, 3) or pts.shape[0] < 2
+            or not np.isfinite(pts).all()):
+        raise InvalidParameterError(
+            f"waypoints must be a finite (W >= 2, 2 or 3) array, got {pts!r}")
     check_positive("dt", dt)
+    dim = pts.shape[1]
     ts, poses, vels, segs = [], [], [], []
     t0 = 0.0
     for i in range(pts.shape[0] - 1):
@@ -116,22 +124,40 @@ def waypoint_path(
         k = max(int(np.ceil(duration / dt - 1e-9)), 1)
         tau = np.arange(k) * dt
         s, sd = _profile(tau, t_acc, t_flat, v_peak, a)
-        u = d / length if length > 0 else np.zeros(2)
+        u = d / length if length > 0 else np.zeros(dim)
         poses.append(p0 + s[:, None] * u)
         vels.append(sd[:, None] * u)
         ts.append(t0 + tau)
         segs.append(np.full(k, i))
         t0 += k * dt
     poses.append(pts[-1][None])
-    vels.append(np.zeros((1, 2)))
+    vels.append(np.zeros((1, dim)))
     ts.append(np.array([t0]))
     segs.append(np.array([pts.shape[0] - 2]))
     pose = np.vstack(poses)
     vel = np.vstack(vels)
     if orientation is not None:
-        pose = np.hstack([pose, np.full((pose.shape[0], 1), float(orientation))])
-        vel = np.hstack([vel, np.zeros((vel.shape[0], 1))])
+        pose, vel = _hold_orientation(pose, vel, orientation)
     return Reference(np.concatenate(ts), pose, vel, np.concatenate(segs))
+
+
+def _hold_orientation(pose: np.ndarray, vel: np.ndarray, orientation: object):
+    """Append a constant orientation to positions (T, 2) or (T, 3) and zero angular velocity."""
+    n = pose.shape[0]
+    if pose.shape[1] == 2:
+        phi = np.asarray(orientation, dtype=np.float64)
+        if phi.shape != () or not np.isfinite(phi):
+            raise InvalidParameterError(
+                f"a planar path holds a heading (one finite angle [rad]), got {orientation!r}")
+        return (np.hstack([pose, np.full((n, 1), float(phi))]), np.hstack([vel, np.zeros((n, 1))]))
+    quat = np.asarray(orientation, dtype=np.float64)
+    if quat.shape != (4,) or not np.isfinite(quat).all() or abs(np.linalg.norm(quat) - 1.0) > 1e-6:
+        raise InvalidParameterError(
+            f"a spatial path holds a unit quaternion (w, x, y, z), got {orientation!r}")
+    quat = quat / np.linalg.norm(quat)
+    if quat[0] < 0:
+        quat = -quat
+    return (np.hstack([pose, np.tile(quat, (n, 1))]), np.hstack([vel, np.zeros((n, 3))]))
 
 
 def paper_rectangle(dt: float, orientation: float, v_max: float = PAPER_SPEED,

@@ -9,13 +9,14 @@ halves). If a change to the library flips a verdict, these tests say so.
 import numpy as np
 import pytest
 
+from agents import TrajectoryOperator
 from mm_phri_env.paper.claims import evaluate_claims
 from mm_phri_env.paper.runs import PAPER_METHODS, run_method
 
 
 @pytest.fixture(scope="module")
 def runs():
-    return {m: run_method(m) for m in PAPER_METHODS}
+    return {m: run_method(m, TrajectoryOperator()) for m in PAPER_METHODS}
 
 
 @pytest.fixture(scope="module")

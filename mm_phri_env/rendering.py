@@ -1,0 +1,135 @@
+"""Rendering of an environment's MuJoCo scene, with the intended path and the end-effector trace.
+
+Both environments render through :class:`SceneRenderer`: ``rgb_array`` frames from a named camera
+with two overlays drawn into the scene as thin capsules in 3-D (the intended path in grey, the
+end-effector trace in orange), or a passive MuJoCo viewer window for ``human``. Only plants with a
+MuJoCo scene can be rendered; the kinematic plant has none.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import sys
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from mm_phri_env.exceptions import InvalidParameterError, MMPhriError, UnknownNameError
+
+RENDER_MODES = ("human", "rgb_array")
+#: Colours of the drawn overlays: the intended path (grey) and the end-effector trace (orange).
+PATH_RGBA = (0.55, 0.55, 0.55, 0.8)
+TRACE_RGBA = (1.0, 0.55, 0.0, 1.0)
+#: Most path segments drawn (the path is thinned to this many).
+MAX_PATH_SEGMENTS = 300
+
+
+class SceneRenderer:
+    """Draws a MuJoCo model/data pair from a camera, with path and trace overlays.
+
+    Args:
+        model: The MuJoCo model (its offscreen buffer is enlarged to fit the frame).
+        data: The MuJoCo data it renders.
+        render_mode: ``"rgb_array"`` or ``"human"``.
+        width: Frame width [px], ≥ 1.
+        height: Frame height [px], ≥ 1.
+        camera: Name of a camera in the model.
+        path_width: Radius of the path overlay [m].
+        trace_width: Radius of the trace overlay [m].
+
+    Raises:
+        UnknownNameError: on an unknown render mode or camera (the message lists the valid ones).
+        InvalidParameterError: on a frame size below one pixel.
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, render_mode: str, width: int,
+                 height: int, camera: str, path_width: float = 0.012,
+                 trace_width: float = 0.02) -> None:
+        if render_mode not in RENDER_MODES:
+            raise UnknownNameError("render_mode", render_mode, RENDER_MODES)
+        if int(width) < 1 or int(height) < 1:
+            raise InvalidParameterError(f"width and height must be >= 1, got {width}, {height}")
+        cameras = [model.camera(i).name for i in range(model.ncam)]
+        if camera not in cameras:
+            raise UnknownNameError("camera", camera, cameras)
+        self.model, self.data = model, data
+        self.render_mode = render_mode
+        self.width, self.height, self.camera = int(width), int(height), camera
+        self.path_width, self.trace_width = float(path_width), float(trace_width)
+        vis = model.vis.global_  # the offscreen buffer must hold the requested frame
+        vis.offwidth = max(int(vis.offwidth), self.width)
+        vis.offheight = max(int(vis.offheight), self.height)
+        self._renderer: mujoco.Renderer | None = None
+        self._viewer: Any = None
+
+    def render(self, path: np.ndarray | None, trace: np.ndarray) -> np.ndarray | None:
+        """Render one frame.
+
+        Args:
+            path: Intended path as world points (N, 3) [m], or None.
+            trace: End-effector trace as world points (M, 3) [m].
+
+        Returns:
+            An (height, width, 3) uint8 frame for ``rgb_array``; None for ``human``.
+
+        Raises:
+            MMPhriError: if there is no display for ``human`` or no GL context for ``rgb_array``.
+        """
+        if self.render_mode == "human":
+            if self._viewer is None:
+                if sys.platform.startswith("linux") and not (
+                        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+                    # MuJoCo's viewer would end the process on a machine without a screen
+                    raise MMPhriError(
+                        "render_mode='human' needs a display (DISPLAY or WAYLAND_DISPLAY is "
+                        "unset); use render_mode='rgb_array' with MUJOCO_GL=egl headless")
+                from mujoco import viewer  # imported on first use: it needs a display
+
+                self._viewer = viewer.launch_passive(self.model, self.data)
+            self._viewer.sync()
+            return None
+        if self._renderer is None:
+            try:
+                self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+            except Exception as err:  # MuJoCo raises a bare FatalError without a GL context
+                raise MMPhriError(
+                    f"could not create MuJoCo's offscreen renderer ({err}); on a machine without "
+                    f"a screen set MUJOCO_GL=egl (or osmesa) before importing mujoco") from err
+        r = self._renderer
+        r.update_scene(self.data, camera=self.camera)
+        if path is not None and len(path) > 1:
+            draw_polyline(r.scene, path[:: max(1, len(path) // MAX_PATH_SEGMENTS)], PATH_RGBA,
+                          self.path_width)
+        if len(trace) > 1:
+            draw_polyline(r.scene, trace[::2], TRACE_RGBA, self.trace_width)
+        return r.render()
+
+    def close(self) -> None:
+        """Release the renderer and viewer."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+
+
+def draw_polyline(scene: mujoco.MjvScene, points: np.ndarray, rgba: tuple[float, ...],
+                  width: float) -> None:
+    """Add a polyline through world points (N, 3) [m] to ``scene`` as capsules of radius ``width``.
+
+    Stops quietly when the scene's geom buffer is full.
+    """
+    colour = np.asarray(rgba, dtype=np.float32)
+    for p0, p1 in itertools.pairwise(np.asarray(points, dtype=np.float64)):
+        if scene.ngeom >= scene.maxgeom:
+            return
+        if np.allclose(p0, p1):
+            continue
+        g = scene.geoms[scene.ngeom]
+        mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3), np.zeros(9),
+                            colour)
+        mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_CAPSULE, width, p0, p1)
+        scene.ngeom += 1

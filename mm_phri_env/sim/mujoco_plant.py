@@ -1,0 +1,283 @@
+"""MuJoCo plants: velocity servos tracking the resolver's joint velocities.
+
+:class:`MujocoPlant` is a thin owner of an MjModel/MjData in which every joint of a
+:class:`~mm_phri_env.kinematics.robots.Robot` has a velocity servo named ``act_<joint>`` and the
+end effector and the arm's base are the sites ``ee_site`` and ``base_site``. Everything about the
+particular robot comes from the robot (joint names, platform size, pose layout) and the scene file;
+:class:`PlanarPlant` is the paper's planar robot in its scene.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from mm_phri_env._validation import as_fixed
+from mm_phri_env.exceptions import InvalidParameterError, UnknownNameError, check_positive
+from mm_phri_env.kinematics.robots import Robot
+from mm_phri_env.sim.base_models import BaseModel, BaseModelSpec, make_base_model
+from mm_phri_env.sim.plant import Plant
+
+ASSETS_DIR = Path(__file__).parent / "assets"
+"""Folder of the MJCF models."""
+
+
+def object_id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str, kind: str, count: int) -> int:
+    """Id of the named MuJoCo object; the error lists the names that exist.
+
+    Raises:
+        UnknownNameError: if the model has no such object.
+    """
+    idx = mujoco.mj_name2id(model, obj, name)
+    if idx < 0:
+        raise UnknownNameError(kind, name, [mujoco.mj_id2name(model, obj, i) or "" for i in range(count)])
+    return idx
+
+
+def as_slice(idx: np.ndarray) -> slice | np.ndarray:
+    """``idx`` as a slice when it is a run of consecutive integers, else unchanged."""
+    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        return slice(int(idx[0]), int(idx[0]) + idx.size)
+    return idx
+
+
+class MujocoPlant(Plant):
+    """A velocity-servoed mobile manipulator in MuJoCo.
+
+    Joint velocities commanded with :meth:`drive` go to one velocity servo per joint; the platform
+    part first passes through a :class:`~mm_phri_env.sim.base_models.BaseModel` (lag, slip, swerve
+    steering), the arm part goes through unchanged. :meth:`step` advances the physics. Every joint
+    quantity is ordered like ``robot.joint_names``, whatever the qpos/dof layout of the model.
+
+    After :meth:`reset` and :meth:`step` the derived quantities in ``data`` (site poses, body
+    velocities, sensors) are refreshed with ``mj_forward``, so the properties always describe the
+    current ``q`` and ``qdot``.
+
+    Args:
+        robot: The kinematic model the scene implements.
+        scene_path: MJCF scene to load.
+        sim_dt: Physics step [s], > 0; the model's own if None.
+        base_model: Platform execution model, anything :func:`make_base_model` accepts (None: ideal).
+            An instance is copied, so two plants never share its state.
+
+    Raises:
+        InvalidParameterError: if the scene file does not exist, ``sim_dt`` is not > 0, or a servo
+            drives another joint than its name says.
+        UnknownNameError: if a joint, actuator or site the plant needs is missing from the model.
+    """
+
+    ACTUATOR_PREFIX: str = "act_"
+    EE_SITE: str = "ee_site"
+    BASE_SITE: str = "base_site"
+
+    def __init__(
+        self,
+        robot: Robot,
+        scene_path: str | Path,
+        sim_dt: float | None = None,
+        base_model: BaseModelSpec = None,
+    ) -> None:
+        if not isinstance(robot, Robot):
+            raise InvalidParameterError(f"robot must be a Robot, got {type(robot).__name__}")
+        self.robot = robot
+        path = Path(scene_path)
+        if not path.is_file():
+            raise InvalidParameterError(f"scene file {str(path)!r} does not exist")
+        self._model = mujoco.MjModel.from_xml_path(str(path))
+        if sim_dt is not None:
+            self._model.opt.timestep = check_positive("sim_dt", sim_dt)
+        self._data = mujoco.MjData(self._model)
+        self.base_model: BaseModel = copy.deepcopy(make_base_model(base_model))
+        self._n_platform = robot.n_platform
+        self._layout = robot.pose_layout
+
+        m = self._model
+        names = robot.joint_names
+        joint_ids = [object_id(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint", m.njnt) for j in names]
+        self._qpos_adr = m.jnt_qposadr[joint_ids].copy()  # (n,)
+        self._dof_adr = m.jnt_dofadr[joint_ids].copy()  # (n,)
+        self._act_ids = np.array([
+            object_id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, self.ACTUATOR_PREFIX + j, "actuator", m.nu)
+            for j in names
+        ])
+        for name, jid, aid in zip(names, joint_ids, self._act_ids, strict=True):
+            if m.actuator_trntype[aid] != mujoco.mjtTrn.mjTRN_JOINT or m.actuator_trnid[aid, 0] != jid:
+                raise InvalidParameterError(f"actuator {self.ACTUATOR_PREFIX + name} must drive joint {name}")
+        self._ee_site = object_id(m, mujoco.mjtObj.mjOBJ_SITE, self.EE_SITE, "site", m.nsite)
+        self._base_site = object_id(m, mujoco.mjtObj.mjOBJ_SITE, self.BASE_SITE, "site", m.nsite)
+        limited = m.actuator_ctrllimited[self._act_ids].astype(bool)
+        ranges = m.actuator_ctrlrange[self._act_ids]  # (n, 2)
+        self._ctrl_lower = np.where(limited, ranges[:, 0], -np.inf)
+        self._ctrl_upper = np.where(limited, ranges[:, 1], np.inf)
+        self._vel6 = np.zeros(6)
+        self._quat = np.zeros(4)
+        # the task rows of (ωx, ωy, ωz, vx, vy, vz), MuJoCo's order of a 6-D velocity
+        self._vel_rows = np.array([(r + 3) % 6 for r in robot.task_rows])
+        # index arrays that are runs of consecutive addresses become slices (cheaper per step)
+        self._qpos_idx = as_slice(self._qpos_adr)
+        self._dof_idx = as_slice(self._dof_adr)
+        self._act_idx = as_slice(self._act_ids)
+        mujoco.mj_forward(m, self._data)
+
+    # -- commands -------------------------------------------------------------------------------
+
+    def reset(self, q: np.ndarray, rng: np.random.Generator | None = None) -> None:
+        """Put the robot at rest at ``q`` and reset the base model.
+
+        The whole MjData is reset first (time, warnings, controls), then ``q`` is written and
+        ``mj_forward`` run.
+
+        Args:
+            q: Joint positions (n,) [m] or [rad], ordered like ``robot.joint_names``.
+            rng: Generator handed to the base model (None: a fresh unseeded one).
+
+        Raises:
+            InvalidShapeError: if ``q`` is not (n,).
+            NonFiniteInputError: if ``q`` holds NaN or inf.
+        """
+        q = as_fixed("q", q, self.robot.n, broadcast=False)
+        mujoco.mj_resetData(self._model, self._data)
+        self._data.qpos[self._qpos_adr] = q
+        self._data.qvel[:] = 0.0
+        self._data.ctrl[:] = 0.0
+        mujoco.mj_forward(self._model, self._data)
+        self.base_model.reset(rng)
+
+    def apply_wrench_unchecked(self, wrench: np.ndarray) -> np.ndarray:
+        """An ideal transducer: the reading is the wrench (the servos are stiff; no force is applied)."""
+        return wrench.copy()
+
+    def drive_unchecked(self, qdot: np.ndarray, control_dt: float) -> np.ndarray:
+        """Like :meth:`drive`, for a command the caller has already validated (no checks)."""
+        cmd = qdot.copy()
+        npf = self._n_platform
+        cmd[:npf] = self.base_model.execute_unchecked(cmd[:npf], control_dt)
+        ctrl = np.minimum(np.maximum(cmd, self._ctrl_lower), self._ctrl_upper)
+        self._data.ctrl[self._act_idx] = ctrl
+        return ctrl
+
+    def step_unchecked(self, n_substeps: int) -> None:
+        """Like :meth:`step`, for a positive int (no checks)."""
+        m, d = self._model, self._data
+        for _ in range(n_substeps):
+            mujoco.mj_step(m, d)
+        mujoco.mj_forward(m, d)
+
+    # -- state ----------------------------------------------------------------------------------
+
+    @property
+    def model(self) -> mujoco.MjModel:
+        """The MuJoCo model."""
+        return self._model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        """The MuJoCo data."""
+        return self._data
+
+    def mujoco_scene(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        """The MuJoCo model and data to render."""
+        return self._model, self._data
+
+    @property
+    def sim_dt(self) -> float:
+        """Physics step [s]."""
+        return float(self._model.opt.timestep)
+
+    @property
+    def time(self) -> float:
+        """Simulated time since the last reset [s]."""
+        return float(self._data.time)
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self.robot.n
+
+    @property
+    def q(self) -> np.ndarray:
+        """Joint positions (n,) [m] or [rad], a copy."""
+        return self._data.qpos[self._qpos_idx].copy()
+
+    @property
+    def qdot(self) -> np.ndarray:
+        """Joint velocities (n,) [m/s] or [rad/s], a copy."""
+        return self._data.qvel[self._dof_idx].copy()
+
+    @property
+    def ee_pose(self) -> np.ndarray:
+        """End-effector pose of ``ee_site`` in the robot's layout.
+
+        Planar: (x [m], y [m], φ [rad]) with φ = atan2(R[1, 0], R[0, 0]). Spatial: the position
+        [m] and the unit quaternion (w, x, y, z) with w ≥ 0.
+        """
+        pos = self._data.site_xpos[self._ee_site]
+        R = self._data.site_xmat[self._ee_site]  # (9,), row-major
+        if self._layout == "planar":
+            return np.array([pos[0], pos[1], math.atan2(R[3], R[0])])
+        quat = self._quat
+        mujoco.mju_mat2Quat(quat, R)
+        if quat[0] < 0.0:
+            quat = -quat
+        return np.concatenate([pos, quat])
+
+    @property
+    def ee_velocity(self) -> np.ndarray:
+        """End-effector velocity of ``ee_site`` on the task rows, world axes.
+
+        Planar (vx, vy, ωz), spatial (vx, vy, vz, ωx, ωy, ωz) [m/s], [rad/s]; equal to
+        ``robot.task_jacobian(q) @ qdot``.
+        """
+        vel = self._vel6  # (ωx, ωy, ωz, vx, vy, vz), a reused buffer
+        mujoco.mj_objectVelocity(self._model, self._data, mujoco.mjtObj.mjOBJ_SITE, self._ee_site, vel, 0)
+        return vel[self._vel_rows]
+
+    @property
+    def base_position(self) -> np.ndarray:
+        """Arm base position (x, y) [m] from ``base_site``."""
+        return self._data.site_xpos[self._base_site, :2].copy()
+
+    @property
+    def warnings_count(self) -> int:
+        """Total number of MuJoCo warnings raised since the last reset."""
+        return int(sum(w.number for w in self._data.warning))
+
+    def __repr__(self) -> str:
+        return (f"{type(self).__name__}(robot={self.robot.name!r}, sim_dt={self.sim_dt}, "
+                f"base_model={self.base_model!r})")
+
+
+class PlanarPlant(MujocoPlant):
+    """The paper's planar 2P3R robot in ``planar_scene.xml``.
+
+    Args:
+        scene_path: MJCF scene to load; the planar scene in :data:`ASSETS_DIR` if None.
+        sim_dt: Physics step [s], > 0; the model's own (0.002 s) if None.
+        base_model: Platform execution model, anything :func:`make_base_model` accepts (None: ideal).
+        robot: The kinematic model; ``planar_2p3r()`` if None (pass one to choose its
+            manipulability rows or speed limits).
+
+    Raises:
+        InvalidParameterError: as :class:`MujocoPlant`, or if ``robot`` is not the planar robot.
+    """
+
+    DEFAULT_SCENE: Path = ASSETS_DIR / "planar_scene.xml"
+
+    def __init__(
+        self,
+        scene_path: str | Path | None = None,
+        sim_dt: float | None = None,
+        base_model: BaseModelSpec = None,
+        robot: Robot | None = None,
+    ) -> None:
+        from mm_phri_env.kinematics.robots import planar_2p3r
+
+        robot = planar_2p3r() if robot is None else robot
+        if not isinstance(robot, Robot) or robot.name != "planar_2p3r":
+            raise InvalidParameterError(f"PlanarPlant needs the planar_2p3r robot, got {robot!r}")
+        super().__init__(robot, self.DEFAULT_SCENE if scene_path is None else scene_path, sim_dt,
+                         base_model)
