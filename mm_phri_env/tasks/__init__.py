@@ -4,10 +4,13 @@ from __future__ import annotations
 
 from typing import Any
 
-from mm_phri_env.exceptions import UnknownNameError
+from mm_phri_env.exceptions import InvalidParameterError, UnknownNameError
 from mm_phri_env.tasks.base import Task, TaskStatus
+from mm_phri_env.tasks.edge_and_back import EdgeAndBackTask
 from mm_phri_env.tasks.path import PaperRectangleTask
 from mm_phri_env.tasks.reach import RandomReachTask
+from mm_phri_env.tasks.reach_3d import RandomReach3DTask
+from mm_phri_env.tasks.waypoints import WaypointsTask
 from mm_phri_env.tasks.trajectories import (
     PAPER_WAYPOINTS,
     Reference,
@@ -19,27 +22,40 @@ from mm_phri_env.tasks.trajectories import (
 TASKS: dict[str, type[Task]] = {
     PaperRectangleTask.name: PaperRectangleTask,
     RandomReachTask.name: RandomReachTask,
+    EdgeAndBackTask.name: EdgeAndBackTask,
+    RandomReach3DTask.name: RandomReach3DTask,
+    WaypointsTask.name: WaypointsTask,
 }
 
 
 def make_task(task: str | Task, **kwargs: Any) -> Task:
-    """A task from its name (``paper-rectangle``, ``random-reach``) or an instance (returned as is).
+    """A task from its name or an instance (returned as is).
+
+    Names: ``paper-rectangle``, ``random-reach`` (planar), ``edge-and-back``, ``random-reach-3d``
+    (spatial), ``waypoints`` (either; needs ``points=``).
 
     Raises:
         UnknownNameError: on an unknown name (the message lists the valid ones).
+        InvalidParameterError: on keyword arguments the task does not take, or bad values.
     """
     if isinstance(task, Task):
         return task
-    if task not in TASKS:
+    if not isinstance(task, str) or task not in TASKS:
         raise UnknownNameError("task", task, TASKS)
-    return TASKS[task](**kwargs)
+    try:
+        return TASKS[task](**kwargs)
+    except TypeError as exc:  # unexpected or missing keyword arguments
+        raise InvalidParameterError(f"bad arguments for task {task!r}: {exc}") from exc
 
 
 __all__ = [
     "PAPER_WAYPOINTS",
     "TASKS",
+    "EdgeAndBackTask",
     "PaperRectangleTask",
+    "RandomReach3DTask",
     "RandomReachTask",
+    "WaypointsTask",
     "Reference",
     "Task",
     "TaskStatus",
