@@ -11,6 +11,8 @@ import gymnasium as _gym
 
 #: Steps before TimeLimit truncates an episode of PlanarMM-v0 (50 s at the default 100 Hz).
 PLANAR_MAX_EPISODE_STEPS = 5000
+#: Steps before TimeLimit truncates an episode of MobileUR10e-v0 (30 s at the default 100 Hz).
+UR10E_MAX_EPISODE_STEPS = 3000
 
 if "mm_phri_env/PlanarMM-v0" not in _gym.registry:
     _gym.register(
@@ -18,9 +20,16 @@ if "mm_phri_env/PlanarMM-v0" not in _gym.registry:
         entry_point="mm_phri_env.envs.planar:PlanarMMEnv",
         max_episode_steps=PLANAR_MAX_EPISODE_STEPS,
     )
+if "mm_phri_env/MobileUR10e-v0" not in _gym.registry:
+    _gym.register(
+        id="mm_phri_env/MobileUR10e-v0",
+        entry_point="mm_phri_env.envs.mobile_ur10e:MobileUR10eEnv",
+        max_episode_steps=UR10E_MAX_EPISODE_STEPS,
+    )
 
 __all__ = [
     "PLANAR_MAX_EPISODE_STEPS",
+    "UR10E_MAX_EPISODE_STEPS",
     "AdmittanceController",
     "AdmittanceParams",
     "ForceTorqueSensor",

@@ -7,8 +7,9 @@ Sections:
     solve  PG solves per second (Jacobian, Hessian, manipulability, gradient and both weighted
            pseudoinverses) for both robots, single and batched, against a plain-numpy reference
            of the same maths that calls numpy.linalg.pinv per solve.
-    env    environment steps per second of PlanarMM-v0 with MPP and with PG, against
-           Gymnasium's Reacher-v5 (random actions, resets included) in the same run.
+    env    environment steps per second (random actions, resets included) of PlanarMM-v0 with
+           MPP and with PG against Gymnasium's Reacher-v5, and of MobileUR10e-v0 against
+           Gymnasium's Pusher-v5 (the 7-DoF arm of Gymnasium's MuJoCo suite), in the same run.
 
 The machines this runs on are shared and noisy: read the ratios, not the absolute numbers, and run
 it on an otherwise idle machine. Pin one core with ``taskset -c 0`` for the one-core figures.
@@ -90,24 +91,36 @@ def env_rate(make: Callable[[], object], min_time: float) -> float:
 
 
 def bench_env(min_time: float) -> list[tuple]:
-    """Rows (env, steps/s, ratio to Reacher-v5)."""
+    """Rows (env, steps/s, baseline, ratio to the baseline)."""
     import gymnasium as gym
 
     import mm_phri_env  # noqa: F401  (registers the ids)
 
+    planar = "mm_phri_env/PlanarMM-v0"
+    ur10e = "mm_phri_env/MobileUR10e-v0"
     makers = {
-        "Reacher-v5": lambda: gym.make("Reacher-v5"),
-        "PlanarMM-v0 (mpp)": lambda: gym.make("mm_phri_env/PlanarMM-v0", resolver="mpp",
-                                              task="random-reach"),
-        "PlanarMM-v0 (pg-exp1)": lambda: gym.make("mm_phri_env/PlanarMM-v0", resolver="pg-exp1",
-                                                  task="random-reach"),
+        "Reacher-v5": (lambda: gym.make("Reacher-v5"), None),
+        "PlanarMM-v0 (mpp)": (lambda: gym.make(planar, resolver="mpp", task="random-reach"),
+                              "Reacher-v5"),
+        "PlanarMM-v0 (pg-exp1)": (lambda: gym.make(planar, resolver="pg-exp1", task="random-reach"),
+                                  "Reacher-v5"),
         # two MuJoCo steps per env step like Reacher-v5 (here 5 ms each, control still at 100 Hz)
-        "PlanarMM-v0 (pg-exp1, sim_dt=0.005)": lambda: gym.make(
-            "mm_phri_env/PlanarMM-v0", resolver="pg-exp1", task="random-reach", sim_dt=0.005),
+        "PlanarMM-v0 (pg-exp1, sim_dt=0.005)": (lambda: gym.make(
+            planar, resolver="pg-exp1", task="random-reach", sim_dt=0.005), "Reacher-v5"),
+        "Pusher-v5": (lambda: gym.make("Pusher-v5"), None),
+        "MobileUR10e-v0 (mpp)": (lambda: gym.make(ur10e, resolver="mpp", task="random-reach-3d"),
+                                 "Pusher-v5"),
+        "MobileUR10e-v0 (pg-physical)": (lambda: gym.make(ur10e, task="random-reach-3d"),
+                                         "Pusher-v5"),
+        "MobileUR10e-v0 (pg-physical, ideal base)": (lambda: gym.make(
+            ur10e, task="random-reach-3d", base_model="ideal"), "Pusher-v5"),
     }
-    rates = {name: env_rate(make, min_time) for name, make in makers.items()}
-    base = rates["Reacher-v5"]
-    return [(name, r, r / base) for name, r in rates.items()]
+    rates = {name: env_rate(make, min_time) for name, (make, _) in makers.items()}
+    rows = []
+    for name, (_, base) in makers.items():
+        ref = base or name
+        rows.append((name, rates[name], ref, rates[name] / rates[ref]))
+    return rows
 
 
 def print_table(title: str, header: tuple[str, ...], rows: list[tuple]) -> None:
@@ -134,8 +147,8 @@ def main(argv: list[str] | None = None) -> None:
                     ("robot", "batch", "mm_phri_env [1/s]", "numpy reference [1/s]", "ratio"),
                     rows)
     if args.section in ("all", "env"):
-        print_table("Environment steps per second (random actions), against Reacher-v5",
-                    ("env", "steps/s", "ratio to Reacher-v5"), bench_env(args.min_time))
+        print_table("Environment steps per second (random actions), against Gymnasium's MuJoCo envs",
+                    ("env", "steps/s", "baseline", "ratio to baseline"), bench_env(args.min_time))
 
 
 if __name__ == "__main__":

@@ -268,8 +268,10 @@ UR10E_LINK_MASSES = (7.369, 13.051, 3.989, 2.1, 1.98, 0.615)  # [kg]
 UR10E_QDOT_MAX = np.deg2rad([120.0, 120.0, 120.0, 180.0, 180.0, 180.0])  # [rad/s]
 UR10E_JOINT_NAMES = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
 
-#: The UR10e's rest pose on the platform (the MJCF ``home`` key) [rad]; set with the MJCF model.
-UR10E_HOME_ARM_Q = (0.0, -1.2, 1.8, -2.17, -1.5708, 0.0)
+#: The UR10e's rest pose on the platform (the MJCF ``home`` key) [rad]: elbow up, the flange 0.85 m
+#: in front of the platform at 1.15 m, tool pointing down, m = 0.289; pushing along +x stretches the
+#: elbow after about 0.42 m.
+UR10E_HOME_ARM_Q = (2.935249, -1.245803, 1.688379, -2.013372, -1.570796, -0.206344)
 
 # The platform deck height the arm is mounted at (the RB-Vogui's top plate is roughly here) [m].
 DEFAULT_MOUNT_HEIGHT = 0.75

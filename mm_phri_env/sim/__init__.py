@@ -8,8 +8,10 @@ from mm_phri_env.sim.base_models import (
     make_base_model,
 )
 from mm_phri_env.sim.kinematic_plant import KinematicPlant
+from mm_phri_env.sim.mobile_ur10e_plant import MobileUR10ePlant
 from mm_phri_env.sim.mujoco_plant import ASSETS_DIR, MujocoPlant, PlanarPlant
 from mm_phri_env.sim.plant import Plant
+from mm_phri_env.sim.swerve import SwerveBase
 
 __all__ = [
     "ASSETS_DIR",
@@ -18,8 +20,10 @@ __all__ = [
     "IdealBase",
     "KinematicPlant",
     "LaggedBase",
+    "MobileUR10ePlant",
     "MujocoPlant",
     "Plant",
     "PlanarPlant",
+    "SwerveBase",
     "make_base_model",
 ]

@@ -144,6 +144,7 @@ class LaggedBase(BaseModel):
 
 
 BASE_MODELS: dict[str, type[BaseModel]] = {"ideal": IdealBase, "lagged": LaggedBase}
+"""Base models by name; ``"swerve"`` (:class:`~mm_phri_env.sim.swerve.SwerveBase`) is added below."""
 
 BaseModelSpec = str | BaseModel | Mapping[str, object] | None
 """What :func:`make_base_model` accepts."""
@@ -154,6 +155,7 @@ def make_base_model(spec: BaseModelSpec = None) -> BaseModel:
 
     Args:
         spec: None or ``"ideal"`` (:class:`IdealBase`), ``"lagged"`` (:class:`LaggedBase` with its
+            defaults), ``"swerve"`` (:class:`~mm_phri_env.sim.swerve.SwerveBase` with its
             defaults), a :class:`BaseModel` (returned as is) or a mapping with a ``"kind"`` key and
             the constructor's keyword arguments, e.g.
             ``{"kind": "lagged", "time_constant": 0.2, "slip_std": 0.05}``.
@@ -188,3 +190,9 @@ def make_base_model(spec: BaseModelSpec = None) -> BaseModel:
         return BASE_MODELS[kind](**kwargs)
     except TypeError as exc:  # unexpected keyword arguments
         raise InvalidParameterError(f"bad arguments for base model {kind!r}: {exc}") from exc
+
+
+# The swerve model lives in its own module, which imports BaseModel from this one.
+from mm_phri_env.sim.swerve import SwerveBase  # noqa: E402
+
+BASE_MODELS["swerve"] = SwerveBase

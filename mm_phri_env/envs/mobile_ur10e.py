@@ -1,0 +1,141 @@
+"""``mm_phri_env/MobileUR10e-v0``: the paper's physical system, a UR10e on a swerve-drive base."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium.utils import EzPickle
+
+from mm_phri_env.control import AdmittanceParams
+from mm_phri_env.envs.base import MMPhriEnv
+from mm_phri_env.envs.planar import PLANTS
+from mm_phri_env.exceptions import UnknownNameError
+from mm_phri_env.kinematics import mobile_ur10e
+from mm_phri_env.redundancy import Resolver
+from mm_phri_env.rewards import RewardWeights
+from mm_phri_env.sim import KinematicPlant, Plant
+from mm_phri_env.sim.mobile_ur10e_plant import MobileUR10ePlant
+from mm_phri_env.tasks import Task
+
+#: Default wrench at action ±1: (Fx, Fy, Fz [N], τx, τy, τz [N·m]).
+DEFAULT_WRENCH_SCALE = (150.0, 150.0, 150.0, 20.0, 20.0, 20.0)
+
+
+class MobileUR10eEnv(MMPhriEnv, EzPickle):
+    """A person guides a UR10e on a swerve-drive base by pushing on its tool.
+
+    The paper's physical experiment (Sec. 3.2): a UR10e on an RB-Vogui, hand-guided through the
+    arm's force-torque sensor. Each step the action, a normalised 6-D wrench, is applied to the
+    tool body in MuJoCo and read back through the flange's F/T sensor (tool weight removed, tared
+    at reset), then goes through the F/T signal model (noise, bias, IIR filter, as on the planar
+    robot) and the admittance (Table 3) to a 6-D task velocity; the resolver (Table 1's physical
+    preset by default) turns it into joint velocities, which MuJoCo executes through velocity
+    servos. The platform executes its share through a swerve-drive model by default: each wheel
+    module must first turn to the new heading, so the base lags the command after every change of
+    direction, as the paper observed on the real robot.
+
+    ## Action
+    ``Box(-1, 1, (6,), float32)``: (Fx, Fy, Fz, τx, τy, τz) at the end effector in world axes, as
+    fractions of ``wrench_scale``. Values outside [-1, 1] are clipped; NaN or inf raise
+    ``NonFiniteInputError``; a wrong shape raises ``InvalidShapeError`` (a ``ValueError``).
+
+    ## Observation
+    ``Box(low, high, (37,), float32)`` with generous finite bounds:
+
+    | index | quantity | unit |
+    |---|---|---|
+    | 0–2 | end-effector position x, y, z | m |
+    | 3–6 | end-effector orientation quaternion qw, qx, qy, qz | – |
+    | 7–12 | end-effector velocity vx, vy, vz, ωx, ωy, ωz (executed) | m/s, rad/s |
+    | 13–18 | target − end effector: position and rotation vector (world axes) | m, rad |
+    | 19–26 | q: platform_x, platform_y, shoulder_pan, shoulder_lift, elbow, wrist_1, wrist_2, wrist_3 | m, rad |
+    | 27–34 | q̇ (executed) | m/s, rad/s |
+    | 35 | arm manipulability m (full 6×6 arm Jacobian) | – |
+    | 36 | activation γ (0.5 for MPP) | – |
+
+    m and γ, like ``info["manipulability"]``, ``info["gamma"]`` and ``info["qdot"]``, belong to the
+    resolver's solve of the step just taken; the pose, velocity and q entries are read after it.
+    ``info["measured_wrench"]`` is the F/T sensor's compensated reading, ``info["sensed_wrench"]``
+    that reading after the signal model.
+
+    ## Rewards
+    As PlanarMM-v0: ``reward = Σ info["reward_components"]`` with ``progress`` (10 per whole task),
+    ``completion`` (10 on success), ``platform`` (−1 per metre of commanded platform travel),
+    ``manipulability`` (0.1 per second at the robot's ``manipulability_scale``, 0.3591) and
+    ``effort`` (−0.01 per second of full-scale wrench squared).
+
+    ## Episode end
+    ``terminated`` when the task is complete or unrecoverable (the end effector more than the
+    task's ``lost_distance`` from the current reference point, or a joint outside the limits of
+    ``mobile_ur10e()``). Truncation comes from ``TimeLimit``: 3000 steps (30 s at 100 Hz; the
+    default edge-and-back push takes about 8 s).
+
+    ## Arguments
+    | argument | default | meaning |
+    |---|---|---|
+    | resolver | ``"pg-physical"`` | preset name or a ``Resolver`` (used as given, its own ``limit_speed``) |
+    | resolver_kwargs | ``None`` | overrides for a preset (``limit_speed=True`` is the env's default) |
+    | task | ``"edge-and-back"`` | ``"edge-and-back"``, ``"random-reach-3d"``, ``"waypoints"`` or a ``Task`` |
+    | task_kwargs | ``None`` | keyword arguments of the task (``waypoints`` needs ``points``) |
+    | admittance | ``None`` | ``AdmittanceParams`` or a dict of its fields; None: Table 3 |
+    | wrench_scale | ``(150.0, 150.0, 150.0, 20.0, 20.0, 20.0)`` | wrench at action ±1 [N, N·m] |
+    | sensor_noise | ``0.0`` | F/T noise standard deviation [N, N·m] |
+    | sensor_bias | ``0.0`` | F/T constant bias [N, N·m] |
+    | sensor_cutoff_hz | ``None`` | F/T low-pass cut-off [Hz]; None: unfiltered |
+    | base_model | ``"swerve"`` | ``"ideal"``, ``"lagged"``, ``"swerve"``, a dict or a ``BaseModel`` |
+    | reward_weights | ``None`` | dict of ``RewardWeights`` overrides |
+    | start | ``"task"`` | ``"task"`` (task's start), ``"home"`` (the robot's rest pose), ``"zero"`` (q = 0) or a q |
+    | control_dt | ``0.01`` | control period [s] |
+    | sim_dt | ``0.002`` | physics step [s]; control_dt must be a multiple |
+    | plant | ``"mujoco"`` | ``"mujoco"`` (velocity servos and the F/T sensor in MuJoCo) or ``"kinematic"`` (exact integration of q̇, ideal transducer, no rendering) |
+    | render_mode | ``None`` | ``"rgb_array"`` or ``"human"`` |
+    | width | ``640`` | rendered width [px] |
+    | height | ``480`` | rendered height [px] |
+    | camera | ``"perspective"`` | camera name in the scene (``"perspective"``, ``"top"``) |
+
+    ## Version history
+    * v0: first release.
+    """
+
+    def __init__(
+        self,
+        resolver: str | Resolver = "pg-physical",
+        resolver_kwargs: dict[str, Any] | None = None,
+        task: str | Task = "edge-and-back",
+        task_kwargs: dict[str, Any] | None = None,
+        admittance: AdmittanceParams | dict[str, Any] | None = None,
+        wrench_scale: tuple[float, ...] = DEFAULT_WRENCH_SCALE,
+        sensor_noise: float = 0.0,
+        sensor_bias: float = 0.0,
+        sensor_cutoff_hz: float | None = None,
+        base_model: Any = "swerve",
+        reward_weights: dict[str, float] | RewardWeights | None = None,
+        start: str | np.ndarray = "task",
+        control_dt: float = 0.01,
+        sim_dt: float = 0.002,
+        plant: str = "mujoco",
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+        camera: str = "perspective",
+    ) -> None:
+        EzPickle.__init__(
+            self, resolver, resolver_kwargs, task, task_kwargs, admittance, wrench_scale,
+            sensor_noise, sensor_bias, sensor_cutoff_hz, base_model, reward_weights, start,
+            control_dt, sim_dt, plant, render_mode, width, height, camera,
+        )
+        robot = mobile_ur10e()
+        if plant == "mujoco":
+            the_plant: Plant = MobileUR10ePlant(sim_dt=sim_dt, base_model=base_model, robot=robot)
+        elif plant == "kinematic":
+            the_plant = KinematicPlant(robot, sim_dt=sim_dt, base_model=base_model)
+        else:
+            raise UnknownNameError("plant", plant, PLANTS)
+        super().__init__(
+            robot, the_plant, resolver=resolver, resolver_kwargs=resolver_kwargs, task=task,
+            task_kwargs=task_kwargs, admittance=admittance, wrench_scale=np.asarray(wrench_scale),
+            sensor_noise=sensor_noise, sensor_bias=sensor_bias, sensor_cutoff_hz=sensor_cutoff_hz,
+            reward_weights=reward_weights, start=start, control_dt=control_dt,
+            render_mode=render_mode, width=width, height=height, camera=camera,
+        )

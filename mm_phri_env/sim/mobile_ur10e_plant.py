@@ -1,0 +1,180 @@
+"""The MuJoCo plant of the paper's physical system: a UR10e with a wrist F/T sensor on a swerve base.
+
+The person's wrench is applied to the tool body in MuJoCo and read back through the flange's
+force-torque sensor (MuJoCo ``force`` and ``torque`` sensors on ``ft_site``), as on the real robot.
+The sensors read the wrench W that the wrist exerts on the tool, in the site frame R. With the tool
+at rest, W balances the applied world force F and torque T (at the sensor point p) and the tool's
+weight m g (centre of mass c):
+
+    R · ft_force  = −F − m g
+    R · ft_torque = −T − (c − p) × m g
+
+The plant undoes the rotation and removes the tool's weight (the compensation a UR10e's controller
+performs with its payload settings), then subtracts the reading it took at rest after the reset
+(taring the sensor). What remains is the applied wrench plus the tool's inertial forces, m a and
+the change of its angular momentum, which are small at hand-guiding accelerations.
+
+The swerve modules are drawn from the base model's state: with a
+:class:`~mm_phri_env.sim.swerve.SwerveBase` each module shows its own steering angle and wheel
+speed; with another base model the wheels point along the executed platform velocity.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from mm_phri_env.exceptions import InvalidParameterError
+from mm_phri_env.kinematics.robots import Robot
+from mm_phri_env.sim.base_models import BaseModelSpec
+from mm_phri_env.sim.mujoco_plant import ASSETS_DIR, MujocoPlant, object_id
+
+#: Module names in the MJCF (front-left, front-right, rear-left, rear-right).
+MODULES = ("fl", "fr", "rl", "rr")
+
+
+class MobileUR10ePlant(MujocoPlant):
+    """The UR10e on its swerve base in ``mobile_ur10e_scene.xml``.
+
+    Args:
+        scene_path: MJCF scene to load; the UR10e scene in :data:`ASSETS_DIR` if None.
+        sim_dt: Physics step [s], > 0; the model's own (0.002 s) if None.
+        base_model: Platform execution model, anything
+            :func:`~mm_phri_env.sim.base_models.make_base_model` accepts (None: ideal).
+        robot: The kinematic model; ``mobile_ur10e()`` if None (pass one to choose its
+            manipulability rows or speed limits; it must have no yaw joint and the model's 0.75 m
+            mount).
+
+    Raises:
+        InvalidParameterError: as :class:`MujocoPlant`, or if ``robot`` is not the UR10e without yaw.
+        UnknownNameError: if the tool body, F/T site or sensors are missing from the scene.
+    """
+
+    DEFAULT_SCENE: Path = ASSETS_DIR / "mobile_ur10e_scene.xml"
+    TOOL_BODY = "tool"
+    FT_SITE = "ft_site"
+
+    def __init__(
+        self,
+        scene_path: str | Path | None = None,
+        sim_dt: float | None = None,
+        base_model: BaseModelSpec = None,
+        robot: Robot | None = None,
+    ) -> None:
+        from mm_phri_env.kinematics.robots import mobile_ur10e
+
+        robot = mobile_ur10e() if robot is None else robot
+        if not isinstance(robot, Robot) or robot.name != "mobile_ur10e":
+            raise InvalidParameterError(
+                f"MobileUR10ePlant needs the mobile_ur10e robot without yaw, got {robot!r}")
+        super().__init__(robot, self.DEFAULT_SCENE if scene_path is None else scene_path, sim_dt,
+                         base_model)
+        m = self._model
+        self._tool = object_id(m, mujoco.mjtObj.mjOBJ_BODY, self.TOOL_BODY, "body", m.nbody)
+        self._ft_site = object_id(m, mujoco.mjtObj.mjOBJ_SITE, self.FT_SITE, "site", m.nsite)
+        f_id = object_id(m, mujoco.mjtObj.mjOBJ_SENSOR, "ft_force", "sensor", m.nsensor)
+        t_id = object_id(m, mujoco.mjtObj.mjOBJ_SENSOR, "ft_torque", "sensor", m.nsensor)
+        self._f_adr = int(m.sensor_adr[f_id])
+        self._t_adr = int(m.sensor_adr[t_id])
+        self._tool_mass = float(m.body_subtreemass[self._tool])
+        self._weight = self._tool_mass * m.opt.gravity.copy()  # (3,) [N], world
+        self._steer_act = np.array([
+            object_id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"act_steer_{w}", "actuator", m.nu)
+            for w in MODULES])
+        self._drive_act = np.array([
+            object_id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"act_drive_{w}", "actuator", m.nu)
+            for w in MODULES])
+        self._steer_qpos = np.array([
+            m.jnt_qposadr[object_id(m, mujoco.mjtObj.mjOBJ_JOINT, f"steer_{w}", "joint", m.njnt)]
+            for w in MODULES])
+        self._wheel_radius = float(getattr(self.base_model, "wheel_radius", 0.1))
+        self._steer_visual = np.zeros(len(MODULES))
+        self._tare = np.zeros(6)
+        self._reading = np.zeros(6)
+
+    # -- the wrench at the tool ---------------------------------------------------------------
+    def reset(self, q: np.ndarray, rng: np.random.Generator | None = None) -> None:
+        """Put the robot at rest at ``q``, the wheels straight, and tare the F/T sensor."""
+        super().reset(q, rng)
+        self._steer_visual[:] = 0.0
+        self._tare[:] = 0.0
+        self._tare = self.apply_wrench_unchecked(np.zeros(6))
+
+    def apply_wrench_unchecked(self, wrench: np.ndarray) -> np.ndarray:
+        """Apply ``wrench`` (F, T) at the end effector [N, N·m], world axes; return the F/T reading.
+
+        The reading is the sensor's at the end of the last physics step, i.e. of the wrench held
+        over the previous control period (a transducer latency of one period; zero on the first
+        step after a reset): reading it right after applying a new wrench would catch the instant
+        before the servos respond, when the arm yields to the push like a free body. It is
+        rotated into world axes, compensated for the tool's weight and tared. Then ``wrench`` is
+        put on the tool body at ``ft_site`` for the coming physics steps (``data.xfrc_applied``
+        at the tool's centre of mass, with the moment of the force about it).
+        """
+        d = self._data
+        p = d.site_xpos[self._ft_site]
+        c = d.xipos[self._tool]
+        rx, ry, rz = p[0] - c[0], p[1] - c[1], p[2] - c[2]
+        reading = self._read(rx, ry, rz) - self._tare
+        f = wrench[:3]
+        t = wrench[3:]
+        xfrc = d.xfrc_applied[self._tool]
+        xfrc[:3] = f
+        # the torque about the centre of mass: T + (p − c) × F
+        xfrc[3] = t[0] + ry * f[2] - rz * f[1]
+        xfrc[4] = t[1] + rz * f[0] - rx * f[2]
+        xfrc[5] = t[2] + rx * f[1] - ry * f[0]
+        return reading
+
+    def _read(self, rx: float, ry: float, rz: float) -> np.ndarray:
+        """The applied wrench (6,) the sensor implies, quasi-statically, at the last forward pass.
+
+        The sensor reads the wrench the wrist exerts on the tool, W; the tool at rest balances
+        W + (F, T) + its weight = 0, so F = −R·f − m g and T = −R·t − (c − p) × m g.
+        """
+        d = self._data
+        R = d.site_xmat[self._ft_site].reshape(3, 3)
+        out = self._reading
+        w = self._weight
+        out[:3] = -(R @ d.sensordata[self._f_adr: self._f_adr + 3]) - w
+        cx, cy, cz = -rx, -ry, -rz  # c − p
+        out[3:] = -(R @ d.sensordata[self._t_adr: self._t_adr + 3]) - np.array(
+            [cy * w[2] - cz * w[1], cz * w[0] - cx * w[2], cx * w[1] - cy * w[0]])
+        return out.copy()
+
+    # -- driving, with the wheels drawn -------------------------------------------------------
+    def drive_unchecked(self, qdot: np.ndarray, control_dt: float) -> np.ndarray:
+        """Like :meth:`drive`, for a validated command; also steers and spins the drawn wheels."""
+        ctrl = super().drive_unchecked(qdot, control_dt)
+        d = self._data
+        steer = getattr(self.base_model, "steering_angles", None)
+        if steer is not None:
+            d.ctrl[self._steer_act] = steer
+            d.ctrl[self._drive_act] = self.base_model.wheel_speeds  # type: ignore[attr-defined]
+        else:  # no module state: the wheels point along the executed velocity
+            vx, vy = float(ctrl[0]), float(ctrl[1])
+            speed = math.hypot(vx, vy)
+            if speed > 1e-6:
+                heading = math.atan2(vy, vx)
+                # the shorter turn: a wheel may roll backwards rather than turn half round
+                delta = (heading - self._steer_visual + math.pi / 2) % math.pi - math.pi / 2
+                self._steer_visual = self._steer_visual + delta
+                sign = np.cos(self._steer_visual - heading)
+                d.ctrl[self._drive_act] = np.sign(sign) * speed / self._wheel_radius
+            else:
+                d.ctrl[self._drive_act] = 0.0
+            d.ctrl[self._steer_act] = self._steer_visual
+        return ctrl
+
+    @property
+    def steering_angles(self) -> np.ndarray:
+        """The drawn modules' steering angles (4,) [rad], fl, fr, rl, rr."""
+        return self._data.qpos[self._steer_qpos].copy()
+
+    @property
+    def tool_mass(self) -> float:
+        """Mass of the tool the F/T sensor carries [kg]."""
+        return self._tool_mass
