@@ -142,8 +142,9 @@ def test_reversal_takes_the_shorter_heading():
     np.testing.assert_allclose(base.wheel_speeds, -5.0, atol=1e-12)
     np.testing.assert_allclose(out[:, 1], 0.0, atol=1e-15)
     # The wheel speed changes by 10 rad/s at 10 rad/s²: 1 s from +0.5 to -0.5 m/s.
-    np.testing.assert_allclose(out[:, 0], np.maximum(0.5 - 0.1 * np.arange(1, 151) * DT * 10.0, -0.5),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        out[:, 0], np.maximum(0.5 - 0.1 * np.arange(1, 151) * DT * 10.0, -0.5), atol=1e-12
+    )
 
 
 def test_shorter_heading_across_the_wrap():
@@ -178,8 +179,9 @@ def test_change_of_direction_lags_until_the_wheels_have_turned(steering_rate):
     arrival = t[np.argmax(angle > 90.0 - 1e-9)]
     assert arrival == pytest.approx(math.ceil((math.pi / 2) / (steering_rate * DT)) * DT)
     assert abs(arrival - (math.pi / 2) / steering_rate) <= DT
-    np.testing.assert_allclose(out[t > arrival + 1e-9], [[0.0, 0.5]] * np.count_nonzero(t > arrival + 1e-9),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        out[t > arrival + 1e-9], [[0.0, 0.5]] * np.count_nonzero(t > arrival + 1e-9), atol=1e-12
+    )
 
 
 def test_slow_while_steering_dips_the_speed_during_the_turn():
@@ -206,8 +208,9 @@ def test_stopping_keeps_the_heading():
     # A zero command does not snap the wheels to atan2(0, 0) = 0: they brake along +y.
     np.testing.assert_allclose(base.steering_angles, np.pi / 2, atol=1e-12)
     np.testing.assert_allclose(out[:, 0], 0.0, atol=1e-15)
-    np.testing.assert_allclose(out[:, 1], np.maximum(0.4 - 0.1 * 10.0 * DT * np.arange(1, 101), 0.0),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        out[:, 1], np.maximum(0.4 - 0.1 * 10.0 * DT * np.arange(1, 101), 0.0), atol=1e-12
+    )
     np.testing.assert_array_equal(base.wheel_speeds, 0.0)
 
 

@@ -430,3 +430,157 @@ def claims_markdown(result: Mapping[str, Mapping[str, Any]]) -> str:
         note = str(entry["note"]).replace("|", "\\|")
         lines.append(f"| {name} | {'yes' if entry['holds'] else 'no'} | {nums} | {note} |")
     return "\n".join(lines) + "\n"
+
+
+# --- the physical experiment (UR10e): C5 and C6 ----------------------------------------------------
+#: C5: width of the manipulability bins (the UR10e's m spans about 0–0.36) and fewest samples a bin
+#: needs to be considered.
+C5_BIN_WIDTH = 0.02
+C5_MIN_BIN_COUNT = 10
+#: C5 (b): the elbow joints' (shoulder lift and elbow: the paper's joints 2 and 3) mean speed in the
+#: lowest-m bin must be below this fraction of their peak bin's ...
+C5_ELBOW_LOW_RATIO = 0.25
+#: ... and (c) the shoulder pan's and wrists' (joints 1, 5, 6) at least this fraction of theirs,
+#: with a peak bin above C5_MOVING [rad/s] (the joint moves at all).
+C5_KEEP_RATIO = 0.5
+C5_MOVING = 0.01
+#: Which arm joints (indices among the UR10e's six) the paper calls elbow joints and which keep moving.
+C5_ELBOW_JOINTS = (1, 2)
+C5_KEEP_JOINTS = (0, 4, 5)
+#: C6 (a): MPP's platform counts as moving at a commanded speed above this [m/s] ...
+C6_MOVING = 0.01
+#: ... on at least this fraction of the steps where the end effector is commanded to move faster
+#: than C6_MOVING ...
+C6_MPP_FRACTION = 0.9
+#: ... and (b) no step changes PG's commanded platform speed by more than this fraction of its peak.
+C6_MAX_JUMP_FRACTION = 0.05
+
+STATEMENTS["C5"] = (
+    "Dragging the UR10e towards an elbow singularity and back, the platform speed rises as m falls, "
+    "the elbow joints' speeds fall towards zero, and the shoulder pan and the wrist joints keep "
+    "moving.")
+STATEMENTS["C6"] = ("MPP always involves the platform; PG transitions smoothly (no jumps) between "
+                    "the arm and the platform.")
+CRITERIA["C5"] = (
+    f"On pg-physical (edge-and-back), with m binned into bins of width {C5_BIN_WIDTH:g} holding at "
+    f"least {C5_MIN_BIN_COUNT} samples and |q̇| the commanded speeds: (a) Spearman ρ(m, platform "
+    f"speed) < 0; (b) for shoulder lift and elbow (joints 2, 3) the lowest-m bin's mean |q̇| is < "
+    f"{C5_ELBOW_LOW_RATIO:g}× the joint's peak bin mean; (c) for shoulder pan, wrist 2 and wrist 3 "
+    f"(joints 1, 5, 6) the peak bin mean is > {C5_MOVING:g} rad/s and the lowest-m bin's mean is "
+    f"≥ {C5_KEEP_RATIO:g}× it.")
+CRITERIA["C6"] = (
+    f"(a) On mpp, the commanded platform speed exceeds {C6_MOVING:g} m/s on a fraction ≥ "
+    f"{C6_MPP_FRACTION:g} of the steps whose reference (intended) end-effector speed exceeds {C6_MOVING:g} "
+    f"m/s; (b) on pg-physical, max_k |v_p[k+1] − v_p[k]| ≤ {C6_MAX_JUMP_FRACTION:g}·max_k v_p[k], "
+    f"v_p the commanded platform speed.")
+
+_C5_KEYS = ("spearman_rho_m_platform_speed", "m_min", "m_max", "m_lowest_bin", "n_bins")
+
+
+def claim_c5(logs: Mapping[str, RunLog]) -> dict[str, Any]:
+    """C5: on the UR10e, platform speed rises as m falls; elbow joints stop, pan and wrists do not."""
+    if (miss := _missing("C5", logs, ("pg-physical",), _C5_KEYS)) is not None:
+        return miss
+    log = logs["pg-physical"]
+    rho = spearman(log.m, log.platform_speed)
+    speeds = np.abs(log.qdot[:, log.n_platform:])
+    measured: dict[str, float | None] = dict(zip(
+        _C5_KEYS, (rho, float(log.m.min()), float(log.m.max()), None, 0.0), strict=True))
+    checks: dict[str, tuple[bool, str]] = {
+        "a": (_less(rho, 0.0), f"Spearman rho(m, platform speed) = {_fmt(rho)} is not < 0")}
+    names = log.joint_names[log.n_platform:]
+    for group, joints, test in (("b", C5_ELBOW_JOINTS, "elbow"), ("c", C5_KEEP_JOINTS, "keep")):
+        for j in joints:
+            centres, means, _ = binned_means(log.m, speeds[:, j], C5_BIN_WIDTH, C5_MIN_BIN_COUNT)
+            key = f"{group}_{names[j]}"
+            if not centres.size:
+                checks[key] = (False, f"no bin of width {C5_BIN_WIDTH:g} holds {C5_MIN_BIN_COUNT} samples")
+                continue
+            peak, low = float(means.max()), float(means[0])
+            measured["m_lowest_bin"] = float(centres[0])
+            measured["n_bins"] = float(centres.size)
+            measured[f"{names[j]}_peak_bin_speed"] = peak
+            measured[f"{names[j]}_lowest_bin_speed"] = low
+            measured[f"{names[j]}_lowest_over_peak"] = _ratio(low, peak)
+            if test == "elbow":
+                checks[key] = (low < C5_ELBOW_LOW_RATIO * peak,
+                               f"{names[j]}'s lowest-m bin mean speed {_fmt(low)} rad/s is not < "
+                               f"{C5_ELBOW_LOW_RATIO:g}× its peak {_fmt(peak)} rad/s")
+            else:
+                checks[key] = (peak > C5_MOVING and low >= C5_KEEP_RATIO * peak,
+                               f"{names[j]}: peak bin mean speed {_fmt(peak)} rad/s, lowest-m bin "
+                               f"{_fmt(low)} rad/s; it needs a peak > {C5_MOVING:g} and a lowest "
+                               f"bin ≥ {C5_KEEP_RATIO:g}× the peak")
+    cause = ""
+    failed_keep = [k for k in checks if k.startswith("c_") and not checks[k][0]]
+    if failed_keep:
+        cause = (f"{', '.join(k[2:] for k in failed_keep)} slow down with the elbow or barely move: "
+                 f"edge-and-back is a straight radial push with the tool's orientation held, so "
+                 f"the shoulder pan and the last wrist joints move only with the null-space climb "
+                 f"and small corrections, which fade as the arm stretches. In the paper's "
+                 f"experiment the person moved the end effector freely, sideways and in "
+                 f"orientation as well, which is what those joints carry.")
+    return _result("C5", measured, checks, cause)
+
+
+_C6_KEYS = ("mpp_fraction_platform_moving", "pg_fraction_platform_moving", "pg_max_jump",
+            "pg_peak_platform_speed", "pg_max_jump_over_peak", "mpp_max_jump_over_peak")
+
+
+def _jump_over_peak(log: RunLog) -> tuple[float | None, float | None, float | None]:
+    v = log.platform_speed
+    if v.size < 2 or not v.max() > 0.0:
+        return None, _f(v.max()) if v.size else None, None
+    jump = float(np.abs(np.diff(v)).max())
+    return jump, float(v.max()), jump / float(v.max())
+
+
+def _moving_fraction(log: RunLog) -> float | None:
+    # the commanded end-effector speed: the arm's share J q̇ is not logged, so the task speed of the
+    # reference stands in (the operator asks for it)
+    ee_speed = np.linalg.norm(np.diff(log.reference[:, :3], axis=0), axis=1) / np.maximum(
+        np.diff(log.t), 1e-12)
+    moving = ee_speed > C6_MOVING
+    if not moving.any():
+        return None
+    return float((log.platform_speed[:-1][moving] > C6_MOVING).mean())
+
+
+def claim_c6(logs: Mapping[str, RunLog]) -> dict[str, Any]:
+    """C6: MPP always moves the platform; PG's platform speed changes without jumps."""
+    if (miss := _missing("C6", logs, ("mpp", "pg-physical"), _C6_KEYS)) is not None:
+        return miss
+    mpp, pg = logs["mpp"], logs["pg-physical"]
+    f_mpp, f_pg = _moving_fraction(mpp), _moving_fraction(pg)
+    jump, peak, ratio = _jump_over_peak(pg)
+    _, _, ratio_mpp = _jump_over_peak(mpp)
+    measured = dict(zip(_C6_KEYS, (f_mpp, f_pg, jump, peak, ratio, ratio_mpp), strict=True))
+    checks = {
+        "a": (f_mpp is not None and f_mpp >= C6_MPP_FRACTION,
+              f"MPP's platform moves on a fraction {_fmt(f_mpp)} of the moving steps, not ≥ "
+              f"{C6_MPP_FRACTION:g}"),
+        "b": (ratio is not None and ratio <= C6_MAX_JUMP_FRACTION,
+              f"PG's largest step-to-step change of platform speed is {_fmt(ratio)} of its peak, "
+              f"not ≤ {C6_MAX_JUMP_FRACTION:g}"),
+    }
+    return _result("C6", measured, checks)
+
+
+PHYSICAL_CLAIMS: dict[str, Callable[[Mapping[str, RunLog]], dict[str, Any]]] = {
+    "C5": claim_c5, "C6": claim_c6,
+}
+
+
+def evaluate_physical_claims(logs: Mapping[str, RunLog]) -> dict[str, dict[str, Any]]:
+    """Test claims C5 and C6 on the UR10e's edge-and-back logs (``mpp`` and ``pg-physical``).
+
+    Returns:
+        ``{"C5": {...}, "C6": {...}}``, entries as in the module docstring.
+
+    Raises:
+        InvalidParameterError: if a log is filed under another method's name.
+    """
+    for key, log in logs.items():
+        if log.method != key:
+            raise InvalidParameterError(f"logs[{key!r}] holds a log of method {log.method!r}")
+    return {name: fn(logs) for name, fn in PHYSICAL_CLAIMS.items()}

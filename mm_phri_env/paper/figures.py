@@ -1,4 +1,4 @@
-"""The paper's figures (2, 4, 6 and 7) drawn from :class:`~mm_phri_env.paper.logs.RunLog` data.
+"""The paper's figures (2, 4, 6, 7 and 8) drawn from :class:`~mm_phri_env.paper.logs.RunLog` data.
 
 Every function builds a :class:`matplotlib.figure.Figure` on an Agg canvas (no pyplot, no global
 backend switch, nothing left open), saves it when ``path`` is given and returns it.
@@ -27,6 +27,7 @@ METHOD_STYLE: dict[str, tuple[str, str]] = {
     "pg-exp2": ("PG, Experiment 2", "tab:green"),
     "pg-exp3-simple": ("PG, Experiment 3 (simple W_m)", "tab:purple"),
     "pg-exp3-dynamic": ("PG, Experiment 3 (dynamic W_m)", "tab:orange"),
+    "pg-physical": ("PG, physical experiment", "k"),
 }
 #: Short names for snapshot titles.
 SHORT_NAME = {"mpp": "MPP", "pg-exp1": "PG Exp. 1", "pg-exp2": "PG Exp. 2",
@@ -235,4 +236,56 @@ def figure4_snapshots(
             ax.set_axis_off()
     if caption:
         fig.supxlabel(caption, fontsize=9)
+    return _finish(fig, path)
+
+
+def figure8_physical(
+    log: RunLog,
+    path: str | PathLike[str] | None = None,
+    alpha: float = 0.25,
+    marker_size: float = 5.0,
+) -> Figure:
+    """Fig. 8: |q̇_i| against m for the platform joints (orange) and the UR10e joints (black).
+
+    The commanded ("software") joint velocities of a physical-preset run on the UR10e, one panel
+    per joint, as the paper plots them: the platform's translations first, then the arm's joints
+    1–6 (shoulder pan, shoulder lift, elbow, wrists 1–3).
+
+    Args:
+        log: A run log of the mobile UR10e (any number of joints; the first ``n_platform`` are
+            drawn in orange).
+        path: Where to save the image; ``None`` saves nothing.
+        alpha: Marker opacity in (0, 1].
+        marker_size: Scatter marker area [pt²].
+
+    Returns:
+        The figure (one axis per joint, in two rows, sharing x).
+    """
+    n = len(log.joint_names)
+    cols = (n + 1) // 2
+    fig = _new_figure((2.6 * cols + 0.4, 5.6))
+    axes = fig.subplots(2, cols, sharex=True, squeeze=False)
+    speeds = np.abs(log.qdot)
+    m_hi = float(log.m.max())
+    for j in range(2 * cols):
+        ax = axes[j // cols, j % cols]
+        if j >= n:
+            ax.set_visible(False)
+            continue
+        platform = j < log.n_platform
+        unit = "m/s" if platform else "rad/s"
+        colour = "tab:orange" if platform else "k"
+        ax.scatter(log.m, speeds[:, j], s=marker_size, color=colour, alpha=alpha,
+                   edgecolors="none", rasterized=True)
+        ax.grid(alpha=0.3)
+        name = log.joint_names[j].replace("_", " ")
+        label = name if platform else f"joint {j - log.n_platform + 1}: {name}"
+        ax.set_title(label, fontsize=9, color=colour)
+        ax.set_ylabel(f"$|\\dot{{q}}|$ [{unit}]", fontsize=8)
+        ax.set_ylim(bottom=0.0)
+        if j // cols == 1:
+            ax.set_xlabel("manipulability m")
+    axes[0, 0].set_xlim(0.0, 1.05 * m_hi if m_hi > 0 else 1.0)
+    style = METHOD_STYLE.get(log.method, (log.method, "k"))[0]
+    fig.suptitle(f"UR10e on the swerve base, edge and back: |q̇| against m ({style})")
     return _finish(fig, path)

@@ -10,7 +10,7 @@
     <material name="last_link" rgba="0.8 0.15 0.12 1"/>
     <material name="joint" rgba="0.12 0.12 0.14 1"/>
     <material name="marker" rgba="1 1 1 1"/>
-    <!-- The mobile UR10e: arm shells and joint caps, the swerve-drive base and the hand-guiding tool. -->
+    <!-- The mobile UR10e: arm shells and caps, the swerve-drive base and the hand-guiding tool. -->
     <material name="ur_shell" rgba="0.82 0.84 0.86 1" specular="0.3"/>
     <material name="ur_cap" rgba="0.3 0.5 0.72 1"/>
     <material name="ur_flange" rgba="0.55 0.57 0.6 1" specular="0.5"/>

@@ -39,9 +39,10 @@
   velocity servos do not sag. Velocity servos drive the eight robot joints, with gains by joint
   size: kv / effective inertia is about 1800 1/s on the slides (280 kg moved) and at least 3500 1/s
   on the arm (the shoulder moves up to 14 kg m^2 with the arm held out horizontally), so a velocity
-  step settles within a few milliseconds. The implicitfast integrator treats the servo damping implicitly, which keeps
-  these stiff gains stable at the 2 ms timestep. ctrlranges sit a little above the speed limits of
-  mobile_ur10e() (1 m/s, 120 deg/s, 180 deg/s). No joint has limits; the controller enforces them.
+  step settles within a few milliseconds. The implicitfast integrator treats the servo damping
+  implicitly, which keeps these stiff gains stable at the 2 ms timestep. ctrlranges sit a little
+  above the speed limits of mobile_ur10e() (1 m/s, 120 deg/s, 180 deg/s). No joint has limits; the
+  controller enforces them.
 
   Swerve modules. Four modules at the chassis corners (0.40, 0.25), (0.40, -0.25), (-0.40, 0.25),
   (-0.40, -0.25) m in the base frame (fl, fr, rl, rr; front = +x, left = +y), each with a steering
@@ -124,6 +125,9 @@
           <geom type="box" size="0.05 0.039 0.01" material="wheel_marker"/>
         </default>
       </default>
+      <!-- Wheel modules: about 0.016 kg m^2 about the steering axis (natural frequency 110 rad/s,
+           critically damped) and 0.02 kg m^2 about the axle (kv / I = 2500 1/s). The steering
+           target is an angle that may wind past +-pi, so it has no ctrlrange. -->
       <default class="steer_servo">
         <position kp="200" dampratio="1"/>
       </default>
@@ -173,7 +177,8 @@
           <joint name="shoulder_pan" axis="0 0 1"/>
           <geom name="shoulder_column" class="shell" size="0.075 0.07" pos="0 0 0.12"/>
           <!-- Shoulder-lift motor housing along the lift axis (this body's -y). -->
-          <geom name="shoulder_housing" class="shell" size="0.075" fromto="0 0.07 0.1807 0 -0.09 0.1807"/>
+          <geom name="shoulder_housing" class="shell" size="0.075"
+            fromto="0 0.07 0.1807 0 -0.09 0.1807"/>
           <geom name="shoulder_cap" class="cap" size="0.077 0.005" pos="0 0.075 0.1807"
             quat="0.7071067811865476 0.7071067811865476 0 0"/>
           <geom name="shoulder_collision" class="collision" type="capsule" size="0.08"
@@ -184,7 +189,8 @@
             <joint name="shoulder_lift" axis="0 0 1"/>
             <geom name="upper_arm_shoulder" class="shell" size="0.075" fromto="0 0 0.09 0 0 0.235"/>
             <geom name="upper_arm_tube" class="shell" size="0.054" fromto="0 0 0.176 -0.6127 0 0.176"/>
-            <geom name="upper_arm_elbow" class="shell" size="0.062" fromto="-0.6127 0 0.11 -0.6127 0 0.235"/>
+            <geom name="upper_arm_elbow" class="shell" size="0.062"
+              fromto="-0.6127 0 0.11 -0.6127 0 0.235"/>
             <geom name="upper_arm_cap" class="cap" size="0.077 0.005" pos="0 0 0.235"/>
             <geom name="elbow_cap" class="cap" size="0.064 0.005" pos="-0.6127 0 0.235"/>
             <geom name="upper_arm_collision" class="collision" type="capsule" size="0.075"
@@ -194,7 +200,8 @@
               <joint name="elbow" axis="0 0 1"/>
               <geom name="forearm_elbow" class="shell" size="0.062" fromto="0 0 -0.01 0 0 0.11"/>
               <geom name="forearm_tube" class="shell" size="0.045" fromto="0 0 0.045 -0.57155 0 0.045"/>
-              <geom name="forearm_wrist" class="shell" size="0.046" fromto="-0.57155 0 0 -0.57155 0 0.09"/>
+              <geom name="forearm_wrist" class="shell" size="0.046"
+                fromto="-0.57155 0 0 -0.57155 0 0.09"/>
               <geom name="forearm_cap" class="cap" size="0.064 0.005" pos="0 0 -0.01"/>
               <geom name="forearm_collision" class="collision" type="capsule" size="0.065"
                 fromto="0 0 0.045 -0.57155 0 0.045"/>
