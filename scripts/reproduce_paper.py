@@ -31,7 +31,12 @@ import numpy as np
 from tqdm import tqdm
 
 from agents import TrajectoryOperator
-from mm_phri_env.paper.claims import claims_markdown, evaluate_claims, write_claims_json
+from mm_phri_env.paper.claims import (
+    claims_markdown,
+    evaluate_claims,
+    evaluate_physical_claims,
+    write_claims_json,
+)
 from mm_phri_env.paper.figures import (
     figure2_activation,
     figure4_snapshots,
@@ -39,7 +44,6 @@ from mm_phri_env.paper.figures import (
     figure7_manipulability,
     figure8_physical,
 )
-from mm_phri_env.paper.claims import evaluate_physical_claims
 from mm_phri_env.paper.logs import FIRST_RECTANGLE, save_logs
 from mm_phri_env.paper.runs import PAPER_METHODS, PHYSICAL_METHODS, UR10E_ENV_ID, run_method
 from mm_phri_env.paper.sensitivity import (

@@ -184,7 +184,8 @@ def _square():
     robot = mobile_ur10e()
     p0 = robot.task_pose(robot.home_q)[:3]
     side = 0.25  # a square inside the arm's reach: the arm alone could trace it
-    return [p0 + [side, 0, 0], p0 + [side, side, 0], p0 + [0, side, 0], p0]
+    corners = np.array([[side, 0, 0], [side, side, 0], [0, side, 0], [0, 0, 0]])
+    return p0 + corners
 
 
 def test_with_the_swerve_base_mpp_tracks_worse_than_pg():

@@ -86,7 +86,7 @@ def test_task_pose_layouts_follow_the_robot():
 
 
 def test_bad_layouts_raise():
-    with pytest.raises(InvalidShapeError, match="3 .* or 7"):
+    with pytest.raises(InvalidShapeError, match=r"3 .* or 7"):
         layout_of(np.zeros(5))
     with pytest.raises(InvalidShapeError, match="layout"):
         pose_error(np.zeros(3), np.r_[np.zeros(3), 1.0, 0, 0, 0])

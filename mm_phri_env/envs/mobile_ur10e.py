@@ -49,7 +49,7 @@ class MobileUR10eEnv(MMPhriEnv, EzPickle):
     | 3–6 | end-effector orientation quaternion qw, qx, qy, qz | – |
     | 7–12 | end-effector velocity vx, vy, vz, ωx, ωy, ωz (executed) | m/s, rad/s |
     | 13–18 | target − end effector: position and rotation vector (world axes) | m, rad |
-    | 19–26 | q: platform_x, platform_y, shoulder_pan, shoulder_lift, elbow, wrist_1, wrist_2, wrist_3 | m, rad |
+    | 19–26 | q: platform_x, platform_y, shoulder_pan, shoulder_lift, elbow, wrist_1–3 | m, rad |
     | 27–34 | q̇ (executed) | m/s, rad/s |
     | 35 | arm manipulability m (full 6×6 arm Jacobian) | – |
     | 36 | activation γ (0.5 for MPP) | – |
@@ -85,10 +85,10 @@ class MobileUR10eEnv(MMPhriEnv, EzPickle):
     | sensor_cutoff_hz | ``None`` | F/T low-pass cut-off [Hz]; None: unfiltered |
     | base_model | ``"swerve"`` | ``"ideal"``, ``"lagged"``, ``"swerve"``, a dict or a ``BaseModel`` |
     | reward_weights | ``None`` | dict of ``RewardWeights`` overrides |
-    | start | ``"task"`` | ``"task"`` (task's start), ``"home"`` (the robot's rest pose), ``"zero"`` (q = 0) or a q |
+    | start | ``"task"`` | ``"task"`` (task's start), ``"home"`` (rest pose), ``"zero"`` (q = 0) or q |
     | control_dt | ``0.01`` | control period [s] |
     | sim_dt | ``0.002`` | physics step [s]; control_dt must be a multiple |
-    | plant | ``"mujoco"`` | ``"mujoco"`` (velocity servos and the F/T sensor in MuJoCo) or ``"kinematic"`` (exact integration of q̇, ideal transducer, no rendering) |
+    | plant | ``"mujoco"`` | ``"mujoco"`` (servos, F/T sensor) or ``"kinematic"`` (exact q̇ integration) |
     | render_mode | ``None`` | ``"rgb_array"`` or ``"human"`` |
     | width | ``640`` | rendered width [px] |
     | height | ``480`` | rendered height [px] |

@@ -62,7 +62,8 @@ class PlanarMMEnv(MMPhriEnv, EzPickle):
     ``reward = Σ info["reward_components"]`` with weights ``reward_weights`` (defaults of
     :class:`mm_phri_env.rewards.RewardWeights`): ``progress`` (10 per whole task), ``completion``
     (10 on success), ``platform`` (−1 per metre of commanded platform travel), ``manipulability``
-    (0.1 per second at the robot's ``manipulability_scale``, 2.3605) and ``effort`` (−0.01 per second of full-scale wrench squared).
+    (0.1 per second at the robot's ``manipulability_scale``, 2.3605) and ``effort`` (−0.01 per
+    second of full-scale wrench squared).
 
     ## Episode end
     ``terminated`` when the task is complete (``info["is_success"]``) or unrecoverable
@@ -88,10 +89,10 @@ class PlanarMMEnv(MMPhriEnv, EzPickle):
     | sensor_cutoff_hz | ``None`` | F/T low-pass cut-off [Hz]; None: unfiltered |
     | base_model | ``"lagged"`` | ``"ideal"``, ``"lagged"``, a dict or a ``BaseModel`` |
     | reward_weights | ``None`` | dict of ``RewardWeights`` overrides |
-    | start | ``"task"`` | ``"task"`` (task's start), ``"home"`` (the robot's rest pose), ``"zero"`` (q = 0, singular) or a q |
+    | start | ``"task"`` | ``"task"`` (task's start), ``"home"`` (rest pose), ``"zero"`` (singular) or q |
     | control_dt | ``0.01`` | control period [s] |
     | sim_dt | ``0.002`` | physics step [s]; control_dt must be a multiple |
-    | plant | ``"mujoco"`` | ``"mujoco"`` (velocity servos in MuJoCo) or ``"kinematic"`` (exact integration of q̇, no rendering) |
+    | plant | ``"mujoco"`` | ``"mujoco"`` (MuJoCo servos) or ``"kinematic"`` (exact q̇ integration) |
     | render_mode | ``None`` | ``"rgb_array"`` or ``"human"`` |
     | width | ``640`` | rendered width [px] |
     | height | ``480`` | rendered height [px] |

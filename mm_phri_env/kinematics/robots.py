@@ -7,9 +7,9 @@ on an x–y platform (the RB-Vogui), with an optional yaw joint.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 import dataclasses
 import functools
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,7 +43,7 @@ class Robot:
         manipulability_scale: The largest arm manipulability over all configurations on
             ``manipulability_rows`` [-], > 0; rewards and observations are normalised by it.
         home_q: The robot's rest configuration (n,) [m] or [rad]: where an episode starts when the
-            task has no start of its own; zeros if None.
+            task has no start of its own; zeros if left empty.
 
     The task pose layout follows from ``task_rows``: ``"planar"`` for (vx, vy, ωz), whose pose is
     (x, y, φ); ``"spatial"`` for all six rows, whose pose is the position and the orientation as a
@@ -59,7 +59,7 @@ class Robot:
     q_upper: np.ndarray
     qdot_max: np.ndarray
     manipulability_scale: float = 1.0
-    home_q: np.ndarray | None = None
+    home_q: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self) -> None:
         n = self.chain.n
@@ -72,7 +72,9 @@ class Robot:
             raise InvalidParameterError(
                 f"manipulability_scale must be a finite number > 0, got {self.manipulability_scale!r}")
         object.__setattr__(self, "manipulability_scale", scale)
-        home = np.zeros(n) if self.home_q is None else np.array(self.home_q, dtype=np.float64)
+        home = np.array(self.home_q, dtype=np.float64)
+        if home.size == 0:
+            home = np.zeros(n)
         if home.shape != (n,) or not np.isfinite(home).all():
             raise InvalidParameterError(f"home_q must be a finite ({n},) vector, got {self.home_q!r}")
         home.setflags(write=False)
@@ -251,7 +253,7 @@ def planar_2p3r(
         q_lower=np.array([-10.0, -10.0, -2 * PI, -2 * PI, -2 * PI]),
         q_upper=np.array([10.0, 10.0, 2 * PI, 2 * PI, 2 * PI]),
         qdot_max=np.array([platform_speed] * 2 + [arm_speed] * 3),
-        home_q=PLANAR_HOME_Q,
+        home_q=np.array(PLANAR_HOME_Q),
     )
     return _manipulability_scale(robot, _PLANAR_M_MAX)
 

@@ -2,10 +2,10 @@
 
 A :class:`RunLog` holds one episode of one resolver, sampled once per control step: the paper's
 planar path by default, or any robot when its joint names, platform size and segment count are
-given (the UR10e runs behind Figure 8). Row ``k`` of every array describes step ``k``: ``q[k]`` is the configuration at the
-start of the step, ``qdot[k]`` the joint velocity commanded during it, ``m[k]`` and ``gamma[k]`` the
-manipulability and activation the resolver used, and ``segment[k]`` the path segment the reference
-was on. A roll-out that also stores the final configuration (``T + 1`` rows of ``q``) must drop it
+given (the UR10e runs behind Figure 8). Row ``k`` of every array describes step ``k``: ``q[k]`` is
+the configuration at the start of the step, ``qdot[k]`` the joint velocity commanded during it,
+``m[k]`` and ``gamma[k]`` the manipulability and activation the resolver used, and ``segment[k]``
+the path segment the reference was on. A roll-out that also stores the final configuration (``T + 1`` rows of ``q``) must drop it
 before building the log.
 """
 
@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from os import PathLike
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -237,7 +238,7 @@ class RunLog:
                 raise InvalidShapeError(f"{path}: not a RunLog file, missing {', '.join(missing)}")
             sec = data["secondary"] if "secondary" in data.files else None
             cols = {f: data[f] for f in _COLUMNS}
-            extra = {}
+            extra: dict[str, Any] = {}
             if "joint_names" in data.files:
                 extra = {"joint_names": tuple(str(j) for j in data["joint_names"]),
                          "n_platform": int(data["n_platform"]),

@@ -22,8 +22,8 @@ __all__ = [
     "LaggedBase",
     "MobileUR10ePlant",
     "MujocoPlant",
-    "Plant",
     "PlanarPlant",
+    "Plant",
     "SwerveBase",
     "make_base_model",
 ]

@@ -10,7 +10,6 @@ from mm_phri_env.tasks.edge_and_back import EdgeAndBackTask
 from mm_phri_env.tasks.path import PaperRectangleTask
 from mm_phri_env.tasks.reach import RandomReachTask
 from mm_phri_env.tasks.reach_3d import RandomReach3DTask
-from mm_phri_env.tasks.waypoints import WaypointsTask
 from mm_phri_env.tasks.trajectories import (
     PAPER_WAYPOINTS,
     Reference,
@@ -18,6 +17,7 @@ from mm_phri_env.tasks.trajectories import (
     trapezoid,
     waypoint_path,
 )
+from mm_phri_env.tasks.waypoints import WaypointsTask
 
 TASKS: dict[str, type[Task]] = {
     PaperRectangleTask.name: PaperRectangleTask,
@@ -55,10 +55,10 @@ __all__ = [
     "PaperRectangleTask",
     "RandomReach3DTask",
     "RandomReachTask",
-    "WaypointsTask",
     "Reference",
     "Task",
     "TaskStatus",
+    "WaypointsTask",
     "make_task",
     "paper_rectangle",
     "trapezoid",
