@@ -5,8 +5,8 @@ planar path by default, or any robot when its joint names, platform size and seg
 given (the UR10e runs behind Figure 8). Row ``k`` of every array describes step ``k``: ``q[k]`` is
 the configuration at the start of the step, ``qdot[k]`` the joint velocity commanded during it,
 ``m[k]`` and ``gamma[k]`` the manipulability and activation the resolver used, and ``segment[k]``
-the path segment the reference was on. A roll-out that also stores the final configuration (``T + 1`` rows of ``q``) must drop it
-before building the log.
+the path segment the reference was on. A roll-out that also stores the final configuration
+(``T + 1`` rows of ``q``) must drop it before building the log.
 """
 
 from __future__ import annotations
