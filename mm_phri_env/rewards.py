@@ -32,25 +32,25 @@ def completion(success: bool) -> float:
     return 1.0 if success else 0.0
 
 
-def platform_motion(platform_velocity: np.ndarray, dt: float) -> float:
-    """Minus the distance the platform was commanded to travel this step, ``−‖v_p‖·dt`` [m] (≤ 0)."""
-    check_positive("dt", dt)
+def platform_motion(platform_velocity: np.ndarray, control_dt: float) -> float:
+    """Minus the distance the platform was commanded to travel this step, ``−‖v_p‖·control_dt`` [m] (≤ 0)."""
+    check_positive("control_dt", control_dt)
     v = np.asarray(platform_velocity, dtype=np.float64)
-    return -math.sqrt(float(v @ v)) * dt
+    return -math.sqrt(float(v @ v)) * control_dt
 
 
-def manipulability_term(m: float, m_max: float, dt: float) -> float:
-    """The arm's manipulability as a fraction of ``m_max``, times dt: in [0, dt] [s]."""
+def manipulability_term(m: float, m_max: float, control_dt: float) -> float:
+    """The arm's manipulability as a fraction of ``m_max``, times the period: in [0, control_dt] [s]."""
     check_positive("m_max", m_max)
-    check_positive("dt", dt)
+    check_positive("control_dt", control_dt)
     check_nonnegative("m", m)
-    return float(min(m / m_max, 1.0)) * dt
+    return float(min(m / m_max, 1.0)) * control_dt
 
 
-def effort(action: np.ndarray, dt: float) -> float:
-    """Minus the squared normalised wrench times dt, ``−‖a‖²·dt`` (≤ 0): the person's effort."""
-    check_positive("dt", dt)
-    return -float(np.dot(action, action)) * dt
+def effort(action: np.ndarray, control_dt: float) -> float:
+    """Minus the squared normalised wrench times the period, ``−‖a‖²·control_dt`` (≤ 0): effort."""
+    check_positive("control_dt", control_dt)
+    return -float(np.dot(action, action)) * control_dt
 
 
 @dataclass(frozen=True)

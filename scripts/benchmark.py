@@ -90,6 +90,28 @@ def env_rate(make: Callable[[], object], min_time: float) -> float:
     return r
 
 
+def physics_floor_rate(env_id: str, min_time: float, **kwargs: object) -> float:
+    """Env steps per second that MuJoCo alone allows: ``frame_skip`` mj_step calls and one mj_forward.
+
+    The floor of an env step: the physics of one control period with nothing else around it.
+    """
+    import gymnasium as gym
+    import mujoco
+
+    env = gym.make(env_id, **kwargs).unwrapped
+    env.reset(seed=0)
+    model, data = env.plant.mujoco_scene()  # type: ignore[attr-defined]
+    skip = env.frame_skip  # type: ignore[attr-defined]
+
+    def run() -> None:
+        for _ in range(1000):
+            for _ in range(skip):
+                mujoco.mj_step(model, data)
+            mujoco.mj_forward(model, data)
+
+    return rate(run, 1000, min_time)
+
+
 def bench_env(min_time: float) -> list[tuple]:
     """Rows (env, steps/s, baseline, ratio to the baseline)."""
     import gymnasium as gym
@@ -116,6 +138,14 @@ def bench_env(min_time: float) -> list[tuple]:
             ur10e, task="random-reach-3d", base_model="ideal"), "Pusher-v5"),
     }
     rates = {name: env_rate(make, min_time) for name, (make, _) in makers.items()}
+    # the floor: MuJoCo's physics of one control period alone, nothing of the data path around it
+    floors = {
+        "PlanarMM-v0 physics alone (floor)": (physics_floor_rate(planar, min_time), "Reacher-v5"),
+        "MobileUR10e-v0 physics alone (floor)": (physics_floor_rate(ur10e, min_time), "Pusher-v5"),
+    }
+    for name, (r, base) in floors.items():
+        rates[name] = r
+        makers[name] = (lambda: None, base)  # type: ignore[assignment,return-value]
     rows = []
     for name, (_, base) in makers.items():
         ref = base or name

@@ -3,7 +3,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from mm_phri_env.exceptions import InvalidShapeError, UnknownNameError
+from mm_phri_env.exceptions import InvalidShapeError, NonFiniteInputError, UnknownNameError
 from mm_phri_env.kinematics import mobile_ur10e, planar_2p3r
 from mm_phri_env.kinematics.poses import (
     layout_of,
@@ -92,3 +92,17 @@ def test_bad_layouts_raise():
         pose_error(np.zeros(3), np.r_[np.zeros(3), 1.0, 0, 0, 0])
     with pytest.raises(UnknownNameError, match="planar, spatial"):
         pose_from_transform(np.eye(4), "cylindrical")
+
+
+def test_single_pose_kernel_equals_the_batched_numpy_path():
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        qt, qc = rotvec_to_quaternion(rng.uniform(-2, 2, (2, 3)))
+        t = np.r_[rng.normal(size=3), qt]
+        c = np.r_[rng.normal(size=3), qc]
+        batched = pose_error(t[None], c[None])[0]
+        np.testing.assert_allclose(pose_error(t, c), batched, atol=1e-12)
+        tp, cp = rng.uniform(-4, 4, 3), rng.uniform(-4, 4, 3)
+        np.testing.assert_allclose(pose_error(tp, cp), pose_error(tp[None], cp[None])[0], atol=1e-12)
+    with pytest.raises(NonFiniteInputError):
+        pose_error(np.array([0.0, np.nan, 0.0]), np.zeros(3))

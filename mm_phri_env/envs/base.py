@@ -27,7 +27,7 @@ from mm_phri_env.exceptions import (
     UnknownNameError,
     check_positive,
 )
-from mm_phri_env.kinematics.poses import pose_error
+from mm_phri_env.kinematics.poses import pose_error_unchecked
 from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.redundancy import Resolver, make_resolver
 from mm_phri_env.rendering import RENDER_MODES, SceneRenderer
@@ -204,7 +204,7 @@ class MMPhriEnv(gym.Env):
         t = r.n_task
         obs[i: i + t] = self._ee_vel
         i += t
-        obs[i: i + t] = pose_error(self._status.target, ee)
+        obs[i: i + t] = pose_error_unchecked(self._status.target, ee)
         i += t
         obs[i: i + r.n] = self._q
         i += r.n

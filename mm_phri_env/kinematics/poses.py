@@ -15,7 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mm_phri_env.exceptions import InvalidShapeError, UnknownNameError
+from mm_phri_env.exceptions import InvalidShapeError, NonFiniteInputError, UnknownNameError
+from mm_phri_env.kinematics import _pose_kernels
 
 #: The task rows of each layout.
 TASK_LAYOUTS: dict[str, tuple[int, ...]] = {"planar": (0, 1, 5), "spatial": (0, 1, 2, 3, 4, 5)}
@@ -158,6 +159,10 @@ def pose_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
     """
     t = np.asarray(target, dtype=np.float64)
     c = np.asarray(current, dtype=np.float64)
+    if t.ndim == 1 and c.ndim == 1 and t.shape == c.shape and t.shape[0] in (3, 7):
+        if not (np.isfinite(t).all() and np.isfinite(c).all()):
+            raise NonFiniteInputError(f"poses must be finite, got {t!r} and {c!r}")
+        return pose_error_unchecked(t, c)
     layout = layout_of(t)
     if layout_of(c) != layout:
         raise InvalidShapeError(f"target {t.shape} and current {c.shape} poses differ in layout")
@@ -168,6 +173,17 @@ def pose_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
     qc_inv = c[..., 3:] * np.array([1.0, -1.0, -1.0, -1.0])
     rot = quaternion_to_rotvec(quaternion_multiply(t[..., 3:], qc_inv))
     return np.concatenate([t[..., :3] - c[..., :3], rot], axis=-1)
+
+
+def pose_error_unchecked(target: np.ndarray, current: np.ndarray) -> np.ndarray:
+    """Like :func:`pose_error` for one pair of finite float64 poses of one layout (no checks)."""
+    if target.shape[0] == 3:
+        out = np.empty(3)
+        _pose_kernels.planar_error(target, current, out)
+    else:
+        out = np.empty(6)
+        _pose_kernels.spatial_error(target, current, out)
+    return out
 
 
 def position(pose: np.ndarray) -> np.ndarray:

@@ -9,6 +9,7 @@ from typing import NamedTuple
 import numpy as np
 
 from mm_phri_env.exceptions import InvalidParameterError, check_positive
+from mm_phri_env.kinematics._pose_kernels import last_within
 from mm_phri_env.kinematics.poses import layout_of, wrap_angle
 from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.tasks.trajectories import PAPER_ACCEL, PAPER_SPEED, Reference, waypoint_path
@@ -81,7 +82,8 @@ class Task(ABC):
         self._step = 0
 
     @abstractmethod
-    def _draw(self, robot: Robot, dt: float, rng: np.random.Generator) -> tuple[np.ndarray, Reference]:
+    def _draw(self, robot: Robot, control_dt: float,
+              rng: np.random.Generator) -> tuple[np.ndarray, Reference]:
         """Return the default start configuration (n,) and the intended path for this episode."""
 
     def check_robot(self, robot: Robot) -> None:
@@ -142,6 +144,7 @@ class Task(ABC):
         self.reference = ref
         self._dim = 2 if layout_of(ref.pose) == "planar" else 3
         self._pos = np.ascontiguousarray(ref.pose[:, : self._dim])
+        self._tol2 = self.tolerance**2
         self._reached = 0
         self._step = 0
 
@@ -169,10 +172,9 @@ class Task(ABC):
         self._step += 1
         last = self.reference.pose.shape[0] - 1
         a, b = self._reached, min(self._reached + _LOOK_AHEAD, last) + 1
-        diff = self._pos[a:b] - ee_pose[: self._dim]
-        close = np.flatnonzero(np.einsum("ij,ij->i", diff, diff) < self.tolerance**2)
-        if close.size:
-            self._reached = a + int(close[-1])
+        k = last_within(self._pos, a, b, ee_pose, self._tol2)
+        if k >= 0:
+            self._reached = int(k)
         return self.status(ee_pose)
 
 

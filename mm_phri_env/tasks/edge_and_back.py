@@ -60,7 +60,8 @@ class EdgeAndBackTask(Task):
                 raise InvalidParameterError("direction must not be the zero vector")
             self.direction = d / np.linalg.norm(d)
 
-    def _draw(self, robot: Robot, dt: float, rng: np.random.Generator) -> tuple[np.ndarray, Reference]:
+    def _draw(self, robot: Robot, control_dt: float,
+              rng: np.random.Generator) -> tuple[np.ndarray, Reference]:
         del rng  # the push is fixed
         q0 = robot.home_q.copy()
         pose0 = robot.task_pose(q0)
@@ -76,5 +77,5 @@ class EdgeAndBackTask(Task):
             u = self.direction
         p1 = p0 + self.distance * u
         points = [p0] + [p for _ in range(self.repeats) for p in (p1, p0)]
-        ref = waypoint_path(points, dt, self.speed, self.accel, orientation=pose0[3:])
+        ref = waypoint_path(points, control_dt, self.speed, self.accel, orientation=pose0[3:])
         return q0, ref

@@ -49,8 +49,9 @@ class PaperRectangleTask(Task):
         self.orientation = float(orientation)
         self.elbow = elbow
 
-    def _draw(self, robot: Robot, dt: float, rng: np.random.Generator) -> tuple[np.ndarray, Reference]:
+    def _draw(self, robot: Robot, control_dt: float,
+              rng: np.random.Generator) -> tuple[np.ndarray, Reference]:
         del rng  # the paper's path is fixed
         q0 = planar_arm_ik(robot, PAPER_WAYPOINTS[0], self.orientation, elbow=self.elbow)
-        ref = waypoint_path(PAPER_WAYPOINTS, dt, self.speed, self.accel, orientation=self.orientation)
+        ref = waypoint_path(PAPER_WAYPOINTS, control_dt, self.speed, self.accel, orientation=self.orientation)
         return q0, ref

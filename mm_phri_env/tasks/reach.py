@@ -42,7 +42,8 @@ class RandomReachTask(Task):
                 f"max_radius ({max_radius}) must exceed min_radius ({min_radius})")
         self.target: np.ndarray | None = None
 
-    def _draw(self, robot: Robot, dt: float, rng: np.random.Generator) -> tuple[np.ndarray, Reference]:
+    def _draw(self, robot: Robot, control_dt: float,
+              rng: np.random.Generator) -> tuple[np.ndarray, Reference]:
         heading = np.pi / 2
         r0 = rng.uniform(1.0, 2.1)  # wrist distance from the base, inside [0.3, 2.3] m
         a0 = rng.uniform(np.pi / 4, 3 * np.pi / 4)
@@ -51,5 +52,5 @@ class RandomReachTask(Task):
         r = rng.uniform(self.min_radius, self.max_radius)
         a = rng.uniform(-np.pi, np.pi)
         self.target = np.array([r * np.cos(a), r * np.sin(a)])
-        ref = waypoint_path([start, self.target], dt, self.speed, self.accel, orientation=heading)
+        ref = waypoint_path([start, self.target], control_dt, self.speed, self.accel, orientation=heading)
         return q0, ref

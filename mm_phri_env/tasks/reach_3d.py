@@ -52,7 +52,8 @@ class RandomReach3DTask(Task):
                 f"max_height ({max_height}) must exceed min_height ({min_height})")
         self.target: np.ndarray | None = None
 
-    def _draw(self, robot: Robot, dt: float, rng: np.random.Generator) -> tuple[np.ndarray, Reference]:
+    def _draw(self, robot: Robot, control_dt: float,
+              rng: np.random.Generator) -> tuple[np.ndarray, Reference]:
         q0 = robot.home_q.copy()
         pose0 = robot.task_pose(q0)
         base = robot.base_position(q0)
@@ -60,6 +61,6 @@ class RandomReach3DTask(Task):
         a = rng.uniform(-np.pi, np.pi)
         z = rng.uniform(self.min_height, self.max_height)
         self.target = np.array([base[0] + r * np.cos(a), base[1] + r * np.sin(a), z])
-        ref = waypoint_path([pose0[:3], self.target], dt, self.speed, self.accel,
+        ref = waypoint_path([pose0[:3], self.target], control_dt, self.speed, self.accel,
                             orientation=pose0[3:])
         return q0, ref

@@ -47,12 +47,13 @@ class WaypointsTask(Task):
         self.layouts = ("planar",) if pts.shape[1] == 2 else ("spatial",)
         self.orientation = None if orientation is None else np.asarray(orientation, dtype=np.float64)
 
-    def _draw(self, robot: Robot, dt: float, rng: np.random.Generator) -> tuple[np.ndarray, Reference]:
+    def _draw(self, robot: Robot, control_dt: float,
+              rng: np.random.Generator) -> tuple[np.ndarray, Reference]:
         del rng
         q0 = robot.home_q.copy()
         pose0 = robot.task_pose(q0)
         d = robot.n_position
         held = self.orientation if self.orientation is not None else (
             float(pose0[2]) if d == 2 else pose0[3:])
-        ref = waypoint_path([pose0[:d], *self.points], dt, self.speed, self.accel, orientation=held)
+        ref = waypoint_path([pose0[:d], *self.points], control_dt, self.speed, self.accel, orientation=held)
         return q0, ref
