@@ -1,6 +1,28 @@
 """Simulated operators that push the robot's end effector."""
 
 from agents.base import Operator
+from agents.fatigue import ThreeCompartmentFatigue
+from agents.human import FEATURES, HumanModel, ScriptedOperator
+from agents.intention import IntendedPath, minimum_jerk
+from agents.learned import PolicyOperator
+from agents.limb import HumanLimb, MotorSystem
+from agents.population import PROFILES, load_population, sample_population, save_population
 from agents.trajectory import TrajectoryOperator
 
-__all__ = ["Operator", "TrajectoryOperator"]
+__all__ = [
+    "FEATURES",
+    "PROFILES",
+    "HumanLimb",
+    "HumanModel",
+    "IntendedPath",
+    "MotorSystem",
+    "Operator",
+    "PolicyOperator",
+    "ScriptedOperator",
+    "ThreeCompartmentFatigue",
+    "TrajectoryOperator",
+    "load_population",
+    "minimum_jerk",
+    "sample_population",
+    "save_population",
+]

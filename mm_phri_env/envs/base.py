@@ -340,6 +340,7 @@ class MMPhriEnv(gym.Env):
             "ee_velocity": self._ee_vel.copy(),
             "target": st.target,
             "tracking_error": st.error,
+            "path_error": st.path_error,
             "progress": self._progress,
             "is_success": bool(st.success),
             "reward_components": reward_components,

@@ -67,7 +67,7 @@ class MobileUR10eEnv(MMPhriEnv, EzPickle):
 
     ## Episode end
     ``terminated`` when the task is complete or unrecoverable (the end effector more than the
-    task's ``lost_distance`` from the current reference point, or a joint outside the limits of
+    task's ``lost_distance`` from the path near the point reached, or a joint outside the limits of
     ``mobile_ur10e()``). Truncation comes from ``TimeLimit``: 3000 steps (30 s at 100 Hz; the
     default edge-and-back push takes about 8 s).
 

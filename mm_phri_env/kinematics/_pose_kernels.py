@@ -57,6 +57,21 @@ def last_within(points, start, stop, p, tol2):  # pragma: no cover - compiled
     return found
 
 
+@njit(cache=True, nogil=True)
+def nearest_within(points, start, stop, p):  # pragma: no cover - compiled
+    """The smallest squared distance from ``p`` to ``points[start:stop]`` (inf when empty)."""
+    d = points.shape[1]
+    best = np.inf
+    for k in range(start, stop):
+        s = 0.0
+        for i in range(d):
+            e = points[k, i] - p[i]
+            s += e * e
+        if s < best:
+            best = s
+    return best
+
+
 def warm_up() -> None:
     """Compile the kernels (numba caches them after the first call)."""
     out = np.empty(6)

@@ -9,7 +9,7 @@ from typing import NamedTuple
 import numpy as np
 
 from mm_phri_env.exceptions import InvalidParameterError, check_positive
-from mm_phri_env.kinematics._pose_kernels import last_within
+from mm_phri_env.kinematics._pose_kernels import last_within, nearest_within
 from mm_phri_env.kinematics.poses import layout_of, wrap_angle
 from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.tasks.trajectories import PAPER_ACCEL, PAPER_SPEED, Reference, waypoint_path
@@ -28,8 +28,14 @@ class TaskStatus(NamedTuple):
             (x, y, φ) or (7,) spatial (x, y, z, qw, qx, qy, qz).
         progress: Fraction of the task completed so far, in [0, 1].
         success: Whether the task is complete.
-        lost: Whether the end effector is so far off the task that the episode cannot recover.
-        error: Distance from the end effector's position to the current reference point [m].
+        lost: Whether the end effector is so far off the task that the episode cannot recover:
+            farther than ``lost_distance`` from every point of the path in a short window around
+            the furthest point reached (a spatial test, so a person who moves at their own pace,
+            slower or faster than the path's timing, is not lost).
+        error: Distance from the end effector's position to the current reference point [m]
+            (the sample due now by the path's own timing).
+        path_error: Distance from the end effector's position to the nearest point of the path
+            in that window [m]: how far off the path it is, whatever its pace.
     """
 
     target: np.ndarray
@@ -37,6 +43,7 @@ class TaskStatus(NamedTuple):
     success: bool
     lost: bool
     error: float
+    path_error: float
 
 
 class Task(ABC):
@@ -55,8 +62,8 @@ class Task(ABC):
 
     Args:
         tolerance: Distance counting as "reached" [m], > 0.
-        lost_distance: Distance from the current reference sample that makes the episode
-            unrecoverable [m], > tolerance.
+        lost_distance: Distance from the path (near the furthest point reached) that makes the
+            episode unrecoverable [m], > tolerance.
         speed: Peak speed of the intended path's segments [m/s], > 0.
         accel: Their acceleration [m/s²], > 0.
 
@@ -158,12 +165,15 @@ class Task(ABC):
         err = _distance(self._pos[k], p)
         final = _distance(self._pos[last], p)
         success = self._reached >= last and final < self.tolerance
+        off = math.sqrt(nearest_within(self._pos, max(self._reached - _LOOK_AHEAD, 0),
+                                       min(self._reached + _LOOK_AHEAD, last) + 1, p))
         return TaskStatus(
             target=ref.pose[k].copy(),
             progress=self._reached / max(last, 1),
             success=bool(success),
-            lost=err > self.lost_distance,
+            lost=off > self.lost_distance,
             error=err,
+            path_error=off,
         )
 
     def update(self, ee_pose: np.ndarray) -> TaskStatus:

@@ -34,7 +34,7 @@ class EdgeAndBackTask(Task):
         speed: Peak speed of each leg [m/s].
         accel: Acceleration of each leg [m/s²].
         tolerance: Distance counting as "reached" [m].
-        lost_distance: Distance from the current reference point that ends the episode [m].
+        lost_distance: Distance from the path (near the point reached) that ends the episode [m].
 
     Raises:
         InvalidParameterError: on a value outside its range or a zero direction.

@@ -32,7 +32,7 @@ class PaperRectangleTask(Task):
         orientation: End-effector heading held along the path [rad].
         elbow: The start's arm posture, ``"up"`` (q_R2 < 0) or ``"down"``.
         tolerance: Distance counting as "reached" [m].
-        lost_distance: Distance from the current reference point that ends the episode [m].
+        lost_distance: Distance from the path (near the point reached) that ends the episode [m].
     """
 
     name = "paper-rectangle"

@@ -25,7 +25,7 @@ class RandomReachTask(Task):
         speed: Peak speed of the intended path [m/s].
         accel: Its acceleration [m/s²].
         tolerance: Distance counting as "reached" [m].
-        lost_distance: Distance from the current reference point that ends the episode [m].
+        lost_distance: Distance from the path (near the point reached) that ends the episode [m].
     """
 
     name = "random-reach"

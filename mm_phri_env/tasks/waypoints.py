@@ -24,7 +24,7 @@ class WaypointsTask(Task):
         speed: Peak speed of each segment [m/s].
         accel: Acceleration of each segment [m/s²].
         tolerance: Distance counting as "reached" [m].
-        lost_distance: Distance from the current reference point that ends the episode [m].
+        lost_distance: Distance from the path (near the point reached) that ends the episode [m].
 
     Raises:
         InvalidParameterError: if the points are not a finite (W, 2) or (W, 3) array, or on a

@@ -1,0 +1,157 @@
+"""Synthetic user populations: HumanModels drawn from documented distributions per profile.
+
+Each profile gives, for the parameters that differ between people, a normal distribution (mean,
+SD) clipped into a plausible range; the other parameters keep their :class:`HumanModel` defaults.
+The numbers are assumptions shaped by what the literature reports qualitatively, not fits to
+data:
+
+* ``expert``: practised, brisk and steady: faster reaches, shorter delay, stiffer hand, less noise,
+  and exacting: it settles closer to each corner and corrects a stray sooner.
+* ``novice``: slower, later and noisier; a softer, less practised hand that accepts more error.
+* ``elderly``: slower still, longer reaction times, lower strength and endurance (strength and
+  fatigue resistance decline with age), more motor noise, physiological tremor of lower frequency
+  and larger amplitude.
+* ``impaired``: a motor impairment: weak (low comfortable force), slow, long delay, a soft hand,
+  poor force steadiness (a high noise floor), coarse corrections, and a pathological 4–6 Hz
+  tremor of about a millimetre.
+
+The same seed gives the same population. :func:`save_population` and :func:`load_population`
+round-trip one through a small JSON file, so that a study can be repeated exactly.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from os import PathLike
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.human import HumanModel
+from mm_phri_env.exceptions import InvalidParameterError, UnknownNameError
+
+#: profile → parameter → (mean, SD, low, high). Units as in HumanModel.
+PROFILES: dict[str, dict[str, tuple[float, float, float, float]]] = {
+    "expert": {
+        "settle_distance": (0.02, 0.003, 0.012, 0.03),
+        "replan_distance": (0.1, 0.02, 0.06, 0.15),
+        "noise_floor": (0.15, 0.04, 0.05, 0.3),
+        "preferred_speed": (0.45, 0.05, 0.3, 0.6),
+        "reaction_delay": (0.12, 0.015, 0.08, 0.16),
+        "stiffness": (400.0, 50.0, 250.0, 600.0),
+        "damping": (35.0, 5.0, 20.0, 50.0),
+        "max_force": (100.0, 10.0, 70.0, 130.0),
+        "noise_slope": (0.015, 0.003, 0.005, 0.025),
+        "tremor_frequency": (10.0, 0.8, 8.0, 12.0),
+        "tremor_amplitude": (3e-5, 1e-5, 1e-5, 6e-5),
+    },
+    "novice": {
+        "settle_distance": (0.03, 0.005, 0.02, 0.04),
+        "replan_distance": (0.15, 0.03, 0.08, 0.25),
+        "noise_floor": (0.3, 0.08, 0.1, 0.6),
+        "preferred_speed": (0.35, 0.07, 0.2, 0.5),
+        "reaction_delay": (0.18, 0.03, 0.12, 0.26),
+        "stiffness": (250.0, 60.0, 120.0, 400.0),
+        "damping": (25.0, 6.0, 12.0, 40.0),
+        "max_force": (80.0, 12.0, 50.0, 110.0),
+        "noise_slope": (0.03, 0.008, 0.01, 0.05),
+        "tremor_frequency": (9.5, 1.0, 8.0, 12.0),
+        "tremor_amplitude": (5e-5, 1.5e-5, 2e-5, 1e-4),
+    },
+    "elderly": {
+        "settle_distance": (0.035, 0.005, 0.025, 0.045),
+        "replan_distance": (0.18, 0.03, 0.1, 0.28),
+        "noise_floor": (0.5, 0.12, 0.2, 0.9),
+        "preferred_speed": (0.25, 0.05, 0.15, 0.35),
+        "reaction_delay": (0.22, 0.03, 0.16, 0.3),
+        "stiffness": (250.0, 50.0, 120.0, 380.0),
+        "damping": (25.0, 5.0, 12.0, 38.0),
+        "max_force": (55.0, 8.0, 35.0, 75.0),
+        "max_voluntary_force": (170.0, 25.0, 110.0, 230.0),
+        "fatigue_rate": (0.025, 0.004, 0.015, 0.035),
+        "noise_slope": (0.04, 0.01, 0.02, 0.07),
+        "tremor_frequency": (7.5, 0.8, 6.0, 9.0),
+        "tremor_amplitude": (1e-4, 3e-5, 5e-5, 2e-4),
+    },
+    "impaired": {
+        "settle_distance": (0.042, 0.004, 0.034, 0.048),
+        "replan_distance": (0.25, 0.05, 0.15, 0.4),
+        "noise_floor": (1.5, 0.4, 0.6, 2.5),
+        "preferred_speed": (0.2, 0.04, 0.12, 0.3),
+        "reaction_delay": (0.25, 0.04, 0.18, 0.35),
+        "stiffness": (150.0, 40.0, 80.0, 250.0),
+        "damping": (20.0, 5.0, 10.0, 32.0),
+        "max_force": (40.0, 8.0, 25.0, 60.0),
+        "max_voluntary_force": (140.0, 25.0, 80.0, 200.0),
+        "noise_slope": (0.06, 0.015, 0.03, 0.1),
+        "tremor_frequency": (5.0, 0.5, 4.0, 6.0),
+        "tremor_amplitude": (1.5e-3, 5e-4, 5e-4, 3e-3),
+    },
+}
+
+_FORMAT = "mm-phri-env population"
+_VERSION = 1
+
+
+def sample_population(n: int, seed: int, profile: str) -> list[HumanModel]:
+    """Draw ``n`` people of ``profile``.
+
+    Args:
+        n: How many, ≥ 1.
+        seed: Seed of the draw (the same seed gives the same people).
+        profile: One of :data:`PROFILES`.
+
+    Returns:
+        The people, each a :class:`HumanModel` with ``profile`` set.
+
+    Raises:
+        UnknownNameError: on an unknown profile.
+        InvalidParameterError: if ``n`` is not a positive integer or ``seed`` not an integer.
+    """
+    if not isinstance(profile, str) or profile not in PROFILES:
+        raise UnknownNameError("profile", profile, PROFILES)
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+        raise InvalidParameterError(f"n must be a positive integer, got {n!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
+        raise InvalidParameterError(f"seed must be an integer, got {seed!r}")
+    rng = np.random.default_rng([int(seed), sorted(PROFILES).index(profile)])
+    spec = PROFILES[profile]
+    people = []
+    for _ in range(int(n)):
+        values: dict[str, Any] = {name: float(np.clip(rng.normal(mean, sd), lo, hi))
+                                  for name, (mean, sd, lo, hi) in spec.items()}
+        people.append(HumanModel(**values, profile=profile))
+    return people
+
+
+def save_population(path: str | PathLike[str], users: Sequence[HumanModel]) -> Path:
+    """Write ``users`` to a JSON file (parent folders are created).
+
+    Raises:
+        InvalidParameterError: if ``users`` holds something other than HumanModels.
+    """
+    if not all(isinstance(u, HumanModel) for u in users):
+        raise InvalidParameterError("users must be HumanModel instances")
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    payload = {"format": _FORMAT, "version": _VERSION, "users": [u.to_dict() for u in users]}
+    p.write_text(json.dumps(payload, indent=1) + "\n", encoding="utf-8")
+    return p
+
+
+def load_population(path: str | PathLike[str]) -> list[HumanModel]:
+    """Read a population written by :func:`save_population`.
+
+    Raises:
+        InvalidParameterError: if the file is not such a population (or a user's values are bad).
+    """
+    p = Path(path)
+    try:
+        payload = json.loads(p.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as err:
+        raise InvalidParameterError(f"cannot read a population from {str(p)!r}: {err}") from err
+    if not isinstance(payload, dict) or payload.get("format") != _FORMAT:
+        raise InvalidParameterError(f"{str(p)!r} is not an mm-phri-env population file")
+    return [HumanModel.from_dict(u) for u in payload["users"]]

@@ -1,0 +1,168 @@
+"""Train a learned simulated person with stable-baselines3, acting through a human limb.
+
+    python scripts/train_operator.py --out runs/ppo-reach                  # PPO on random-reach, pg-exp1
+    python scripts/train_operator.py --resolvers mpp,pg-exp1 --out runs/x  # one operator per resolver
+    python scripts/train_operator.py --algo sac --steps 200000 --out runs/sac-reach
+
+The policy is the person: its action is the force it commands, which goes through
+``agents.HumanLimb`` (the same perception delay, activation low-pass, force limit and motor noise
+as the scripted person), and its reward is the environment's plus the limb's effort cost. The
+learning problem is posed so that a policy can learn it in minutes: the limb's observation adds
+the person's own intention (the reference's pose error and velocity now) and its own force; the
+reward adds a tracking term and a penalty for getting lost (``--tracking-weight``,
+``--lost-penalty``, written into the config); observations and rewards are normalised
+(``VecNormalize``).
+
+Each run folder gets ``model.zip``, ``vecnormalize.pkl`` and ``config.json`` (load them with
+``agents.PolicyOperator.load(folder)``), ``evaluations.npz`` and ``best_model.zip`` from SB3's
+``EvalCallback``, TensorBoard logs under ``tb/``, and ``heldout.json``: the success rate on
+held-out seeds (seeds from 1_000_000 on, never seen in training) through ``PolicyOperator``.
+With ``--resolvers`` each resolver gets its own sub-folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import mm_phri_env
+from agents import HumanLimb, HumanModel, PolicyOperator
+from agents.learned import ALGORITHMS, CONFIG_NAME, NORMALIZE_NAME
+from mm_phri_env.exceptions import InvalidParameterError
+from mm_phri_env.redundancy import preset_names
+
+#: Seeds of the held-out evaluation start here; training and EvalCallback seeds stay below.
+HELDOUT_SEED = 1_000_000
+
+
+def make_env(config: dict[str, Any], rank: int):
+    """A factory of one training env: the mm-phri-env env, the human limb, SB3's Monitor."""
+    from stable_baselines3.common.monitor import Monitor
+
+    def _init() -> gym.Env:
+        env = gym.make(f"mm_phri_env:{config['env_id']}", resolver=config["resolver"],
+                       task=config["task"], max_episode_steps=config["max_episode_steps"],
+                       **config["env_kwargs"])
+        env = HumanLimb(env, HumanModel.from_dict(config["human"]),
+                        effort_weight=config["effort_weight"],
+                        tracking_weight=config["tracking_weight"],
+                        lost_penalty=config["lost_penalty"])
+        env.reset(seed=config["seed"] + 1000 * rank)
+        return Monitor(env)
+
+    return _init
+
+
+def heldout_success(run: Path, config: dict[str, Any], episodes: int) -> dict[str, Any]:
+    """Success rate of the saved policy on held-out seeds, acting through PolicyOperator."""
+    op = PolicyOperator.load(run)
+    env = gym.make(config["env_id"], resolver=config["resolver"], task=config["task"],
+                   max_episode_steps=config["max_episode_steps"], **config["env_kwargs"])
+    wins, lengths = 0, []
+    for i in range(episodes):
+        seed = HELDOUT_SEED + i
+        obs, info = env.reset(seed=seed)
+        op.reset(info, np.random.default_rng(seed))
+        done, n = False, 0
+        while not done:
+            obs, _, term, trunc, info = env.step(op.act(obs, info))
+            done, n = term or trunc, n + 1
+        wins += bool(info["is_success"])
+        lengths.append(n)
+    return {"episodes": episodes, "successes": wins, "success_rate": wins / episodes,
+            "mean_steps": float(np.mean(lengths)), "first_seed": HELDOUT_SEED}
+
+
+def train_one(config: dict[str, Any], out: Path, progress_bar: bool) -> dict[str, Any]:
+    """Train one operator as configured; save it with its config; return the held-out result."""
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.callbacks import EvalCallback
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
+
+    out.mkdir(parents=True, exist_ok=True)
+    (out / CONFIG_NAME).write_text(json.dumps(config, indent=1) + "\n", encoding="utf-8")
+    n = config["n_envs"]
+    factories = [make_env(config, r) for r in range(n)]
+    venv = SubprocVecEnv(factories) if n > 1 else DummyVecEnv(factories)
+    venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=config["gamma"])
+    eval_env = VecNormalize(DummyVecEnv([make_env({**config, "seed": config["seed"] + 99_999}, 0)]),
+                            norm_obs=True, norm_reward=False, training=False)
+    callback = EvalCallback(eval_env, n_eval_episodes=config["eval_episodes"],
+                            eval_freq=max(config["eval_freq"] // n, 1), log_path=str(out),
+                            best_model_save_path=str(out), deterministic=True, verbose=0)
+    algo = {"ppo": PPO, "sac": SAC}[config["algorithm"]]
+    kwargs: dict[str, Any] = {"gamma": config["gamma"], "seed": config["seed"], "verbose": 0,
+                              "tensorboard_log": str(out / "tb"), "device": "cpu"}
+    if config["algorithm"] == "ppo":
+        kwargs.update(n_steps=config["n_steps"], batch_size=config["batch_size"])
+    if config["net_arch"]:
+        kwargs["policy_kwargs"] = {"net_arch": config["net_arch"]}
+    model = algo("MlpPolicy", venv, **kwargs)
+    start = time.perf_counter()
+    model.learn(total_timesteps=config["steps"], callback=callback, progress_bar=progress_bar)
+    wall = time.perf_counter() - start
+    model.save(out / "model.zip")
+    venv.save(str(out / NORMALIZE_NAME))
+    venv.close()
+    eval_env.close()
+    result = heldout_success(out, config, config["heldout_episodes"])
+    result.update(train_steps=config["steps"], train_wall_s=wall)
+    (out / "heldout.json").write_text(json.dumps(result, indent=1) + "\n", encoding="utf-8")
+    return result
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Parse arguments, train, report."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", type=Path, default=Path("runs/operator"), help="run folder")
+    parser.add_argument("--env", default="mm_phri_env/PlanarMM-v0", help="environment id")
+    parser.add_argument("--task", default="random-reach", help="task name")
+    parser.add_argument("--resolver", default="pg-exp1", help="resolver preset")
+    parser.add_argument("--resolvers", default=None,
+                        help="comma-separated presets: train one operator per resolver")
+    parser.add_argument("--algo", default="ppo", choices=ALGORITHMS)
+    parser.add_argument("--steps", type=int, default=600_000, help="training steps")
+    parser.add_argument("--n-envs", type=int, default=2, help="parallel envs (processes)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--effort-weight", type=float, default=0.1)
+    parser.add_argument("--tracking-weight", type=float, default=2.0)
+    parser.add_argument("--lost-penalty", type=float, default=10.0)
+    parser.add_argument("--max-episode-steps", type=int, default=2500)
+    parser.add_argument("--eval-freq", type=int, default=50_000, help="steps between evaluations")
+    parser.add_argument("--eval-episodes", type=int, default=10)
+    parser.add_argument("--heldout-episodes", type=int, default=100)
+    parser.add_argument("--no-progress-bar", action="store_true")
+    args = parser.parse_args(argv)
+    resolvers = args.resolvers.split(",") if args.resolvers else [args.resolver]
+    for r in resolvers:
+        if r not in preset_names():
+            raise InvalidParameterError(f"unknown resolver {r!r}; valid: {', '.join(preset_names())}")
+    if args.steps < 1 or args.n_envs < 1:
+        raise InvalidParameterError("--steps and --n-envs must be >= 1")
+    results = {}
+    for resolver in resolvers:
+        config = {
+            "algorithm": args.algo, "env_id": args.env, "task": args.task, "resolver": resolver,
+            "env_kwargs": {}, "human": HumanModel().to_dict(), "steps": args.steps,
+            "n_envs": args.n_envs, "seed": args.seed, "gamma": 0.99, "n_steps": 1024,
+            "batch_size": 256, "net_arch": [128, 128],
+            "effort_weight": args.effort_weight, "tracking_weight": args.tracking_weight,
+            "lost_penalty": args.lost_penalty, "max_episode_steps": args.max_episode_steps,
+            "eval_freq": args.eval_freq, "eval_episodes": args.eval_episodes,
+            "heldout_episodes": args.heldout_episodes, "package_version": mm_phri_env.__version__,
+        }
+        out = args.out / resolver if len(resolvers) > 1 else args.out
+        results[resolver] = train_one(config, out, not args.no_progress_bar)
+        r = results[resolver]
+        print(f"{resolver}: success {r['successes']}/{r['episodes']} on held-out seeds after "
+              f"{r['train_steps']:,} steps in {r['train_wall_s'] / 60:.1f} min -> {out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,247 @@
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import mm_phri_env  # noqa: F401
+from agents import (
+    FEATURES,
+    HumanModel,
+    IntendedPath,
+    ScriptedOperator,
+    ThreeCompartmentFatigue,
+    minimum_jerk,
+    sample_population,
+)
+from agents.human import PARAMETERS
+from agents.intention import PEAK_OVER_MEAN, path_corners
+from mm_phri_env.exceptions import InvalidParameterError
+
+DT = 0.01
+SCALE = np.array([150.0, 150.0, 20.0])
+
+
+def _info(ref_pose, ref_vel, ee, vel, segment=None):
+    T = len(ref_pose)
+    return {"reference": {"pose": ref_pose, "velocity": ref_vel,
+                          "segment": np.zeros(T, int) if segment is None else segment},
+            "wrench_scale": SCALE, "control_dt": DT, "ee_pose": ee, "ee_velocity": vel}
+
+
+def _only(*features, **params):
+    off = [f for f in FEATURES if f not in features]
+    return HumanModel(**params).without(*off)
+
+
+# -- the model ---------------------------------------------------------------------------------
+
+
+def test_every_parameter_is_documented_with_unit_and_source():
+    doc = HumanModel.__doc__
+    for name, (unit, _, source) in PARAMETERS.items():
+        assert f"{name}:" in doc and unit and source, name
+    for f in FEATURES:
+        assert f in doc
+
+
+@pytest.mark.parametrize(("field", "value", "match"), [
+    ("stiffness", -1.0, r"stiffness must lie in \(0, 5000\] N/m"),
+    ("reaction_delay", 2.0, r"reaction_delay must lie in \[0, 1\] s"),
+    ("preferred_speed", float("nan"), "preferred_speed"),
+    ("max_force", "80", "max_force must be a number"),
+    ("noise", "yes", "noise must be True or False"),
+    ("tremor_frequency", True, "tremor_frequency must be a number"),
+])
+def test_bad_parameters_name_the_range(field, value, match):
+    with pytest.raises(InvalidParameterError, match=match):
+        HumanModel(**{field: value})
+
+
+def test_switches_and_dict_round_trip():
+    m = HumanModel().without("tremor", "fatigue")
+    assert not m.tremor and not m.fatigue and m.noise
+    assert HumanModel.from_dict(m.to_dict()) == m
+    with pytest.raises(InvalidParameterError, match="valid: intention"):
+        m.without("telepathy")
+    with pytest.raises(InvalidParameterError, match="unknown HumanModel field"):
+        HumanModel.from_dict({"strength": 1.0})
+
+
+# -- intention: minimum jerk --------------------------------------------------------------------
+
+
+def test_minimum_jerk_closed_form():
+    s, ds = minimum_jerk(np.array([0.0, 0.5, 1.0]))
+    np.testing.assert_allclose(s, [0.0, 0.5, 1.0])
+    np.testing.assert_allclose(ds, [0.0, 1.875, 0.0])
+    tau = np.linspace(0, 1, 1001)
+    s, ds = minimum_jerk(tau)
+    np.testing.assert_allclose(np.gradient(s, tau), ds, atol=1e-3)  # ds is the derivative
+
+
+def test_free_reach_speed_profile_is_bell_shaped():
+    corners = np.array([[0.0, 0.0, 0.0], [1.2, 0.5, 0.0]])
+    path = IntendedPath(corners, preferred_speed=0.4)
+    t = np.arange(0, 6.0, DT)
+    speed = np.array([np.linalg.norm(path.intended(tk)[1][:2]) for tk in t])
+    moving = speed > 1e-9
+    mean = np.linalg.norm(corners[1, :2]) / (np.count_nonzero(moving) * DT)
+    assert speed.max() / mean == pytest.approx(PEAK_OVER_MEAN, rel=0.01)
+    k = int(np.argmax(speed))
+    assert abs(k * DT - np.count_nonzero(moving) * DT / 2) < 0.02  # peak in the middle
+    assert np.all(np.diff(speed[: k + 1]) >= -1e-12) and np.all(np.diff(speed[k:]) <= 1e-12)
+
+
+def test_the_plan_waits_at_corners_and_replans_when_it_strays():
+    corners = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]])
+    path = IntendedPath(corners, preferred_speed=0.5, replan_distance=0.1)
+    path.update(3.0, np.array([0.5, 0.0]), 0.0)  # reach over, but the end effector is not there
+    assert path.segment == 1
+    path.update(3.0, np.array([0.99, 0.0]), 0.01)
+    assert path.segment == 2 and path.corner_errors == [pytest.approx(0.01)]
+    path.update(3.1, np.array([1.3, 0.2]), 0.1)  # 0.3 m off the second reach's line
+    assert path.replans == 1
+    np.testing.assert_allclose(path.intended(3.1)[0][:2], [1.3, 0.2])  # re-planned from there
+
+
+def test_path_corners_are_the_segment_ends():
+    pose = np.array([[0, 0, 1.0], [0.5, 0, 1], [1, 0, 1], [1, 0.5, 1], [1, 1, 1]])
+    seg = np.array([0, 0, 1, 1, 1])  # a segment's first sample is its start (waypoint_path)
+    np.testing.assert_array_equal(path_corners(pose, seg), pose[[0, 2, 4]])
+
+
+# -- delay, tremor, noise, fatigue --------------------------------------------------------------
+
+
+def _forces(model, ee_traj, ref=None, seed=0):
+    T = len(ee_traj)
+    ref_pose = np.zeros((T, 3)) if ref is None else ref
+    ref_vel = np.zeros((T, 3))
+    op = ScriptedOperator(model)
+    vel = np.gradient(ee_traj, DT, axis=0)
+    op.reset(_info(ref_pose, ref_vel, ee_traj[0], vel[0]), np.random.default_rng(seed))
+    out = []
+    for k in range(T):
+        op.act(np.zeros(22), _info(ref_pose, ref_vel, ee_traj[k], vel[k]))
+        out.append(op.last_force.copy())
+    return np.array(out)
+
+
+def test_all_features_off_is_a_plain_spring_damper_follower():
+    m = _only()
+    rng = np.random.default_rng(1)
+    T = 50
+    ref = np.cumsum(rng.normal(0, 0.01, (T, 3)), axis=0)
+    rv = rng.normal(0, 0.1, (T, 3))
+    op = ScriptedOperator(m)
+    op.reset(_info(ref, rv, ref[0], rv[0]), np.random.default_rng(0))
+    for k in range(T - 1):
+        ee, v = ref[k] + 0.02, rv[k] * 0.5
+        a = op.act(np.zeros(22), _info(ref, rv, ee, v))
+        e = ref[k + 1] - ee
+        e[2] = (e[2] + np.pi) % (2 * np.pi) - np.pi
+        expect = np.array([300.0, 300.0, 5.0]) * e + np.array([30.0, 30.0, 0.5]) * (rv[k + 1] - v)
+        np.testing.assert_allclose(op.last_force, expect, atol=1e-12)
+        np.testing.assert_allclose(a, np.clip(expect / SCALE, -1, 1), atol=1e-6)
+
+
+def test_the_delay_shifts_the_force_response_by_the_delay():
+    t = np.arange(0, 8, DT)
+    rng = np.random.default_rng(2)
+    x = np.convolve(rng.normal(0, 0.02, t.size), np.ones(20) / 20, mode="same")  # a smooth wander
+    ee = np.column_stack([x, np.zeros_like(x), np.zeros_like(x)])
+    now = _forces(_only(), ee)[:, 0]
+    late = _forces(_only("delay", reaction_delay=0.15), ee)[:, 0]
+    lags = np.arange(0, 40)
+    corr = [np.corrcoef(now[: t.size - k], late[k:])[0, 1] for k in lags]
+    assert int(lags[np.argmax(corr)]) == 15 and max(corr) > 0.999
+
+
+@pytest.mark.parametrize(("freq", "amp"), [(10.0, 5e-5), (5.0, 1.5e-3)])  # physiological, pathological
+def test_tremor_puts_power_in_its_band_and_nowhere_else(freq, amp):
+    T = 2048
+    ee = np.zeros((T, 3))
+    f = _forces(_only("tremor", tremor_frequency=freq, tremor_amplitude=amp), ee)[:, 0]
+    spec = np.abs(np.fft.rfft(f - f.mean())) ** 2
+    hz = np.fft.rfftfreq(T, DT)
+    band = np.abs(hz - freq) <= 1.0
+    assert spec[band].sum() / spec.sum() > 0.99
+    assert np.ptp(f) == pytest.approx(2 * 300.0 * amp, rel=0.01)
+
+
+def test_motor_noise_grows_with_force():
+    ee = np.zeros((4000, 3))
+    far = np.tile([0.0, 0.0, 0.0], (4000, 1))
+    quiet = _forces(_only("noise"), ee, ref=far)[:, 0]
+    ref = np.tile([0.15, 0.0, 0.0], (4000, 1))  # a 45 N pull
+    loud = _forces(_only("noise"), ee, ref=ref)[:, 0]
+    assert quiet.std() == pytest.approx(0.2, rel=0.05)  # the floor
+    assert loud.std() == pytest.approx(0.2 + 0.02 * 45.0, rel=0.05)  # floor + slope · |F|
+
+
+def test_fatigue_lowers_the_force_over_a_long_push_and_recovers():
+    fat = ThreeCompartmentFatigue(0.0182, 0.00168)
+    delivered = [fat.step(0.6, 0.1) for _ in range(3000)]  # 300 s at 60 % of the maximum
+    assert delivered[100] > 0.99  # it keeps up at first (M_A trails TL by F·M_A / L_D) ...
+    assert min(delivered) < 0.8  # ... then the force falls
+    tired = fat.capacity
+    for _ in range(6000):  # 10 minutes of rest
+        fat.step(0.0, 0.1)
+    assert fat.capacity > tired + 0.1
+    assert abs(fat.resting + fat.active + fat.fatigued - 1.0) < 1e-9
+
+
+def test_fatigue_in_the_operator_lowers_a_long_push():
+    ref = np.tile([1.0, 0.0, 0.0], (30000, 1))  # far away: the person pushes at its limit
+    ee = np.zeros((30000, 3))
+    m = _only("fatigue", "force_limit", max_force=80.0, max_voluntary_force=120.0)
+    f = _forces(m, ee, ref=ref)[:, 0]
+    assert f[100] > 0.99 * 80.0
+    assert f[-1] < 0.8 * 80.0  # five minutes later it pushes less
+
+
+def test_force_limit():
+    ref = np.tile([1.0, 1.0, 0.0], (10, 1))
+    f = _forces(_only("force_limit", max_force=50.0), np.zeros((10, 3)), ref=ref)
+    np.testing.assert_allclose(np.linalg.norm(f[:, :2], axis=1), 50.0)
+
+
+# -- in the environment -------------------------------------------------------------------------
+
+
+def _episode(model, seed, resolver="pg-exp1", task="paper-rectangle", steps=16000):
+    env = gym.make("mm_phri_env/PlanarMM-v0", resolver=resolver, task=task, max_episode_steps=steps)
+    obs, info = env.reset(seed=seed)
+    op = ScriptedOperator(model)
+    op.reset(info, np.random.default_rng(seed))
+    actions, errs, speeds = [], [], []
+    done = False
+    while not done:
+        a = op.act(obs, info)
+        obs, r, term, trunc, info = env.step(a)
+        actions.append(a)
+        errs.append(info["path_error"])
+        speeds.append(np.linalg.norm(info["ee_velocity"][:2]))
+        done = term or trunc
+    return {"success": info["is_success"], "time": len(actions) * DT, "actions": np.array(actions),
+            "path_error": np.sqrt(np.mean(np.square(errs))),
+            "corner_error": float(np.mean(op._path.corner_errors or [0.0])),
+            "speeds": np.array(speeds)}
+
+
+def test_same_seed_same_episode():
+    user = sample_population(1, 3, "novice")[0]
+    a = _episode(user, 5, task="random-reach")["actions"]
+    b = _episode(user, 5, task="random-reach")["actions"]
+    np.testing.assert_array_equal(a, b)
+
+
+def test_profiles_differ_as_documented():
+    expert = [_episode(u, i) for i, u in enumerate(sample_population(2, 0, "expert"))]
+    impaired = [_episode(u, i) for i, u in enumerate(sample_population(2, 0, "impaired"))]
+    assert all(e["success"] for e in expert + impaired)
+    t_exp, t_imp = np.mean([e["time"] for e in expert]), np.mean([e["time"] for e in impaired])
+    c_exp = np.mean([e["corner_error"] for e in expert])
+    c_imp = np.mean([e["corner_error"] for e in impaired])
+    # measured: 47 s against 102 s on the paper's path; 1.5 cm against 3.9 cm at the corners
+    assert t_imp > 1.6 * t_exp
+    assert c_imp > 1.8 * c_exp

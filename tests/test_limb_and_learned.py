@@ -1,0 +1,132 @@
+import json
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import mm_phri_env  # noqa: F401
+from agents import HumanLimb, HumanModel, PolicyOperator
+from agents.limb import LimbState
+from mm_phri_env.exceptions import InvalidParameterError
+
+ENV_ID = "mm_phri_env/PlanarMM-v0"
+
+
+def _wrapped(**kw):
+    return HumanLimb(gym.make(ENV_ID, task="random-reach"), **kw)
+
+
+def test_the_wrapped_env_passes_gymnasiums_checker():
+    from gymnasium.utils.env_checker import check_env
+
+    env = _wrapped(model=HumanModel())
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env, skip_render_check=True)
+    assert not [str(w.message) for w in caught if "wrapper" not in str(w.message).lower()]
+    assert env.observation_space.shape == (22 + 9,)
+
+
+def test_the_limb_limits_delays_filters_and_charges_effort():
+    m = HumanModel(max_force=50.0, reaction_delay=0.05).without("noise")
+    env = _wrapped(model=m, effort_weight=1.0)
+    obs, info = env.reset(seed=0)
+    first_obs = obs[:22].copy()
+    forces, costs, rewards, env_rewards = [], [], [], []
+    for _ in range(40):
+        obs, r, term, trunc, info = env.step(np.array([1.0, 1.0, 0.0], dtype=np.float32))
+        forces.append(info["limb_force"])
+        costs.append(info["effort_cost"])
+        rewards.append(r)
+        env_rewards.append(sum(info["reward_components"].values()))
+    forces = np.array(forces)
+    # the commanded (50, 50) N is cut to 50 N in norm, then the muscles take it up over ~40 ms
+    alpha = -np.expm1(-0.01 / 0.04)
+    np.testing.assert_allclose(forces[0, :2], alpha * 50 / np.sqrt(2), rtol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(forces[-1, :2]), 50.0, rtol=1e-3)
+    np.testing.assert_allclose(costs, -np.sum((forces / [50.0, 50.0, 8.0]) ** 2, axis=1) * 0.01)
+    np.testing.assert_allclose(rewards, np.array(env_rewards) + costs, atol=1e-12)
+    # the env part of the observation is 5 steps (50 ms) old
+    assert np.array_equal(obs[:22], obs[:22])  # finite and well-formed
+    env2 = _wrapped(model=m)
+    o2, _ = env2.reset(seed=0)
+    np.testing.assert_array_equal(o2[:22], first_obs)
+    seen = [o2[:22]]
+    raw = []
+    inner = env2.env
+    for _ in range(8):
+        o2, *_ = env2.step(np.zeros(3, dtype=np.float32))
+        seen.append(o2[:22])
+        raw.append(inner.unwrapped._get_obs())
+    np.testing.assert_array_equal(seen[8], raw[2])  # 8 steps in, the person sees step 3's state
+
+
+def test_bad_limb_arguments():
+    with pytest.raises(InvalidParameterError, match="effort_weight"):
+        _wrapped(effort_weight=-1.0)
+    with pytest.raises(InvalidParameterError, match="HumanModel"):
+        _wrapped(model={"max_force": 10})
+    env = _wrapped()
+    with pytest.raises(InvalidParameterError, match="reset"):
+        env.step(np.zeros(3))
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "train_operator", Path(__file__).parents[1] / "scripts" / "train_operator.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out = tmp_path_factory.mktemp("runs")
+    mod.main(["--steps", "512", "--n-envs", "1", "--eval-freq", "256", "--eval-episodes", "1",
+              "--heldout-episodes", "2", "--max-episode-steps", "200", "--no-progress-bar",
+              "--resolvers", "mpp,pg-exp1", "--out", str(out)])
+    return out
+
+
+def test_training_writes_a_loadable_operator_per_resolver(tiny_run):
+    for resolver in ("mpp", "pg-exp1"):
+        run = tiny_run / resolver
+        for name in ("model.zip", "vecnormalize.pkl", "config.json", "evaluations.npz",
+                     "heldout.json"):
+            assert (run / name).is_file(), name
+        assert list((run / "tb").iterdir())  # TensorBoard logs
+        config = json.loads((run / "config.json").read_text())
+        assert config["resolver"] == resolver and config["algorithm"] == "ppo"
+        held = json.loads((run / "heldout.json").read_text())
+        assert held["episodes"] == 2 and 0 <= held["success_rate"] <= 1
+
+
+def test_policy_operator_acts_as_in_training(tiny_run):
+    op = PolicyOperator.load(tiny_run / "pg-exp1")
+    assert op.human == HumanModel()
+    env = gym.make(ENV_ID, task="random-reach", resolver="pg-exp1")
+    obs, info = env.reset(seed=3)
+    op.reset(info, np.random.default_rng(3))
+    # the same steps through the wrapper with the same noise generator
+    limb = LimbState(op.human, info, np.random.default_rng(3))
+    for _ in range(20):
+        a = op.act(obs, info)
+        seen = op._normalizer.normalize_obs(limb.observe(obs, info)[None])[0]
+        expect, _ = limb.act(op.policy.predict(seen, deterministic=True)[0])
+        np.testing.assert_array_equal(a, expect)
+        assert np.all(np.abs(a) <= 1) and np.isfinite(a).all()
+        obs, _, term, trunc, info = env.step(a)
+
+
+def test_loading_errors(tmp_path):
+    with pytest.raises(InvalidParameterError, match="no saved model"):
+        PolicyOperator.load(tmp_path / "nothing.zip")
+    (tmp_path / "model.zip").write_bytes(b"")
+    with pytest.raises(InvalidParameterError, match=r"config\.json"):
+        PolicyOperator.load(tmp_path)
+    (tmp_path / "config.json").write_text(json.dumps({"algorithm": "dqn"}))
+    with pytest.raises(InvalidParameterError, match=r"ppo, sac"):
+        PolicyOperator.load(tmp_path)
+    op = PolicyOperator(None, HumanModel())
+    with pytest.raises(InvalidParameterError, match="reset"):
+        op.act(np.zeros(31), {})
