@@ -101,8 +101,14 @@ def train_one(config: dict[str, Any], out: Path, progress_bar: bool) -> dict[str
                               "tensorboard_log": str(out / "tb"), "device": "cpu"}
     if config["algorithm"] == "ppo":
         kwargs.update(n_steps=config["n_steps"], batch_size=config["batch_size"])
+    policy_kwargs: dict[str, Any] = {}
     if config["net_arch"]:
-        kwargs["policy_kwargs"] = {"net_arch": config["net_arch"]}
+        policy_kwargs["net_arch"] = config["net_arch"]
+    if config["algorithm"] == "ppo":
+        # start exploring with forces of about a third of the cap, not the whole range: a person
+        # who pushes at random with 80 N never stays near the path long enough to learn from it
+        policy_kwargs["log_std_init"] = config["log_std_init"]
+    kwargs["policy_kwargs"] = policy_kwargs
     model = algo("MlpPolicy", venv, **kwargs)
     start = time.perf_counter()
     model.learn(total_timesteps=config["steps"], callback=callback, progress_bar=progress_bar)
@@ -151,7 +157,7 @@ def main(argv: list[str] | None = None) -> None:
             "algorithm": args.algo, "env_id": args.env, "task": args.task, "resolver": resolver,
             "env_kwargs": {}, "human": HumanModel().to_dict(), "steps": args.steps,
             "n_envs": args.n_envs, "seed": args.seed, "gamma": 0.99, "n_steps": 1024,
-            "batch_size": 256, "net_arch": [128, 128],
+            "batch_size": 256, "net_arch": [128, 128], "log_std_init": -1.0,
             "effort_weight": args.effort_weight, "tracking_weight": args.tracking_weight,
             "lost_penalty": args.lost_penalty, "max_episode_steps": args.max_episode_steps,
             "eval_freq": args.eval_freq, "eval_episodes": args.eval_episodes,

@@ -242,6 +242,6 @@ def test_profiles_differ_as_documented():
     t_exp, t_imp = np.mean([e["time"] for e in expert]), np.mean([e["time"] for e in impaired])
     c_exp = np.mean([e["corner_error"] for e in expert])
     c_imp = np.mean([e["corner_error"] for e in impaired])
-    # measured: 47 s against 102 s on the paper's path; 1.5 cm against 3.9 cm at the corners
+    # measured: 47 s against 102 s on the paper's path; 0.9 cm against 2.5 cm at the corners
     assert t_imp > 1.6 * t_exp
     assert c_imp > 1.8 * c_exp
