@@ -11,12 +11,15 @@ target load TL (the wanted force as a fraction of the maximal voluntary force):
         L_R·(TL − M_A)   if M_A ≥ TL
 
 with F and R the fatigue and recovery rates and L_D = L_R the recruitment gains. The force the
-person can deliver is the active fraction: while M_A keeps up with TL they push as they mean to;
-once the resting pool is spent M_A falls below TL and so does their force. At rest (TL = 0) the
+person can deliver is capped by the residual capacity M_A + M_R (the units not fatigued): a fresh
+person pushes as it means to, without any lag from the model; over a long push the fatigued pool
+grows, the capacity falls below the wanted load and so does the force. At rest (TL = 0) the
 fatigued units recover at rate R.
 """
 
 from __future__ import annotations
+
+import math
 
 from mm_phri_env.exceptions import check_nonnegative, check_positive
 
@@ -51,23 +54,29 @@ class ThreeCompartmentFatigue:
     def step(self, target_load: float, control_dt: float) -> float:
         """Advance by ``control_dt`` [s] towards ``target_load`` (a fraction, clipped into [0, 1]).
 
+        The load the muscles carry is the wanted one capped by the capacity at the start of the
+        period; the pools are integrated with explicit Euler substeps short enough
+        (recruitment_gain · h ≤ 0.5) to stay stable for any period.
+
         Returns:
-            The delivered fraction of the wanted force, min(1, M_A / TL) (1 when TL = 0).
+            The delivered fraction of the wanted force, min(1, capacity / TL) (1 when TL = 0).
         """
         tl = min(max(float(target_load), 0.0), 1.0)
-        ma, mr, mf = self.active, self.resting, self.fatigued
+        capacity = self.capacity
+        carried = min(tl, capacity)
         gain = self.recruitment_gain
-        if ma < tl:
-            c = gain * (tl - ma) if mr > tl - ma else gain * mr
-        else:
-            c = gain * (tl - ma)
-        dt = control_dt
-        fatigue = self.fatigue_rate * ma
-        recovery = self.recovery_rate * mf
-        # explicit Euler; the flows are clipped so that no pool goes negative
-        c = min(c, mr / dt) if c > 0 else max(c, -ma / dt)
-        ma = ma + dt * (c - fatigue)
-        mf = mf + dt * (fatigue - recovery)
-        mr = max(1.0 - ma - mf, 0.0)
-        self.active, self.fatigued, self.resting = max(ma, 0.0), max(mf, 0.0), mr
-        return 1.0 if tl <= 0.0 else min(1.0, self.active / tl)
+        n = max(1, math.ceil(gain * control_dt / 0.5))
+        h = control_dt / n
+        for _ in range(n):
+            ma, mr, mf = self.active, self.resting, self.fatigued
+            if ma < carried:
+                c = gain * (carried - ma) if mr > carried - ma else gain * mr
+            else:
+                c = gain * (carried - ma)
+            fatigue = self.fatigue_rate * ma
+            recovery = self.recovery_rate * mf
+            ma = max(ma + h * (c - fatigue), 0.0)
+            mf = max(mf + h * (fatigue - recovery), 0.0)
+            self.active, self.fatigued = ma, mf
+            self.resting = max(1.0 - ma - mf, 0.0)
+        return 1.0 if tl <= 0.0 else min(1.0, capacity / tl)

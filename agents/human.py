@@ -38,7 +38,8 @@ from mm_phri_env.kinematics.poses import pose_error
 PARAMETERS: dict[str, tuple[str, tuple[float, float, bool], str]] = {
     "preferred_speed": ("m/s", (0.0, 2.0, False),
                         "assumed: comfortable hand-guiding of a robot, 0.2–0.6 m/s mean"),
-    "settle_distance": ("m", (0.0, 1.0, False), "assumed: within the tasks' 5 cm tolerance"),
+    "settle_distance": ("m", (0.0, 1.0, False),
+                        "assumed; keep it below the task's tolerance (5 cm) or corners are missed"),
     "replan_distance": ("m", (0.0, 10.0, False), "assumed"),
     "stiffness": ("N/m", (0.0, 5000.0, False),
                   "endpoint stiffness of the arm, a few hundred N/m (Mussa-Ivaldi et al. 1985; "
@@ -154,6 +155,10 @@ class HumanModel:
         for name in FEATURES:
             if not isinstance(getattr(self, name), bool):
                 raise InvalidParameterError(f"{name} must be True or False, got {getattr(self, name)!r}")
+        if self.max_force > self.max_voluntary_force:
+            raise InvalidParameterError(
+                f"max_force ({self.max_force} N) cannot exceed max_voluntary_force "
+                f"({self.max_voluntary_force} N)")
         if not isinstance(self.profile, str):
             raise InvalidParameterError(f"profile must be a string, got {self.profile!r}")
 
@@ -255,6 +260,8 @@ class ScriptedOperator:
         del obs
         m = self.model
         t = self._k * self._dt
+        if "ee_pose" not in info:
+            raise InvalidParameterError("info lacks ee_pose; pass the info returned by env.step()")
         ee = np.asarray(info["ee_pose"], dtype=np.float64)
         vel = np.asarray(info.get("ee_velocity", np.zeros(self._n)), dtype=np.float64)
         self._seen.append((ee, vel))

@@ -61,11 +61,16 @@ class PolicyOperator:
         cfg_path = p.parent / CONFIG_NAME
         if not cfg_path.is_file():
             raise InvalidParameterError(f"{str(p)!r} has no {CONFIG_NAME} beside it")
-        config = json.loads(cfg_path.read_text(encoding="utf-8"))
-        algo = config.get("algorithm")
+        try:
+            config = json.loads(cfg_path.read_text(encoding="utf-8"))
+        except json.JSONDecodeError as err:
+            raise InvalidParameterError(f"{str(cfg_path)!r} is not valid JSON: {err}") from err
+        algo = config.get("algorithm") if isinstance(config, dict) else None
         if algo not in ALGORITHMS:
             raise InvalidParameterError(
                 f"config names algorithm {algo!r}; valid: {', '.join(ALGORITHMS)}")
+        if "human" not in config:
+            raise InvalidParameterError(f"{str(cfg_path)!r} lacks the 'human' the policy was trained as")
         from stable_baselines3 import PPO, SAC
 
         algorithm: Any = {"ppo": PPO, "sac": SAC}[algo]

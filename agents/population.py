@@ -91,6 +91,8 @@ PROFILES: dict[str, dict[str, tuple[float, float, float, float]]] = {
     },
 }
 
+#: A fixed number per profile, part of the draw's seed (so a new profile changes no other's draw).
+_PROFILE_KEYS = {"expert": 1, "novice": 2, "elderly": 3, "impaired": 4}
 _FORMAT = "mm-phri-env population"
 _VERSION = 1
 
@@ -114,9 +116,9 @@ def sample_population(n: int, seed: int, profile: str) -> list[HumanModel]:
         raise UnknownNameError("profile", profile, PROFILES)
     if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
         raise InvalidParameterError(f"n must be a positive integer, got {n!r}")
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
-        raise InvalidParameterError(f"seed must be an integer, got {seed!r}")
-    rng = np.random.default_rng([int(seed), sorted(PROFILES).index(profile)])
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise InvalidParameterError(f"seed must be an integer >= 0, got {seed!r}")
+    rng = np.random.default_rng([int(seed), _PROFILE_KEYS[profile]])
     spec = PROFILES[profile]
     people = []
     for _ in range(int(n)):
@@ -154,4 +156,7 @@ def load_population(path: str | PathLike[str]) -> list[HumanModel]:
         raise InvalidParameterError(f"cannot read a population from {str(p)!r}: {err}") from err
     if not isinstance(payload, dict) or payload.get("format") != _FORMAT:
         raise InvalidParameterError(f"{str(p)!r} is not an mm-phri-env population file")
-    return [HumanModel.from_dict(u) for u in payload["users"]]
+    users = payload.get("users")
+    if not isinstance(users, list) or not all(isinstance(u, dict) for u in users):
+        raise InvalidParameterError(f"{str(p)!r} must hold a list of users (objects of HumanModel fields)")
+    return [HumanModel.from_dict(u) for u in users]

@@ -5,9 +5,11 @@
 Draws ``--users`` people per profile (``expert``, ``novice``, ``elderly``, ``impaired``; seed
 ``--seed``), lets each push the planar robot along ``paper-rectangle`` (scripted operator, default
 lagged base) with each resolver, and prints a Markdown table per profile and resolver: the share of
-users who complete the path, their completion time, and their tracking error (RMS and maximum
-distance from the intended path). Episodes may last up to ``--max-seconds`` (150 s by default;
-the env's own limit, 50 s, is too short for the slower profiles).
+users who complete the path, their completion time, and their tracking error: the RMS and the
+maximum of ``info["path_error"]``, the distance from the intended path (not from the sample due by
+the path's own clock, which a person at its own pace is not aiming at). Episodes may last up to
+``--max-seconds`` (150 s by default; the env's own limit, 50 s, is too short for the slower
+profiles).
 """
 
 from __future__ import annotations
@@ -25,10 +27,13 @@ from agents import PROFILES, ScriptedOperator, sample_population
 RESOLVERS = ("mpp", "pg-exp1")
 
 
-def episode(user, resolver: str, seed: int, max_steps: int) -> dict[str, float]:
+def episode(user, resolver: str, seed: int, max_seconds: float) -> dict[str, float]:
     """One user on paper-rectangle: success, completion time [s], path error RMS and max [m]."""
     env = gym.make("mm_phri_env/PlanarMM-v0", resolver=resolver, task="paper-rectangle",
-                   max_episode_steps=max_steps)
+                   max_episode_steps=1)  # replaced below, once the control period is known
+    control_dt = env.unwrapped.control_dt  # type: ignore[attr-defined]
+    env = gym.make("mm_phri_env/PlanarMM-v0", resolver=resolver, task="paper-rectangle",
+                   max_episode_steps=round(max_seconds / control_dt))
     obs, info = env.reset(seed=seed)
     op = ScriptedOperator(user)
     op.reset(info, np.random.default_rng(seed))
@@ -40,7 +45,7 @@ def episode(user, resolver: str, seed: int, max_steps: int) -> dict[str, float]:
         done = term or trunc
     env.close()
     e = np.asarray(errors)
-    return {"success": float(info["is_success"]), "time": len(e) * info.get("control_dt", 0.01),
+    return {"success": float(info["is_success"]), "time": len(e) * control_dt,
             "rms": float(np.sqrt(np.mean(e**2))), "max": float(e.max())}
 
 
@@ -57,12 +62,12 @@ def main(argv: list[str] | None = None) -> None:
             for r in RESOLVERS]
     results: dict[tuple[str, str], list[dict[str, float]]] = {}
     for profile, resolver, user, i in tqdm(jobs, desc="episodes"):
-        res = episode(user, resolver, args.seed + i, round(args.max_seconds / 0.01))
+        res = episode(user, resolver, args.seed + i, args.max_seconds)
         results.setdefault((profile, resolver), []).append(res)
     lines = [f"Paper path (`paper-rectangle`), scripted operator, {args.users} users per profile "
              f"(population seed {args.seed}), lagged base, time limit {args.max_seconds:g} s.",
-             "", "| profile | resolver | success | completion time [s] | path error RMS [mm] "
-             "| path error max [mm] |", "|---|---|---|---|---|---|"]
+             "", "| profile | resolver | success | completion time [s] | tracking error RMS [mm] "
+             "| tracking error max [mm] |", "|---|---|---|---|---|---|"]
     for (profile, resolver), res in results.items():
         s = np.array([r["success"] for r in res])
         t = np.array([r["time"] for r in res if r["success"]])

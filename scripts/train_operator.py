@@ -11,12 +11,13 @@ learning problem is posed so that a policy can learn it in minutes: the limb's o
 the person's own intention (the reference's pose error and velocity now) and its own force; the
 reward adds a tracking term and a penalty for getting lost (``--tracking-weight``,
 ``--lost-penalty``, written into the config); observations and rewards are normalised
-(``VecNormalize``).
+(``VecNormalize``); PPO's policy is linear in the normalised observation (the person's feedback
+and feed-forward gains; the value function keeps two hidden layers) and starts exploring with
+forces of about a third of the cap.
 
 Each run folder gets ``model.zip``, ``vecnormalize.pkl`` and ``config.json`` (load them with
-``agents.PolicyOperator.load(folder)``), ``evaluations.npz`` and ``best_model.zip`` from SB3's
-``EvalCallback``, TensorBoard logs under ``tb/``, and ``heldout.json``: the success rate on
-held-out seeds (seeds from 1_000_000 on, never seen in training) through ``PolicyOperator``.
+``agents.PolicyOperator.load(folder)``), ``evaluations.npz`` from SB3's ``EvalCallback``,
+TensorBoard logs under ``tb/``, and ``heldout.json``: the success rate on held-out seeds (seeds from 1_000_000 on, never seen in training) through ``PolicyOperator``.
 With ``--resolvers`` each resolver gets its own sub-folder.
 """
 
@@ -32,7 +33,7 @@ import gymnasium as gym
 import numpy as np
 
 import mm_phri_env
-from agents import HumanLimb, HumanModel, PolicyOperator
+from agents import HumanLimb, HumanModel, PolicyOperator, load_population
 from agents.learned import ALGORITHMS, CONFIG_NAME, NORMALIZE_NAME
 from mm_phri_env.exceptions import InvalidParameterError
 from mm_phri_env.redundancy import preset_names
@@ -93,17 +94,23 @@ def train_one(config: dict[str, Any], out: Path, progress_bar: bool) -> dict[str
     venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=config["gamma"])
     eval_env = VecNormalize(DummyVecEnv([make_env({**config, "seed": config["seed"] + 99_999}, 0)]),
                             norm_obs=True, norm_reward=False, training=False)
+    # evaluations.npz only: a best_model.zip would sit beside the final normalisation statistics,
+    # which it was not trained with
     callback = EvalCallback(eval_env, n_eval_episodes=config["eval_episodes"],
                             eval_freq=max(config["eval_freq"] // n, 1), log_path=str(out),
-                            best_model_save_path=str(out), deterministic=True, verbose=0)
+                            deterministic=True, verbose=0)
     algo = {"ppo": PPO, "sac": SAC}[config["algorithm"]]
     kwargs: dict[str, Any] = {"gamma": config["gamma"], "seed": config["seed"], "verbose": 0,
                               "tensorboard_log": str(out / "tb"), "device": "cpu"}
     if config["algorithm"] == "ppo":
         kwargs.update(n_steps=config["n_steps"], batch_size=config["batch_size"])
     policy_kwargs: dict[str, Any] = {}
-    if config["net_arch"]:
-        policy_kwargs["net_arch"] = config["net_arch"]
+    if config["algorithm"] == "ppo":
+        # a linear policy on the normalised observation: the person's feedback and feed-forward
+        # gains; the value function keeps a hidden layer
+        policy_kwargs["net_arch"] = {"pi": config["policy_arch"], "vf": config["value_arch"]}
+    elif config["value_arch"]:
+        policy_kwargs["net_arch"] = config["value_arch"]
     if config["algorithm"] == "ppo":
         # start exploring with forces of about a third of the cap, not the whole range: a person
         # who pushes at random with 80 N never stays near the path long enough to learn from it
@@ -143,6 +150,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--eval-freq", type=int, default=50_000, help="steps between evaluations")
     parser.add_argument("--eval-episodes", type=int, default=10)
     parser.add_argument("--heldout-episodes", type=int, default=100)
+    parser.add_argument("--person", default=None,
+                        help="a population JSON file (agents.save_population) whose first user is the "
+                             "person's limb; default: HumanModel() defaults")
+    parser.add_argument("--env-kwargs", default="{}",
+                        help='JSON keyword arguments of the env, e.g. \'{"base_model": "ideal"}\'')
     parser.add_argument("--no-progress-bar", action="store_true")
     args = parser.parse_args(argv)
     resolvers = args.resolvers.split(",") if args.resolvers else [args.resolver]
@@ -151,13 +163,20 @@ def main(argv: list[str] | None = None) -> None:
             raise InvalidParameterError(f"unknown resolver {r!r}; valid: {', '.join(preset_names())}")
     if args.steps < 1 or args.n_envs < 1:
         raise InvalidParameterError("--steps and --n-envs must be >= 1")
+    human = load_population(args.person)[0] if args.person else HumanModel()
+    try:
+        env_kwargs = json.loads(args.env_kwargs)
+    except json.JSONDecodeError as err:
+        raise InvalidParameterError(f"--env-kwargs is not JSON: {err}") from err
+    if not isinstance(env_kwargs, dict):
+        raise InvalidParameterError(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
     results = {}
     for resolver in resolvers:
         config = {
             "algorithm": args.algo, "env_id": args.env, "task": args.task, "resolver": resolver,
-            "env_kwargs": {}, "human": HumanModel().to_dict(), "steps": args.steps,
+            "env_kwargs": env_kwargs, "human": human.to_dict(), "steps": args.steps,
             "n_envs": args.n_envs, "seed": args.seed, "gamma": 0.99, "n_steps": 1024,
-            "batch_size": 256, "net_arch": [128, 128], "log_std_init": -1.0,
+            "batch_size": 256, "policy_arch": [], "value_arch": [128, 128], "log_std_init": -1.0,
             "effort_weight": args.effort_weight, "tracking_weight": args.tracking_weight,
             "lost_penalty": args.lost_penalty, "max_episode_steps": args.max_episode_steps,
             "eval_freq": args.eval_freq, "eval_episodes": args.eval_episodes,

@@ -64,6 +64,8 @@ def test_switches_and_dict_round_trip():
         m.without("telepathy")
     with pytest.raises(InvalidParameterError, match="unknown HumanModel field"):
         HumanModel.from_dict({"strength": 1.0})
+    with pytest.raises(InvalidParameterError, match="cannot exceed max_voluntary_force"):
+        HumanModel(max_force=300.0, max_voluntary_force=250.0)
 
 
 # -- intention: minimum jerk --------------------------------------------------------------------
@@ -180,12 +182,16 @@ def test_motor_noise_grows_with_force():
 
 def test_fatigue_lowers_the_force_over_a_long_push_and_recovers():
     fat = ThreeCompartmentFatigue(0.0182, 0.00168)
-    delivered = [fat.step(0.6, 0.1) for _ in range(3000)]  # 300 s at 60 % of the maximum
-    assert delivered[100] > 0.99  # it keeps up at first (M_A trails TL by F·M_A / L_D) ...
+    delivered = [fat.step(0.6, 0.01) for _ in range(30000)]  # 300 s at 60 % of the maximum
+    assert delivered[0] == 1.0 and delivered[1000] == 1.0  # a fresh person pushes as meant ...
     assert min(delivered) < 0.8  # ... then the force falls
     tired = fat.capacity
     for _ in range(6000):  # 10 minutes of rest
         fat.step(0.0, 0.1)
+    # stable for any period: the substeps keep recruitment_gain · h ≤ 0.5
+    coarse = ThreeCompartmentFatigue(0.0182, 0.00168, recruitment_gain=100.0)
+    out = [coarse.step(0.5, 0.04) for _ in range(200)]
+    assert min(out) == 1.0 and abs(coarse.active - 0.5) < 0.01
     assert fat.capacity > tired + 0.1
     assert abs(fat.resting + fat.active + fat.fatigued - 1.0) < 1e-9
 
@@ -195,7 +201,7 @@ def test_fatigue_in_the_operator_lowers_a_long_push():
     ee = np.zeros((30000, 3))
     m = _only("fatigue", "force_limit", max_force=80.0, max_voluntary_force=120.0)
     f = _forces(m, ee, ref=ref)[:, 0]
-    assert f[100] > 0.99 * 80.0
+    assert f[0] == pytest.approx(80.0) and f[100] == pytest.approx(80.0)  # no lag when fresh
     assert f[-1] < 0.8 * 80.0  # five minutes later it pushes less
 
 
@@ -222,7 +228,10 @@ def _episode(model, seed, resolver="pg-exp1", task="paper-rectangle", steps=1600
         errs.append(info["path_error"])
         speeds.append(np.linalg.norm(info["ee_velocity"][:2]))
         done = term or trunc
+    fx = np.array(actions)[:, 0] * SCALE[0]
+    smooth = np.convolve(fx, np.ones(21) / 21, mode="same")
     return {"success": info["is_success"], "time": len(actions) * DT, "actions": np.array(actions),
+            "force_jitter": float(np.sqrt(np.mean((fx - smooth)[50:-50] ** 2))),
             "path_error": np.sqrt(np.mean(np.square(errs))),
             "corner_error": float(np.mean(op._path.corner_errors or [0.0])),
             "speeds": np.array(speeds)}
@@ -240,8 +249,11 @@ def test_profiles_differ_as_documented():
     impaired = [_episode(u, i) for i, u in enumerate(sample_population(2, 0, "impaired"))]
     assert all(e["success"] for e in expert + impaired)
     t_exp, t_imp = np.mean([e["time"] for e in expert]), np.mean([e["time"] for e in impaired])
-    c_exp = np.mean([e["corner_error"] for e in expert])
-    c_imp = np.mean([e["corner_error"] for e in impaired])
-    # measured: 47 s against 102 s on the paper's path; 0.9 cm against 2.5 cm at the corners
+    p_exp = np.mean([e["path_error"] for e in expert])
+    p_imp = np.mean([e["path_error"] for e in impaired])
+    # measured: 47 s against 107 s on the paper's path. The impaired users do NOT stray more
+    # from the path (4.5 mm RMS against 17 mm for the experts): they move too slowly to lag, and
+    # the heavy Table 3 admittance (20 kg, 120 N·s/m) filters their tremor and noise before it
+    # reaches the end effector. docs/humans.md reports this as found.
     assert t_imp > 1.6 * t_exp
-    assert c_imp > 1.8 * c_exp
+    assert p_imp < p_exp

@@ -92,7 +92,7 @@ def test_training_writes_a_loadable_operator_per_resolver(tiny_run):
     for resolver in ("mpp", "pg-exp1"):
         run = tiny_run / resolver
         for name in ("model.zip", "vecnormalize.pkl", "config.json", "evaluations.npz",
-                     "heldout.json"):
+                     "heldout.json"):  # evaluations.npz comes from SB3's EvalCallback
             assert (run / name).is_file(), name
         assert list((run / "tb").iterdir())  # TensorBoard logs
         config = json.loads((run / "config.json").read_text())

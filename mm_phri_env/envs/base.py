@@ -118,7 +118,12 @@ class MMPhriEnv(gym.Env):
             raise InvalidParameterError(
                 f"admittance has {self.admittance_params.n} axes, the task has {robot.n_task}")
         self.admittance = AdmittanceController(self.admittance_params, self.control_dt)
-        self.wrench_scale = np.asarray(wrench_scale, dtype=np.float64)
+        try:
+            self.wrench_scale = np.asarray(wrench_scale, dtype=np.float64)
+        except (TypeError, ValueError) as err:
+            raise InvalidParameterError(
+                f"wrench_scale must be {robot.n_task} finite positive numbers, got {wrench_scale!r}"
+            ) from err
         if (self.wrench_scale.shape != (robot.n_task,) or not np.all(self.wrench_scale > 0)
                 or not np.isfinite(self.wrench_scale).all()):
             raise InvalidParameterError(
@@ -131,10 +136,17 @@ class MMPhriEnv(gym.Env):
                 raise UnknownNameError("start", start, STARTS)
             self._start: str | np.ndarray = start
         else:
-            q0 = np.asarray(start, dtype=np.float64)
-            if q0.shape != (robot.n,) or not np.isfinite(q0).all():
+            try:
+                q0 = np.asarray(start, dtype=np.float64)
+            except (TypeError, ValueError) as err:
+                raise InvalidShapeError(
+                    f"start must be one of {', '.join(STARTS)} or a finite ({robot.n},) q, got "
+                    f"{start!r}") from err
+            if q0.shape != (robot.n,):
                 raise InvalidShapeError(
                     f"start must be one of {', '.join(STARTS)} or a finite ({robot.n},) q")
+            if not np.isfinite(q0).all():
+                raise NonFiniteInputError(f"start contains NaN or inf: {q0!r}")
             if np.any(q0 < robot.q_lower) or np.any(q0 > robot.q_upper):
                 raise InvalidParameterError(
                     f"start {q0} lies outside the joint limits [{robot.q_lower}, {robot.q_upper}]")

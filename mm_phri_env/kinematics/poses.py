@@ -15,7 +15,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from mm_phri_env.exceptions import InvalidShapeError, NonFiniteInputError, UnknownNameError
+from mm_phri_env.exceptions import (
+    InvalidParameterError,
+    InvalidShapeError,
+    NonFiniteInputError,
+    UnknownNameError,
+)
 from mm_phri_env.kinematics import _pose_kernels
 
 #: The task rows of each layout.
@@ -156,12 +161,17 @@ def pose_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
 
     Raises:
         InvalidShapeError: if the layouts differ or are unknown.
+        NonFiniteInputError: if a pose holds NaN or inf.
+        InvalidParameterError: if a spatial pose's quaternion is zero.
     """
     t = np.asarray(target, dtype=np.float64)
     c = np.asarray(current, dtype=np.float64)
+    if not (np.isfinite(t).all() and np.isfinite(c).all()):
+        raise NonFiniteInputError(f"poses must be finite, got {t!r} and {c!r}")
+    if t.shape[-1:] == (7,) and (np.any(np.linalg.norm(t[..., 3:], axis=-1) < 1e-9)
+                                 or np.any(np.linalg.norm(c[..., 3:], axis=-1) < 1e-9)):
+        raise InvalidParameterError("a spatial pose's quaternion must not be zero")
     if t.ndim == 1 and c.ndim == 1 and t.shape == c.shape and t.shape[0] in (3, 7):
-        if not (np.isfinite(t).all() and np.isfinite(c).all()):
-            raise NonFiniteInputError(f"poses must be finite, got {t!r} and {c!r}")
         return pose_error_unchecked(t, c)
     layout = layout_of(t)
     if layout_of(c) != layout:

@@ -24,12 +24,13 @@ from mm_phri_env.exceptions import (
     NonFiniteInputError,
     UnknownNameError,
 )
+from mm_phri_env.kinematics.robots import planar_2p3r
 
 #: Methods a log may belong to: the MPP baseline and the paper's PG experiments.
 METHODS = ("mpp", "pg-exp1", "pg-exp2", "pg-exp3-simple", "pg-exp3-dynamic", "pg-physical")
 #: Default joint order of ``q``/``qdot`` (the planar robot): two platform translations, then the
 #: three arm revolutes.
-JOINT_NAMES = ("platform_y", "platform_x", "arm_r1", "arm_r2", "arm_r3")
+JOINT_NAMES = planar_2p3r().joint_names
 N_JOINTS = len(JOINT_NAMES)
 #: Number of platform joints (the leading columns of ``q``/``qdot``).
 N_PLATFORM = 2

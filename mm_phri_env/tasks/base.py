@@ -52,8 +52,9 @@ class Task(ABC):
     Subclasses draw their path in :meth:`_draw`, in the robot's pose layout (planar x, y, φ or
     spatial position and quaternion); the base class tracks progress along it. Progress is the
     furthest reference sample whose position the end effector has come within ``tolerance`` of
-    (searching a short window ahead, so a path that crosses itself is followed in order), over the
-    path length. Only positions count towards progress and success; the orientation held along
+    (searching a short window ahead that never passes the next corner before the corner itself is
+    reached, so a path that crosses itself or doubles back is followed in order), over the path
+    length. Only positions count towards progress and success; the orientation held along
     the path is what the person aims for, and its error is reported by the environment.
 
     Class attributes:
@@ -152,6 +153,15 @@ class Task(ABC):
         self._dim = 2 if layout_of(ref.pose) == "planar" else 3
         self._pos = np.ascontiguousarray(ref.pose[:, : self._dim])
         self._tol2 = self.tolerance**2
+        # for each sample, the index of the corner its segment ends at (the next segment's first
+        # sample, or the last sample): the progress search never looks past it, so a path that
+        # doubles back (edge-and-back) cannot be short-cut onto its return leg
+        seg = np.asarray(ref.segment)
+        n = seg.shape[0]
+        starts = np.flatnonzero(np.diff(seg) != 0) + 1
+        nxt = np.searchsorted(starts, np.arange(n), side="right")
+        self._corner = np.where(nxt < starts.size, starts[np.minimum(nxt, max(starts.size - 1, 0))],
+                                n - 1) if starts.size else np.full(n, n - 1)
         self._reached = 0
         self._step = 0
 
@@ -180,8 +190,8 @@ class Task(ABC):
         """Advance one control step with the end effector at ``ee_pose`` (the robot's layout)."""
         assert self.reference is not None, "reset() first"
         self._step += 1
-        last = self.reference.pose.shape[0] - 1
-        a, b = self._reached, min(self._reached + _LOOK_AHEAD, last) + 1
+        a = self._reached
+        b = min(a + _LOOK_AHEAD, int(self._corner[a])) + 1
         k = last_within(self._pos, a, b, ee_pose, self._tol2)
         if k >= 0:
             self._reached = int(k)

@@ -77,7 +77,7 @@ def _profile(tau: np.ndarray, t_acc: float, t_flat: float, v: float, a: float):
 
 def waypoint_path(
     waypoints: np.ndarray | Sequence[Sequence[float]] | Sequence[np.ndarray],
-    dt: float,
+    control_dt: float,
     v_max: float = PAPER_SPEED,
     a_max: float = PAPER_ACCEL,
     orientation: float | Sequence[float] | np.ndarray | None = None,
@@ -87,7 +87,7 @@ def waypoint_path(
 
     Args:
         waypoints: (W, 2) planar or (W, 3) spatial positions [m].
-        dt: Sample period [s].
+        control_dt: Sample period (the control period) [s].
         v_max: Peak speed per segment [m/s].
         a_max: Acceleration limit [m/s²].
         orientation: If given, the orientation held along the path (velocity 0): a heading φ [rad]
@@ -110,7 +110,8 @@ def waypoint_path(
             or not np.isfinite(pts).all()):
         raise InvalidParameterError(
             f"waypoints must be a finite (W >= 2, 2 or 3) array, got {pts!r}")
-    check_positive("dt", dt)
+    check_positive("control_dt", control_dt)
+    dt = control_dt
     dim = pts.shape[1]
     ts, poses, vels, segs = [], [], [], []
     t0 = 0.0
@@ -160,7 +161,7 @@ def _hold_orientation(pose: np.ndarray, vel: np.ndarray, orientation: object):
     return (np.hstack([pose, np.tile(quat, (n, 1))]), np.hstack([vel, np.zeros((n, 3))]))
 
 
-def paper_rectangle(dt: float, orientation: float, v_max: float = PAPER_SPEED,
+def paper_rectangle(control_dt: float, orientation: float, v_max: float = PAPER_SPEED,
                     a_max: float = PAPER_ACCEL) -> Reference:
     """The paper's 11-point, two-rectangle path with the orientation held at ``orientation``."""
-    return waypoint_path(PAPER_WAYPOINTS, dt, v_max, a_max, orientation=orientation)
+    return waypoint_path(PAPER_WAYPOINTS, control_dt, v_max, a_max, orientation=orientation)

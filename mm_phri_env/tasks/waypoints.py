@@ -46,6 +46,8 @@ class WaypointsTask(Task):
         self.points = pts
         self.layouts = ("planar",) if pts.shape[1] == 2 else ("spatial",)
         self.orientation = None if orientation is None else np.asarray(orientation, dtype=np.float64)
+        if self.orientation is not None:  # checked now, not at the first reset
+            waypoint_path(np.zeros((2, pts.shape[1])), 0.01, orientation=self.orientation)
 
     def _draw(self, robot: Robot, control_dt: float,
               rng: np.random.Generator) -> tuple[np.ndarray, Reference]:
