@@ -17,7 +17,8 @@ forces of about a third of the cap.
 
 Each run folder gets ``model.zip``, ``vecnormalize.pkl`` and ``config.json`` (load them with
 ``agents.PolicyOperator.load(folder)``), ``evaluations.npz`` from SB3's ``EvalCallback``,
-TensorBoard logs under ``tb/``, and ``heldout.json``: the success rate on held-out seeds (seeds from 1_000_000 on, never seen in training) through ``PolicyOperator``.
+TensorBoard logs under ``tb/``, and ``heldout.json``: the success rate on held-out seeds (seeds
+from 1_000_000 on, never seen in training) through ``PolicyOperator``.
 With ``--resolvers`` each resolver gets its own sub-folder.
 """
 
@@ -58,6 +59,70 @@ def make_env(config: dict[str, Any], rank: int):
         return Monitor(env)
 
     return _init
+
+
+def spring_damper_action(obs: np.ndarray, n_task: int, damping: np.ndarray, stiffness: np.ndarray,
+                         cap: np.ndarray) -> np.ndarray:
+    """The demonstrator of the warm start: a spring-damper person on the limb's observation.
+
+    ``F = C·v_ref + K·e``: feed-forward through the admittance's damping C on the reference
+    velocity, and a spring K on the pose error to the reference now (the limb's last 3·n_task
+    entries are e / 0.5 m, v_ref and the own force), as a fraction of the force caps.
+    """
+    e = obs[..., -3 * n_task: -2 * n_task] * 0.5
+    v_ref = obs[..., -2 * n_task: -n_task]
+    return np.clip((damping * v_ref + stiffness * e) / cap, -1.0, 1.0)
+
+
+def warm_start(model: Any, venv: Any, config: dict[str, Any]) -> dict[str, float]:
+    """Behaviour-clone the spring-damper demonstrator into the policy before reinforcement learning.
+
+    Runs the demonstrator in the training envs for ``warm_start_steps`` steps (which also settles
+    the observation normaliser), then fits the policy's mean action to the demonstrator's on the
+    normalised observations (mean squared error, Adam). Returns the fit's final loss and the
+    demonstrator's success rate in those episodes.
+    """
+    import torch
+
+    from mm_phri_env.control import AdmittanceParams
+
+    n_task = venv.action_space.shape[0]
+    human = HumanModel.from_dict(config["human"])
+    linear = np.arange(n_task) < (2 if n_task == 3 else 3)
+    stiffness = np.where(linear, human.stiffness, 2 * human.rotational_stiffness)
+    axes = [True, True, False] if n_task == 3 else [True] * 3 + [False] * 3
+    damping = AdmittanceParams.table3(axes).damping
+    cap = np.where(linear, human.max_force, human.max_torque)
+    raw, acts, wins, ends = [], [], 0, 0
+    rng = np.random.default_rng(config["seed"])
+    venv.reset()
+    for _ in range(max(config["warm_start_steps"] // venv.num_envs, 1)):
+        o = venv.get_original_obs()
+        a = spring_damper_action(o, n_task, damping, stiffness, cap).astype(np.float32)
+        raw.append(o)
+        acts.append(a)
+        # the demonstrator acts with the policy's exploration noise (its labels stay clean), so
+        # the clone also sees, and the normaliser also spans, the states a noisy policy visits
+        pushed = np.clip(a + np.exp(config["log_std_init"]) * rng.standard_normal(a.shape), -1, 1)
+        _, _, dones, infos = venv.step(pushed.astype(np.float32))
+        for d, info in zip(dones, infos, strict=True):
+            if d:
+                ends += 1
+                wins += bool(info.get("is_success", False))
+    obs = torch.as_tensor(venv.normalize_obs(np.concatenate(raw)), dtype=torch.float32)
+    target = torch.as_tensor(np.concatenate(acts), dtype=torch.float32)
+    policy = model.policy
+    optimiser = torch.optim.Adam(policy.parameters(), lr=1e-3)
+    loss = torch.tensor(0.0)
+    for _ in range(config["warm_start_epochs"]):
+        for idx in np.array_split(rng.permutation(len(obs)), max(len(obs) // 256, 1)):
+            mean = policy.get_distribution(obs[idx]).distribution.mean
+            loss = torch.mean((mean - target[idx]) ** 2)
+            optimiser.zero_grad()
+            loss.backward()
+            optimiser.step()
+    return {"bc_loss": float(loss.detach()), "demonstrator_success": wins / max(ends, 1),
+            "demonstrator_episodes": ends}
 
 
 def heldout_success(run: Path, config: dict[str, Any], episodes: int) -> dict[str, Any]:
@@ -102,8 +167,10 @@ def train_one(config: dict[str, Any], out: Path, progress_bar: bool) -> dict[str
     algo = {"ppo": PPO, "sac": SAC}[config["algorithm"]]
     kwargs: dict[str, Any] = {"gamma": config["gamma"], "seed": config["seed"], "verbose": 0,
                               "tensorboard_log": str(out / "tb"), "device": "cpu"}
+    kwargs["learning_rate"] = config["learning_rate"]
     if config["algorithm"] == "ppo":
-        kwargs.update(n_steps=config["n_steps"], batch_size=config["batch_size"])
+        kwargs.update(n_steps=config["n_steps"], batch_size=config["batch_size"],
+                      use_sde=config["use_sde"])
     policy_kwargs: dict[str, Any] = {}
     if config["algorithm"] == "ppo":
         # a linear policy on the normalised observation: the person's feedback and feed-forward
@@ -118,6 +185,9 @@ def train_one(config: dict[str, Any], out: Path, progress_bar: bool) -> dict[str
     kwargs["policy_kwargs"] = policy_kwargs
     model = algo("MlpPolicy", venv, **kwargs)
     start = time.perf_counter()
+    warm: dict[str, float] = {}
+    if config["warm_start_steps"] > 0 and config["algorithm"] == "ppo":
+        warm = warm_start(model, venv, config)
     model.learn(total_timesteps=config["steps"], callback=callback, progress_bar=progress_bar)
     wall = time.perf_counter() - start
     model.save(out / "model.zip")
@@ -125,7 +195,7 @@ def train_one(config: dict[str, Any], out: Path, progress_bar: bool) -> dict[str
     venv.close()
     eval_env.close()
     result = heldout_success(out, config, config["heldout_episodes"])
-    result.update(train_steps=config["steps"], train_wall_s=wall)
+    result.update(train_steps=config["steps"], train_wall_s=wall, warm_start=warm)
     (out / "heldout.json").write_text(json.dumps(result, indent=1) + "\n", encoding="utf-8")
     return result
 
@@ -147,6 +217,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--tracking-weight", type=float, default=2.0)
     parser.add_argument("--lost-penalty", type=float, default=10.0)
     parser.add_argument("--max-episode-steps", type=int, default=2500)
+    parser.add_argument("--learning-rate", type=float, default=3e-4)
+    parser.add_argument("--warm-start-steps", type=int, default=50_000,
+                        help="steps of the spring-damper demonstrator cloned before PPO (0: none)")
+    parser.add_argument("--sde", action="store_true",
+                        help="PPO with state-dependent exploration (smooth exploratory pushes)")
     parser.add_argument("--eval-freq", type=int, default=50_000, help="steps between evaluations")
     parser.add_argument("--eval-episodes", type=int, default=10)
     parser.add_argument("--heldout-episodes", type=int, default=100)
@@ -177,6 +252,8 @@ def main(argv: list[str] | None = None) -> None:
             "env_kwargs": env_kwargs, "human": human.to_dict(), "steps": args.steps,
             "n_envs": args.n_envs, "seed": args.seed, "gamma": 0.99, "n_steps": 1024,
             "batch_size": 256, "policy_arch": [], "value_arch": [128, 128], "log_std_init": -1.0,
+            "learning_rate": args.learning_rate, "use_sde": bool(args.sde),
+            "warm_start_steps": args.warm_start_steps, "warm_start_epochs": 20,
             "effort_weight": args.effort_weight, "tracking_weight": args.tracking_weight,
             "lost_penalty": args.lost_penalty, "max_episode_steps": args.max_episode_steps,
             "eval_freq": args.eval_freq, "eval_episodes": args.eval_episodes,
