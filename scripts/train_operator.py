@@ -15,8 +15,9 @@ reward adds a tracking term and a penalty for getting lost (``--tracking-weight`
 and feed-forward gains; the value function keeps two hidden layers) and starts exploring with
 forces of about a third of the cap.
 
-Each run folder gets ``model.zip``, ``vecnormalize.pkl`` and ``config.json`` (load them with
-``agents.PolicyOperator.load(folder)``), ``evaluations.npz`` from SB3's ``EvalCallback``,
+Each run folder gets ``model.zip`` (the policy that did best in SB3's ``EvalCallback``
+evaluations, on their own seeds; ``final_model.zip`` is the last one), ``vecnormalize.pkl`` and
+``config.json`` (load them with ``agents.PolicyOperator.load(folder)``), ``evaluations.npz``,
 TensorBoard logs under ``tb/``, and ``heldout.json``: the success rate on held-out seeds (seeds
 from 1_000_000 on, never seen in training) through ``PolicyOperator``.
 With ``--resolvers`` each resolver gets its own sub-folder.
@@ -26,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import time
 from pathlib import Path
 from typing import Any
@@ -79,7 +81,8 @@ def warm_start(model: Any, venv: Any, config: dict[str, Any]) -> dict[str, float
 
     Runs the demonstrator in the training envs for ``warm_start_steps`` steps (which also settles
     the observation normaliser), then fits the policy's mean action to the demonstrator's on the
-    normalised observations (mean squared error, Adam). Returns the fit's final loss and the
+    normalised observations (mean squared error, Adam), and the critic to the demonstrator's
+    discounted returns, so that PPO's first advantages are not noise. Returns the fit's final loss and the
     demonstrator's success rate in those episodes.
     """
     import torch
@@ -93,7 +96,7 @@ def warm_start(model: Any, venv: Any, config: dict[str, Any]) -> dict[str, float
     axes = [True, True, False] if n_task == 3 else [True] * 3 + [False] * 3
     damping = AdmittanceParams.table3(axes).damping
     cap = np.where(linear, human.max_force, human.max_torque)
-    raw, acts, wins, ends = [], [], 0, 0
+    raw, acts, rews, dones_all, wins, ends = [], [], [], [], 0, 0
     rng = np.random.default_rng(config["seed"])
     venv.reset()
     for _ in range(max(config["warm_start_steps"] // venv.num_envs, 1)):
@@ -104,24 +107,38 @@ def warm_start(model: Any, venv: Any, config: dict[str, Any]) -> dict[str, float
         # the demonstrator acts with the policy's exploration noise (its labels stay clean), so
         # the clone also sees, and the normaliser also spans, the states a noisy policy visits
         pushed = np.clip(a + np.exp(config["log_std_init"]) * rng.standard_normal(a.shape), -1, 1)
-        _, _, dones, infos = venv.step(pushed.astype(np.float32))
+        _, reward, dones, infos = venv.step(pushed.astype(np.float32))
+        rews.append(reward)
+        dones_all.append(dones)
         for d, info in zip(dones, infos, strict=True):
             if d:
                 ends += 1
                 wins += bool(info.get("is_success", False))
+    # discounted returns of the (normalised) rewards, per env, for the critic
+    rew, done = np.array(rews), np.array(dones_all)  # (T, n_envs)
+    ret = np.zeros_like(rew)
+    running = np.zeros(rew.shape[1])
+    for t in range(len(rew) - 1, -1, -1):
+        running = rew[t] + config["gamma"] * running * (1.0 - done[t])
+        ret[t] = running
+    # time-major (T, n_envs) flattened like the stacked observations
     obs = torch.as_tensor(venv.normalize_obs(np.concatenate(raw)), dtype=torch.float32)
     target = torch.as_tensor(np.concatenate(acts), dtype=torch.float32)
+    returns = torch.as_tensor(ret.reshape(-1), dtype=torch.float32)
     policy = model.policy
     optimiser = torch.optim.Adam(policy.parameters(), lr=1e-3)
-    loss = torch.tensor(0.0)
+    loss = value_loss = torch.tensor(0.0)
     for _ in range(config["warm_start_epochs"]):
         for idx in np.array_split(rng.permutation(len(obs)), max(len(obs) // 256, 1)):
             mean = policy.get_distribution(obs[idx]).distribution.mean
             loss = torch.mean((mean - target[idx]) ** 2)
+            # the critic learns the demonstrator's returns, so PPO's first advantages make sense
+            value_loss = torch.mean((policy.predict_values(obs[idx]).flatten() - returns[idx]) ** 2)
             optimiser.zero_grad()
-            loss.backward()
+            (loss + 0.1 * value_loss).backward()
             optimiser.step()
-    return {"bc_loss": float(loss.detach()), "demonstrator_success": wins / max(ends, 1),
+    return {"bc_loss": float(loss.detach()), "value_loss": float(value_loss.detach()),
+            "demonstrator_success": wins / max(ends, 1),
             "demonstrator_episodes": ends}
 
 
@@ -159,10 +176,12 @@ def train_one(config: dict[str, Any], out: Path, progress_bar: bool) -> dict[str
     venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=config["gamma"])
     eval_env = VecNormalize(DummyVecEnv([make_env({**config, "seed": config["seed"] + 99_999}, 0)]),
                             norm_obs=True, norm_reward=False, training=False)
-    # evaluations.npz only: a best_model.zip would sit beside the final normalisation statistics,
-    # which it was not trained with
+    # the best evaluated policy is kept only where the normaliser is frozen (after a warm start):
+    # otherwise a best_model.zip would sit beside statistics it was not trained with
+    frozen = config["warm_start_steps"] > 0 and config["algorithm"] == "ppo"
     callback = EvalCallback(eval_env, n_eval_episodes=config["eval_episodes"],
                             eval_freq=max(config["eval_freq"] // n, 1), log_path=str(out),
+                            best_model_save_path=str(out) if frozen else None,
                             deterministic=True, verbose=0)
     algo = {"ppo": PPO, "sac": SAC}[config["algorithm"]]
     kwargs: dict[str, Any] = {"gamma": config["gamma"], "seed": config["seed"], "verbose": 0,
@@ -188,9 +207,16 @@ def train_one(config: dict[str, Any], out: Path, progress_bar: bool) -> dict[str
     warm: dict[str, float] = {}
     if config["warm_start_steps"] > 0 and config["algorithm"] == "ppo":
         warm = warm_start(model, venv, config)
+        # the clone's gains are gains on the normalised observation: freeze the normaliser from
+        # here on, or PPO's own exploration would rescale it and the policy with it
+        venv.training = False
     model.learn(total_timesteps=config["steps"], callback=callback, progress_bar=progress_bar)
     wall = time.perf_counter() - start
-    model.save(out / "model.zip")
+    model.save(out / "final_model.zip")
+    best = out / "best_model.zip"
+    # model.zip, what PolicyOperator loads: the policy that did best in SB3's evaluations (on their
+    # own seeds, not the held-out ones) when there is one, else the final policy
+    shutil.copyfile(best if best.is_file() else out / "final_model.zip", out / "model.zip")
     venv.save(str(out / NORMALIZE_NAME))
     venv.close()
     eval_env.close()
@@ -210,20 +236,20 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--resolvers", default=None,
                         help="comma-separated presets: train one operator per resolver")
     parser.add_argument("--algo", default="ppo", choices=ALGORITHMS)
-    parser.add_argument("--steps", type=int, default=600_000, help="training steps")
+    parser.add_argument("--steps", type=int, default=50_000, help="PPO steps after the warm start")
     parser.add_argument("--n-envs", type=int, default=2, help="parallel envs (processes)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--effort-weight", type=float, default=0.1)
-    parser.add_argument("--tracking-weight", type=float, default=2.0)
+    parser.add_argument("--tracking-weight", type=float, default=20.0)
     parser.add_argument("--lost-penalty", type=float, default=10.0)
     parser.add_argument("--max-episode-steps", type=int, default=2500)
-    parser.add_argument("--learning-rate", type=float, default=3e-4)
+    parser.add_argument("--learning-rate", type=float, default=1e-4)
     parser.add_argument("--warm-start-steps", type=int, default=50_000,
                         help="steps of the spring-damper demonstrator cloned before PPO (0: none)")
     parser.add_argument("--sde", action="store_true",
                         help="PPO with state-dependent exploration (smooth exploratory pushes)")
-    parser.add_argument("--eval-freq", type=int, default=50_000, help="steps between evaluations")
-    parser.add_argument("--eval-episodes", type=int, default=10)
+    parser.add_argument("--eval-freq", type=int, default=10_000, help="steps between evaluations")
+    parser.add_argument("--eval-episodes", type=int, default=20)
     parser.add_argument("--heldout-episodes", type=int, default=100)
     parser.add_argument("--person", default=None,
                         help="a population JSON file (agents.save_population) whose first user is the "

@@ -84,6 +84,7 @@ def tiny_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("runs")
     mod.main(["--steps", "512", "--n-envs", "1", "--eval-freq", "256", "--eval-episodes", "1",
               "--heldout-episodes", "2", "--max-episode-steps", "200", "--no-progress-bar",
+              "--warm-start-steps", "4000",
               "--resolvers", "mpp,pg-exp1", "--out", str(out)])
     return out
 
@@ -99,6 +100,29 @@ def test_training_writes_a_loadable_operator_per_resolver(tiny_run):
         assert config["resolver"] == resolver and config["algorithm"] == "ppo"
         held = json.loads((run / "heldout.json").read_text())
         assert held["episodes"] == 2 and 0 <= held["success_rate"] <= 1
+        assert held["warm_start"]["bc_loss"] < 0.05  # the clone fits the demonstrator
+
+
+def test_the_spring_damper_demonstrator_completes_reaches_through_the_limb():
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "train_operator", Path(__file__).parents[1] / "scripts" / "train_operator.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    env = _wrapped(model=HumanModel())
+    wins = 0
+    for seed in range(5):
+        obs, info = env.reset(seed=seed)
+        done = False
+        while not done:
+            a = mod.spring_damper_action(obs, 3, np.array([120.0, 120.0, 17.0]),
+                                         np.array([300.0, 300.0, 10.0]), np.array([80.0, 80.0, 8.0]))
+            obs, r, term, trunc, info = env.step(a.astype(np.float32))
+            done = term or trunc
+        wins += info["is_success"]
+    assert wins == 5
 
 
 def test_policy_operator_acts_as_in_training(tiny_run):
