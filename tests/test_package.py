@@ -4,7 +4,7 @@ import pytest
 
 MODULES = ["mm_phri_env", "mm_phri_env.kinematics", "mm_phri_env.redundancy",
            "mm_phri_env.control", "mm_phri_env.tasks", "mm_phri_env.sim", "mm_phri_env.envs",
-           "mm_phri_env.paper", "agents"]
+           "mm_phri_env.paper", "mm_phri_env.study", "agents"]
 
 
 @pytest.mark.parametrize("module", MODULES)

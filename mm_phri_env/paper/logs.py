@@ -194,6 +194,21 @@ class RunLog:
             raise InvalidShapeError(f"mask must have shape ({self.n_steps},), got {sel.shape}")
         return float(steps[sel[:-1]].sum())
 
+    @classmethod
+    def from_episode(cls, log: Any, method: str) -> RunLog:
+        """The paper's view of an :class:`~mm_phri_env.study.EpisodeLog` of ``method``.
+
+        Args:
+            log: An episode log (any robot; the planar defaults are replaced by its joints).
+            method: The resolver preset the episode ran.
+        """
+        segment = np.asarray(log.segment, dtype=np.int64)
+        return cls(method=method, t=log.t, m=log.manipulability, gamma=log.gamma, qdot=log.qdot,
+                   q=log.q, ee=log.ee_pose, reference=log.intended, segment=segment,
+                   secondary=log.secondary,
+                   joint_names=tuple(log.meta["joint_names"]), n_platform=log.n_platform,
+                   n_segments=int(log.meta.get("n_segments", max(int(segment.max()) + 1, 1))))
+
     def truncated(self, n: int) -> RunLog:
         """A copy holding the first ``n`` steps (1 ≤ n ≤ T)."""
         if not 1 <= n <= self.n_steps:

@@ -14,6 +14,7 @@ import numpy as np
 
 from mm_phri_env.exceptions import InvalidParameterError
 from mm_phri_env.paper.logs import RunLog
+from mm_phri_env.study.episode_log import record_episode
 
 
 class _Operator(Protocol):  # the shape of agents.Operator, without importing agents
@@ -54,7 +55,8 @@ def run_method(
 ) -> RunResult:
     """One episode of ``env_id`` with resolver ``method``, pushed by ``operator``.
 
-    The episode lasts until the task ends or the intended path's last sample is due.
+    The episode lasts until the task ends or the intended path's last sample is due. It is
+    recorded as an :class:`~mm_phri_env.study.EpisodeLog`; the run log is the paper's view of it.
 
     Args:
         method: A resolver preset name.
@@ -80,53 +82,10 @@ def run_method(
     if snapshot_steps:
         kwargs.setdefault("render_mode", "rgb_array")
     env = gym.make(env_id, resolver=method, **kwargs)
-    robot = env.unwrapped.robot  # type: ignore[attr-defined]
-    obs, info = env.reset(seed=seed)
-    ref = info["reference"]
-    operator.reset(info, np.random.default_rng(seed))
-    frames: dict[int, np.ndarray] = {}
-    rows: dict[str, list] = {
-        k: [] for k in ("t", "m", "gamma", "qdot", "q", "ee", "ref", "seg", "sec")}
-    steps = ref["pose"].shape[0] - 1
-    dt = info["control_dt"]
-    outcome = {"steps": 0, "is_success": False, "unrecoverable": False, "truncated": False}
-    for k in range(steps + 1):
-        if k in snapshot_steps:
-            frames[k] = np.asarray(env.render())
-        if k == steps:
-            break
-        # row k describes step k at its start, time k·dt: the configuration and end-effector pose
-        # the resolver saw, the reference sample due then, and what the step commanded
-        q_start, ee_start = info["q"], info["ee_pose"]
-        obs, _, terminated, truncated, info = env.step(operator.act(obs, info))
-        rows["t"].append(k * dt)
-        rows["q"].append(q_start)
-        rows["ee"].append(ee_start)
-        rows["ref"].append(ref["pose"][k])
-        rows["seg"].append(ref["segment"][k])
-        rows["m"].append(info["manipulability"])
-        rows["gamma"].append(info["gamma"])
-        rows["qdot"].append(info["qdot"])
-        rows["sec"].append(info["secondary"])
-        outcome = {"steps": k + 1, "is_success": bool(info["is_success"]),
-                   "unrecoverable": bool(info["unrecoverable"]), "truncated": bool(truncated)}
-        if terminated or truncated:
-            break
+    frames: dict[int, Any] = dict.fromkeys(snapshot_steps)
+    episode = record_episode(env, operator, seed, meta={"resolver": method, "env_id": env_id},
+                             frames=frames, stop_at_path_end=True)
     env.close()
-    segment = np.asarray(rows["seg"], dtype=int)
-    log = RunLog(
-        method=method,
-        t=np.asarray(rows["t"]),
-        m=np.asarray(rows["m"]),
-        gamma=np.asarray(rows["gamma"]),
-        qdot=np.asarray(rows["qdot"]),
-        q=np.asarray(rows["q"]),
-        ee=np.asarray(rows["ee"]),
-        reference=np.asarray(rows["ref"]),
-        segment=segment,
-        secondary=np.asarray(rows["sec"]),
-        joint_names=robot.joint_names,
-        n_platform=robot.n_platform,
-        n_segments=int(max(int(ref["segment"].max()) + 1, 1)),
-    )
-    return RunResult(log, frames, outcome)
+    outcome = dict(episode.meta["outcome"])
+    return RunResult(RunLog.from_episode(episode, method),
+                     {k: v for k, v in frames.items() if v is not None}, outcome)

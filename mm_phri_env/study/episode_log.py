@@ -1,0 +1,210 @@
+"""One episode of any robot, one record per control step, saved and loaded losslessly.
+
+:func:`record_episode` runs an operator through an environment and keeps, for every control step
+k, the state at the start of the step and what the step did: time, q, the commanded and the
+executed q̇, the null-space part, the operator's wrench and the sensed one, the end-effector pose
+and velocity, the intended pose (the task's reference sample due then) and its segment, m, γ, the
+reward and its components, and the task's errors after the step. :class:`EpisodeLog` stores it as
+read-only arrays plus JSON metadata (env, resolver, task, operator, seed, control period, joint
+names, outcome) and writes one ``.npz`` file that loads back bit for bit.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from os import PathLike
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mm_phri_env.exceptions import InvalidParameterError, InvalidShapeError, NonFiniteInputError
+
+#: The per-step arrays of a log: name → description (T rows each).
+FIELDS = {
+    "t": "time of the step's start [s]",
+    "q": "joint positions at the step's start (T, n)",
+    "qdot": "commanded joint velocities of the step (T, n)",
+    "q_velocity": "executed joint velocities at the step's start (T, n)",
+    "wrench": "the operator's wrench during the step (T, n_task) [N, N·m]",
+    "sensed_wrench": "the wrench after the sensor model (T, n_task)",
+    "ee_pose": "end-effector pose at the step's start (T, 3 or 7)",
+    "ee_velocity": "executed end-effector velocity at the step's start (T, n_task)",
+    "intended": "the task's reference pose due at the step's start (T, 3 or 7)",
+    "segment": "the reference's path segment at the step's start (T,), −1 for an approach",
+    "secondary": "the null-space part of the commanded joint velocities (T, n)",
+    "manipulability": "the arm's manipulability the resolver used (T,)",
+    "gamma": "the activation γ (T,)",
+    "reward": "the step's reward (T,)",
+    "path_error": "distance from the path after the step [m] (T,)",
+    "tracking_error": "distance from the reference sample due after the step [m] (T,)",
+}
+
+
+@dataclass(frozen=True, eq=False)
+class EpisodeLog:
+    """The record of one episode (T control steps); see :data:`FIELDS` for the arrays.
+
+    Attributes:
+        arrays: Name → read-only float64 array with T rows (every key of :data:`FIELDS`).
+        reward_components: Reward term → (T,) array; they sum to ``reward``.
+        meta: JSON-ready metadata: at least ``control_dt``, ``joint_names``, ``n_platform`` and
+            ``outcome`` (``is_success``, ``unrecoverable``, ``truncated``, ``steps``).
+
+    Raises:
+        InvalidShapeError: if an array is missing or its rows differ.
+        NonFiniteInputError: if an array holds NaN or inf.
+        InvalidParameterError: if the metadata lacks a required key.
+    """
+
+    arrays: dict[str, np.ndarray]
+    reward_components: dict[str, np.ndarray]
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        missing = [k for k in FIELDS if k not in self.arrays]
+        if missing:
+            raise InvalidShapeError(f"EpisodeLog lacks {', '.join(missing)}")
+        for key in ("control_dt", "joint_names", "n_platform", "outcome"):
+            if key not in self.meta:
+                raise InvalidParameterError(f"EpisodeLog.meta lacks {key!r}")
+        T = None
+        cleaned: list[dict[str, np.ndarray]] = [{}, {}]
+        for group, clean in zip((self.arrays, self.reward_components), cleaned, strict=True):
+            for name, value in group.items():
+                a = np.array(value, dtype=np.float64)
+                if T is None:
+                    T = a.shape[0] if a.ndim else 0
+                if a.ndim == 0 or a.shape[0] != T:
+                    raise InvalidShapeError(f"EpisodeLog.{name} has shape {a.shape}, expected {T} rows")
+                if not np.isfinite(a).all():
+                    raise NonFiniteInputError(f"EpisodeLog.{name} contains NaN or inf")
+                a.setflags(write=False)
+                clean[name] = a
+        object.__setattr__(self, "arrays", cleaned[0])
+        object.__setattr__(self, "reward_components", cleaned[1])
+        object.__setattr__(self, "meta", json.loads(json.dumps(self.meta)))
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        arrays = self.__dict__.get("arrays", {})
+        if name in arrays:
+            return arrays[name]
+        raise AttributeError(name)
+
+    @property
+    def n_steps(self) -> int:
+        """Number of steps T."""
+        return int(self.arrays["t"].shape[0])
+
+    @property
+    def control_dt(self) -> float:
+        """The control period [s]."""
+        return float(self.meta["control_dt"])
+
+    @property
+    def n_platform(self) -> int:
+        """Number of platform joints (the leading columns of q)."""
+        return int(self.meta["n_platform"])
+
+    @property
+    def success(self) -> bool:
+        """Whether the task was completed."""
+        return bool(self.meta["outcome"]["is_success"])
+
+    def save(self, path: str | PathLike[str]) -> Path:
+        """Write the log to one compressed ``.npz`` (parent folders are created); returns the path."""
+        p = Path(path)
+        if p.suffix != ".npz":
+            p = p.with_name(p.name + ".npz")
+        p.parent.mkdir(parents=True, exist_ok=True)
+        data = {f"a_{k}": v for k, v in self.arrays.items()}
+        data |= {f"r_{k}": v for k, v in self.reward_components.items()}
+        data["meta"] = np.array(json.dumps(self.meta))
+        np.savez_compressed(p, **data)  # type: ignore[arg-type]
+        return p
+
+    @classmethod
+    def load(cls, path: str | PathLike[str]) -> EpisodeLog:
+        """Read a log written by :meth:`save` (validated like a new one).
+
+        Raises:
+            InvalidParameterError: if the file is not an episode log.
+        """
+        try:
+            with np.load(Path(path), allow_pickle=False) as data:
+                meta = json.loads(str(data["meta"]))
+                arrays = {k[2:]: data[k] for k in data.files if k.startswith("a_")}
+                comps = {k[2:]: data[k] for k in data.files if k.startswith("r_")}
+        except (OSError, KeyError, ValueError) as err:
+            raise InvalidParameterError(f"{str(path)!r} is not an episode log: {err}") from err
+        return cls(arrays, comps, meta)
+
+
+def record_episode(env: Any, operator: Any, seed: int, meta: dict[str, Any] | None = None,
+                   max_steps: int | None = None, frames: dict[int, np.ndarray] | None = None,
+                   stop_at_path_end: bool = False) -> EpisodeLog:
+    """Run one episode of ``operator`` in ``env`` (reset with ``seed``) and log every step.
+
+    Args:
+        env: An mm-phri-env environment (wrapped or not).
+        operator: Anything with ``reset(info, rng)`` and ``act(obs, info)``.
+        seed: Seed of ``env.reset``; the operator gets a generator seeded with it.
+        meta: Extra metadata to store (e.g. the study's resolver, operator and task names).
+        max_steps: Stop after this many steps even if the env does not (None: run to the end).
+        frames: If given, rendered RGB frames are put here (step → image) for each step key it
+            already holds (the env needs ``render_mode="rgb_array"``).
+        stop_at_path_end: Also stop when the intended path's last sample is due (the paper's runs).
+
+    Returns:
+        The :class:`EpisodeLog`.
+    """
+    base = env.unwrapped
+    obs, info = env.reset(seed=seed)
+    operator.reset(info, np.random.default_rng(seed))
+    rows: dict[str, list] = {k: [] for k in FIELDS}
+    comps: dict[str, list] = {}
+    dt = float(info["control_dt"])
+    segments = np.asarray(info["reference"]["segment"])
+    outcome = {"is_success": False, "unrecoverable": False, "truncated": False, "steps": 0}
+    k = 0
+    wanted = set(frames) if frames is not None else set()
+    path_end = segments.shape[0] - 1
+    while max_steps is None or k < max_steps:
+        if k in wanted:
+            frames[k] = np.asarray(env.render())  # type: ignore[index]
+        if stop_at_path_end and k == path_end:
+            break
+        start = info
+        obs, reward, terminated, truncated, info = env.step(operator.act(obs, start))
+        rows["t"].append(k * dt)
+        rows["q"].append(start["q"])
+        rows["q_velocity"].append(start["q_velocity"])
+        rows["ee_pose"].append(start["ee_pose"])
+        rows["ee_velocity"].append(start["ee_velocity"])
+        rows["intended"].append(start["target"])
+        rows["segment"].append(segments[min(k, segments.shape[0] - 1)])
+        rows["qdot"].append(info["qdot"])
+        rows["secondary"].append(info["secondary"])
+        rows["wrench"].append(info["wrench"])
+        rows["sensed_wrench"].append(info["sensed_wrench"])
+        rows["manipulability"].append(info["manipulability"])
+        rows["gamma"].append(info["gamma"])
+        rows["reward"].append(reward)
+        rows["path_error"].append(info["path_error"])
+        rows["tracking_error"].append(info["tracking_error"])
+        for name, value in info["reward_components"].items():
+            comps.setdefault(name, []).append(value)
+        k += 1
+        outcome = {"is_success": bool(info["is_success"]),
+                   "unrecoverable": bool(info.get("unrecoverable", False)),
+                   "truncated": bool(truncated), "steps": k}
+        if terminated or truncated:
+            break
+    robot = base.robot
+    full = {"control_dt": dt, "joint_names": list(robot.joint_names),
+            "n_platform": robot.n_platform, "manipulability_scale": robot.manipulability_scale,
+            "seed": int(seed), "outcome": outcome,
+            "n_segments": int(max(int(segments.max()) + 1, 1)), **(meta or {})}
+    return EpisodeLog({k: np.asarray(v) for k, v in rows.items()},
+                      {k: np.asarray(v) for k, v in comps.items()}, full)

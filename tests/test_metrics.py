@@ -1,0 +1,129 @@
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import mm_phri_env  # noqa: F401
+from agents import ScriptedOperator, TrajectoryOperator
+from mm_phri_env import metrics as M
+from mm_phri_env.exceptions import InvalidParameterError, InvalidShapeError, NonFiniteInputError
+from mm_phri_env.paper.logs import RunLog
+from mm_phri_env.study import FIELDS, EpisodeLog, record_episode
+
+DT = 0.01
+
+
+def synthetic(T=100, **over):
+    """A planar log: the end effector moves along +x at 0.5 m/s, the platform along +y at 0.1 m/s."""
+    t = np.arange(T) * DT
+    q = np.zeros((T, 5))
+    q[:, 0] = 0.1 * t
+    ee = np.column_stack([0.5 * t, np.zeros(T), np.zeros(T)])
+    arrays = {
+        "t": t, "q": q, "qdot": np.tile([0.1, 0, 0, 0, 0], (T, 1)),
+        "q_velocity": np.tile([0.1, 0, 0, 0, 0], (T, 1)),
+        "secondary": np.zeros((T, 5)),
+        "wrench": np.tile([30.0, 40.0, 0.0], (T, 1)), "sensed_wrench": np.tile([30.0, 40.0, 0], (T, 1)),
+        "ee_pose": ee, "ee_velocity": np.tile([0.5, 0.0, 0.0], (T, 1)),
+        "intended": ee + np.array([0.0, 0.03, 0.0]), "segment": np.zeros(T),
+        "manipulability": np.linspace(2.0, 0.0, T), "gamma": np.zeros(T), "reward": np.ones(T),
+        "path_error": np.zeros(T), "tracking_error": np.zeros(T),
+    }
+    arrays.update(over)
+    meta = {"control_dt": DT, "joint_names": ["platform_y", "platform_x", "r1", "r2", "r3"],
+            "n_platform": 2, "manipulability_scale": 2.0,
+            "outcome": {"is_success": True, "unrecoverable": False, "truncated": False, "steps": T}}
+    return EpisodeLog(arrays, {"progress": np.ones(T)}, meta)
+
+
+def test_metrics_on_a_case_with_known_answers():
+    log = synthetic()
+    assert M.success(log) and M.completion_time(log) == pytest.approx(1.0)
+    assert M.tracking_error(log) == pytest.approx((0.03, 0.03))
+    assert M.platform_path_length(log) == pytest.approx(0.1 * 0.99)
+    assert M.end_effector_path_length(log) == pytest.approx(0.5 * 0.99)
+    assert M.platform_share(log) == pytest.approx(0.2)
+    e = M.effort(log)
+    assert e["impulse"] == pytest.approx(50.0 * 1.0) and e["peak"] == pytest.approx(50.0)
+    assert e["work"] == pytest.approx(30.0 * 0.5 * 1.0)  # F·v = 15 W for 1 s
+    ms = M.manipulability_stats(log, 0.5)
+    assert ms["min"] == 0.0 and ms["mean"] == pytest.approx(1.0)
+    assert ms["time_below"] == pytest.approx(0.25, abs=DT)  # m < 0.5 on the last quarter
+    np.testing.assert_allclose(M.peak_joint_speeds(log), [0.1, 0, 0, 0, 0])
+    assert M.rms_jerk(log) == 0.0  # constant velocity
+    row = M.episode_metrics(log)
+    assert row["peak_speed_platform_y"] == pytest.approx(0.1) and row["platform_onsets"] == 1
+    failed = synthetic()
+    failed.meta["outcome"]["is_success"] = False
+    assert M.completion_time(failed) is None
+
+
+def test_platform_onsets_count_starts_after_rest():
+    T = 400
+    qd = np.zeros((T, 5))
+    qd[50:100, 0] = 0.2  # move, rest 1 s, move, rest 0.1 s, move
+    qd[200:250, 0] = 0.2
+    qd[260:300, 0] = 0.2
+    log = synthetic(T, qdot=qd)
+    assert M.platform_onsets(log, rest_speed=0.01, rest_time=0.5) == 2
+    assert M.platform_onsets(log, rest_speed=0.01, rest_time=0.05) == 3
+
+
+def test_jerk_and_smoothness():
+    T = 200
+    t = np.arange(T) * DT
+    a = 2.0
+    v = np.column_stack([a * t, np.zeros(T), np.zeros(T)])  # constant acceleration: zero jerk
+    assert M.rms_jerk(synthetic(T, ee_velocity=v)) == pytest.approx(0.0, abs=1e-9)
+    j = 3.0
+    v = np.column_stack([0.5 * j * t**2, np.zeros(T), np.zeros(T)])  # constant jerk 3 m/s³
+    assert M.rms_jerk(synthetic(T, ee_velocity=v)) == pytest.approx(j, rel=1e-9)
+    # SPARC: one minimum-jerk reach scores about -1.6; the same reach with a tremor is less smooth
+    tau = np.linspace(0, 1, 200)
+    bell = 30 * tau**2 * (1 - tau) ** 2
+    smooth = M.spectral_arc_length(bell, DT)
+    shaky = M.spectral_arc_length(bell * (1 + 0.3 * np.sin(2 * np.pi * 6 * tau * 2)), DT)
+    assert -1.8 < smooth < -1.4 and shaky < smooth
+    assert M.spectral_arc_length(np.zeros(50), DT) == 0.0
+    with pytest.raises(InvalidParameterError, match="amplitude_threshold"):
+        M.spectral_arc_length(bell, DT, amplitude_threshold=2.0)
+
+
+def test_log_validation():
+    log = synthetic()
+    with pytest.raises(InvalidShapeError, match="lacks"):
+        EpisodeLog({k: v for k, v in log.arrays.items() if k != "q"}, {}, log.meta)
+    bad = dict(log.arrays)
+    bad["reward"] = np.r_[bad["reward"][:-1], np.nan]
+    with pytest.raises(NonFiniteInputError, match="reward"):
+        EpisodeLog(bad, {}, log.meta)
+    with pytest.raises(InvalidParameterError, match="control_dt"):
+        EpisodeLog(log.arrays, {}, {})
+    with pytest.raises(InvalidParameterError, match="not an episode log"):
+        EpisodeLog.load(__file__)
+
+
+@pytest.mark.parametrize("env_id", ["mm_phri_env/PlanarMM-v0", "mm_phri_env/MobileUR10e-v0"])
+def test_recorded_episodes_round_trip_losslessly(env_id, tmp_path):
+    task = "random-reach" if "Planar" in env_id else "random-reach-3d"
+    env = gym.make(env_id, task=task)
+    log = record_episode(env, ScriptedOperator(), 3, meta={"profile": "default"}, max_steps=300)
+    assert set(FIELDS) == set(log.arrays) and log.n_steps <= 300
+    np.testing.assert_allclose(sum(log.reward_components.values()), log.reward, atol=1e-12)
+    back = EpisodeLog.load(log.save(tmp_path / "ep"))
+    for k in log.arrays:
+        np.testing.assert_array_equal(back.arrays[k], log.arrays[k])
+    for k in log.reward_components:
+        np.testing.assert_array_equal(back.reward_components[k], log.reward_components[k])
+    assert back.meta == log.meta and back.meta["profile"] == "default"
+    row = M.episode_metrics(back)
+    assert all(v is None or np.isfinite(v) for v in row.values())
+
+
+def test_the_paper_run_log_is_a_view_on_the_episode_log():
+    env = gym.make("mm_phri_env/PlanarMM-v0", base_model="ideal")
+    log = record_episode(env, TrajectoryOperator(), 0, max_steps=200)
+    run = RunLog.from_episode(log, "pg-exp1")
+    np.testing.assert_array_equal(run.q, log.q)
+    np.testing.assert_array_equal(run.reference, log.intended)
+    assert run.joint_names == tuple(log.meta["joint_names"])
+    assert run.platform_path() == pytest.approx(M.platform_path_length(log))
