@@ -31,10 +31,23 @@ def completion_time(log: EpisodeLog) -> float | None:
 
 
 def tracking_error(log: EpisodeLog) -> tuple[float, float]:
-    """RMS and maximum of ‖p_k − p*_k‖ [m], p*_k the intended (reference) position of step k.
+    """RMS and maximum over the steps of e_k, the distance from the end effector to the intended path [m].
+
+    e_k is the task's ``path_error``: the distance to the nearest path sample around the point
+    reached, whatever the person's pace (see :func:`timing_error` for the error against the
+    path's own clock).
 
     Returns:
         (rms, max) [m].
+    """
+    e = log.path_error
+    return float(np.sqrt(np.mean(e**2))), float(e.max())
+
+
+def timing_error(log: EpisodeLog) -> tuple[float, float]:
+    """RMS and maximum of ‖p_k − p*_k‖ [m], p*_k the reference sample due at step k by the path's timing.
+
+    What the ideal follower is scored on; a person at its own pace is behind or ahead of it.
     """
     d = _n_pos(log)
     e = np.linalg.norm(log.ee_pose[:, :d] - log.intended[:, :d], axis=1)
@@ -163,12 +176,13 @@ def episode_metrics(log: EpisodeLog, low_m_fraction: float = 0.25) -> dict[str, 
             manipulability scale (``log.meta["manipulability_scale"]``, 1 if absent).
     """
     rms, mx = tracking_error(log)
+    t_rms, _ = timing_error(log)
     m = manipulability_stats(log, low_m_fraction * float(log.meta.get("manipulability_scale", 1.0)))
     e = effort(log)
     peaks = peak_joint_speeds(log)
     row: dict[str, Any] = {
         "success": success(log), "completion_time": completion_time(log),
-        "steps": log.n_steps, "tracking_rms": rms, "tracking_max": mx,
+        "steps": log.n_steps, "tracking_rms": rms, "tracking_max": mx, "timing_rms": t_rms,
         "platform_path": platform_path_length(log), "platform_share": platform_share(log),
         "platform_onsets": platform_onsets(log), "time_low_m": m["time_below"],
         "min_m": m["min"], "mean_m": m["mean"], "effort_impulse": e["impulse"],

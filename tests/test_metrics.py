@@ -26,7 +26,7 @@ def synthetic(T=100, **over):
         "ee_pose": ee, "ee_velocity": np.tile([0.5, 0.0, 0.0], (T, 1)),
         "intended": ee + np.array([0.0, 0.03, 0.0]), "segment": np.zeros(T),
         "manipulability": np.linspace(2.0, 0.0, T), "gamma": np.zeros(T), "reward": np.ones(T),
-        "path_error": np.zeros(T), "tracking_error": np.zeros(T),
+        "path_error": np.full(T, 0.02), "tracking_error": np.zeros(T),
     }
     arrays.update(over)
     meta = {"control_dt": DT, "joint_names": ["platform_y", "platform_x", "r1", "r2", "r3"],
@@ -38,7 +38,8 @@ def synthetic(T=100, **over):
 def test_metrics_on_a_case_with_known_answers():
     log = synthetic()
     assert M.success(log) and M.completion_time(log) == pytest.approx(1.0)
-    assert M.tracking_error(log) == pytest.approx((0.03, 0.03))
+    assert M.tracking_error(log) == pytest.approx((0.02, 0.02))  # from the path
+    assert M.timing_error(log) == pytest.approx((0.03, 0.03))  # from the sample due
     assert M.platform_path_length(log) == pytest.approx(0.1 * 0.99)
     assert M.end_effector_path_length(log) == pytest.approx(0.5 * 0.99)
     assert M.platform_share(log) == pytest.approx(0.2)

@@ -1,0 +1,138 @@
+"""What a study runs: resolvers × operators × tasks × seeds, validated before any episode runs.
+
+A study is a TOML file or command-line flags (``scripts/evaluate.py``). Its keys:
+
+| key | default | meaning |
+|---|---|---|
+| ``env`` | ``"mm_phri_env/PlanarMM-v0"`` | environment id |
+| ``resolvers`` | ``["mpp", "pg-exp1"]`` | resolver presets; ``mpp`` is the baseline of the paired tests |
+| ``tasks`` | ``["paper-rectangle"]`` | task names the env accepts |
+| ``profiles`` | ``["expert", "novice", "elderly", "impaired"]`` | synthetic user profiles |
+| ``users`` | ``8`` | people drawn per profile |
+| ``population_seed`` | ``0`` | seed of the populations |
+| ``trajectory`` | ``true`` | also run the ideal trajectory follower |
+| ``policies`` | ``[]`` | learned operators ``{path = "...", name = "..."}`` (each trained under a resolver) |
+| ``seeds`` | ``[0]`` | env seeds of every (resolver, operator, task) |
+| ``max_seconds`` | ``150.0`` | episode time limit [s] |
+| ``env_kwargs`` | ``{}`` | keyword arguments of the env |
+| ``save_episodes`` | ``1`` | episode logs kept per (resolver, profile) for the figures |
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from dataclasses import dataclass, field
+from os import PathLike
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+
+from mm_phri_env.exceptions import InvalidParameterError, UnknownNameError
+from mm_phri_env.redundancy import preset_names
+from mm_phri_env.tasks import TASKS
+
+ENVS = ("mm_phri_env/PlanarMM-v0", "mm_phri_env/MobileUR10e-v0")
+PROFILE_NAMES = ("expert", "novice", "elderly", "impaired")
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    """A validated study configuration (see the module docstring for the keys).
+
+    Raises:
+        UnknownNameError: on an unknown env, resolver, task or profile (naming the valid ones).
+        InvalidParameterError: on impossible values, or a task the env's robot cannot do.
+    """
+
+    env: str = "mm_phri_env/PlanarMM-v0"
+    resolvers: tuple[str, ...] = ("mpp", "pg-exp1")
+    tasks: tuple[str, ...] = ("paper-rectangle",)
+    profiles: tuple[str, ...] = PROFILE_NAMES
+    users: int = 8
+    population_seed: int = 0
+    trajectory: bool = True
+    policies: tuple[dict[str, str], ...] = ()
+    seeds: tuple[int, ...] = (0,)
+    max_seconds: float = 150.0
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    save_episodes: int = 1
+
+    def __post_init__(self) -> None:
+        if self.env not in ENVS:
+            raise UnknownNameError("env", self.env, ENVS)
+        for name, values, valid in (("resolver", self.resolvers, preset_names()),
+                                    ("task", self.tasks, tuple(TASKS)),
+                                    ("profile", self.profiles, PROFILE_NAMES)):
+            if isinstance(values, str) or not all(isinstance(v, str) for v in values):
+                raise InvalidParameterError(f"{name}s must be a list of names, got {values!r}")
+            for v in values:
+                if v not in valid:
+                    raise UnknownNameError(name, v, valid)
+            object.__setattr__(self, f"{name}s", tuple(values))
+        if not self.resolvers or not self.tasks:
+            raise InvalidParameterError("a study needs at least one resolver and one task")
+        for key in ("users", "population_seed", "save_episodes"):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, int) or v < (1 if key == "users" else 0):
+                low = 1 if key == "users" else 0
+                raise InvalidParameterError(f"{key} must be an integer >= {low}, got {v!r}")
+        if not isinstance(self.trajectory, bool):
+            raise InvalidParameterError(f"trajectory must be true or false, got {self.trajectory!r}")
+        seeds = tuple(self.seeds)
+        if not seeds or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds):
+            raise InvalidParameterError(
+                f"seeds must be a non-empty list of integers >= 0, got {self.seeds!r}")
+        object.__setattr__(self, "seeds", seeds)
+        if not isinstance(self.max_seconds, int | float) or not 0 < float(self.max_seconds) < 1e5:
+            raise InvalidParameterError(f"max_seconds must lie in (0, 1e5) s, got {self.max_seconds!r}")
+        if not isinstance(self.env_kwargs, dict):
+            raise InvalidParameterError(f"env_kwargs must be a table, got {self.env_kwargs!r}")
+        pols = []
+        for p in self.policies:
+            if not isinstance(p, dict) or "path" not in p or set(p) - {"path", "name"}:
+                raise InvalidParameterError(f"a policy is {{path = ..., name = ...}}, got {p!r}")
+            if not Path(p["path"]).exists():
+                raise InvalidParameterError(f"policy path {p['path']!r} does not exist")
+            pols.append({"path": str(p["path"]), "name": str(p.get("name", Path(p["path"]).name))})
+        object.__setattr__(self, "policies", tuple(pols))
+        if not self.profiles and not self.trajectory and not self.policies:
+            raise InvalidParameterError("a study needs at least one operator")
+        # every task must fit the env's robot: build the env once, before any episode runs
+        for task in self.tasks:
+            try:
+                gym.make(self.env, task=task, **self.env_kwargs).close()
+            except TypeError as err:
+                raise InvalidParameterError(f"env_kwargs do not fit {self.env}: {err}") from err
+
+    @classmethod
+    def from_mapping(cls, data: dict[str, Any]) -> StudyConfig:
+        """Build from a dict (a parsed TOML file).
+
+        Raises:
+            InvalidParameterError: on unknown keys (naming the valid ones).
+        """
+        valid = [f.name for f in dataclasses.fields(cls)]
+        bad = sorted(set(data) - set(valid))
+        if bad:
+            raise InvalidParameterError(f"unknown study key(s) {', '.join(bad)}; valid: {', '.join(valid)}")
+        return cls(**data)
+
+    @classmethod
+    def from_toml(cls, path: str | PathLike[str]) -> StudyConfig:
+        """Read a study from a TOML file.
+
+        Raises:
+            InvalidParameterError: if the file cannot be read or parsed, or holds bad keys or values.
+        """
+        try:
+            data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+        except (OSError, tomllib.TOMLDecodeError) as err:
+            raise InvalidParameterError(f"cannot read the study {str(path)!r}: {err}") from err
+        return cls.from_mapping(data)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready."""
+        d = dataclasses.asdict(self)
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}

@@ -1,0 +1,212 @@
+"""The study's summary (means with 95 % CIs, paired tests against MPP, the transfer table) and figures.
+
+Statistics come from scipy.stats: the t-interval of a mean, the Wilcoxon signed-rank test of the
+paired differences, and the paired effect size d_z = mean(Δ) / sd(Δ) (Cohen's d for paired data).
+Rows are paired on the same operator, user, task and seed.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from os import PathLike
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from mm_phri_env.study.runner import numeric
+
+#: The metrics the summary reports: column → (label, unit).
+KEY_METRICS = {
+    "success": ("success", "fraction"),
+    "completion_time": ("completion time", "s"),
+    "tracking_rms": ("tracking error RMS", "m"),
+    "platform_path": ("platform path", "m"),
+    "platform_share": ("platform share of EE motion", "-"),
+    "platform_onsets": ("platform onsets", "count"),
+    "effort_impulse": ("human effort ∫‖F‖dt", "N·s"),
+    "peak_force": ("peak force", "N"),
+    "min_m": ("minimum manipulability", "-"),
+}
+
+
+def _values(rows: list[dict[str, str]], column: str) -> np.ndarray:
+    if column == "success":
+        return np.array([1.0 if r["success"] in ("True", "true", "1") else 0.0 for r in rows])
+    return numeric(rows, column)
+
+
+def mean_ci(x: np.ndarray) -> tuple[float, float, float] | None:
+    """Mean and its 95 % t-interval of the finite values of ``x`` (None when there are none)."""
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return None
+    m = float(x.mean())
+    if x.size < 2 or np.all(x == x[0]):
+        return m, m, m
+    lo, hi = stats.t.interval(0.95, x.size - 1, loc=m, scale=stats.sem(x))
+    return m, float(lo), float(hi)
+
+
+def paired(a: np.ndarray, b: np.ndarray) -> dict[str, float] | None:
+    """Paired comparison a − b: mean difference with its 95 % CI, Wilcoxon p, effect size d_z."""
+    ok = np.isfinite(a) & np.isfinite(b)
+    d = a[ok] - b[ok]
+    if d.size == 0:
+        return None
+    ci = mean_ci(d)
+    assert ci is not None
+    if d.size < 2 or np.all(d == 0):
+        p, dz = 1.0, 0.0
+    else:
+        p = float(stats.wilcoxon(d).pvalue) if np.any(d != 0) else 1.0
+        sd = float(d.std(ddof=1))
+        dz = float(d.mean() / sd) if sd > 0 else 0.0
+    return {"n": float(d.size), "mean": ci[0], "lo": ci[1], "hi": ci[2], "p": p, "dz": dz}
+
+
+def _fmt(v: float) -> str:
+    return f"{v:.3g}"
+
+
+def summary_markdown(rows: list[dict[str, str]], baseline: str = "mpp",
+                     header: str = "") -> str:
+    """The study's summary as Markdown."""
+    lines = [header] if header else []
+    by = defaultdict(list)
+    for r in rows:
+        by[(r["resolver"], r["profile"])].append(r)
+    resolvers = sorted({r["resolver"] for r in rows})
+    profiles = sorted({r["profile"] for r in rows})
+    lines += ["## Mean and 95 % CI per resolver and user profile", ""]
+    cols = list(KEY_METRICS)
+    lines.append("| resolver | profile | n | " + " | ".join(
+        f"{KEY_METRICS[c][0]} [{KEY_METRICS[c][1]}]" for c in cols) + " |")
+    lines.append("|---|---|---|" + "---|" * len(cols))
+    for res in resolvers:
+        for prof in profiles:
+            group = by.get((res, prof), [])
+            if not group:
+                continue
+            cells = []
+            for c in cols:
+                mc = mean_ci(_values(group, c))
+                cells.append("–" if mc is None else f"{_fmt(mc[0])} [{_fmt(mc[1])}, {_fmt(mc[2])}]")
+            lines.append(f"| {res} | {prof} | {len(group)} | " + " | ".join(cells) + " |")
+    lines += ["", f"## Each resolver paired against {baseline} (same operator, user, task and seed)", "",
+              "Δ = resolver − baseline; CI: 95 % t-interval of the mean difference; p: Wilcoxon "
+              "signed-rank test; d_z: mean(Δ) / sd(Δ).", "",
+              "| resolver | profile | metric | n | mean Δ [95 % CI] | p | d_z |",
+              "|---|---|---|---|---|---|---|"]
+    base = {(r["operator"], r["profile"], r["user"], r["task"], r["seed"]): r
+            for r in rows if r["resolver"] == baseline}
+    for res in resolvers:
+        if res == baseline:
+            continue
+        for prof in [*profiles, "all"]:
+            mine = [r for r in rows if r["resolver"] == res and (prof == "all" or r["profile"] == prof)]
+            pairs = [(r, base[k]) for r in mine
+                     if (k := (r["operator"], r["profile"], r["user"], r["task"], r["seed"])) in base]
+            if not pairs:
+                continue
+            for c in ("platform_path", "tracking_rms", "effort_impulse", "completion_time"):
+                a = _values([p[0] for p in pairs], c)
+                b = _values([p[1] for p in pairs], c)
+                pr = paired(a, b)
+                if pr is None:
+                    continue
+                lines.append(f"| {res} | {prof} | {KEY_METRICS[c][0]} [{KEY_METRICS[c][1]}] | "
+                             f"{int(pr['n'])} | {_fmt(pr['mean'])} [{_fmt(pr['lo'])}, {_fmt(pr['hi'])}] "
+                             f"| {pr['p']:.2g} | {_fmt(pr['dz'])} |")
+    learned = [r for r in rows if r.get("trained_under")]
+    if learned:
+        lines += ["", "## Transfer: learned operators trained under one resolver, evaluated under another",
+                  "", "| trained under | evaluated under | n | success | tracking error RMS [m] |",
+                  "|---|---|---|---|---|"]
+        transfer: dict[tuple[str, str], list[dict[str, str]]] = defaultdict(list)
+        for r in learned:
+            transfer[(r["trained_under"], r["resolver"])].append(r)
+        for (trained, evaluated), group in sorted(transfer.items()):
+            s = mean_ci(_values(group, "success"))
+            t = mean_ci(_values(group, "tracking_rms"))
+            lines.append(f"| {trained} | {evaluated} | {len(group)} | "
+                         f"{'–' if s is None else _fmt(s[0])} | {'–' if t is None else _fmt(t[0])} |")
+    return "\n".join(lines) + "\n"
+
+
+def box_plots(rows: list[dict[str, str]], path: str | PathLike[str],
+              metrics: tuple[str, ...] = ("platform_path", "tracking_rms", "effort_impulse",
+                                          "completion_time")) -> Path:
+    """One box plot per key metric, grouped by profile, one box per resolver."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    resolvers = sorted({r["resolver"] for r in rows})
+    profiles = sorted({r["profile"] for r in rows})
+    fig = Figure(figsize=(4.2 * len(metrics), 4.0), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, len(metrics), squeeze=False)[0]
+    width = 0.8 / max(len(resolvers), 1)
+    colours = ["tab:red", "tab:blue", "tab:green", "tab:purple", "tab:orange", "k"]
+    for ax, metric in zip(axes, metrics, strict=True):
+        for i, res in enumerate(resolvers):
+            data, pos = [], []
+            for j, prof in enumerate(profiles):
+                x = _values([r for r in rows if r["resolver"] == res and r["profile"] == prof], metric)
+                x = x[np.isfinite(x)]
+                if x.size:
+                    data.append(x)
+                    pos.append(j + (i - (len(resolvers) - 1) / 2) * width)
+            if data:
+                bp = ax.boxplot(data, positions=pos, widths=width * 0.9, patch_artist=True,
+                                manage_ticks=False)
+                for box in bp["boxes"]:
+                    box.set_facecolor(colours[i % len(colours)])
+                    box.set_alpha(0.5)
+                ax.plot([], [], color=colours[i % len(colours)], label=res, linewidth=6, alpha=0.5)
+        ax.set_xticks(range(len(profiles)), profiles, rotation=30)
+        ax.set_title(f"{KEY_METRICS[metric][0]} [{KEY_METRICS[metric][1]}]", fontsize=10)
+        ax.grid(alpha=0.3)
+    axes[0].legend()
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(p, dpi=120)
+    return p
+
+
+def velocity_scatter(episode_paths: list[Path], path: str | PathLike[str]) -> Path | None:
+    """Figure 6-style scatter: |q̇_i| against m per joint (rows), one column per resolver."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from mm_phri_env.study.episode_log import EpisodeLog
+
+    logs: dict[str, list[Any]] = defaultdict(list)
+    for ep in episode_paths:
+        log = EpisodeLog.load(ep)
+        logs[str(log.meta["resolver"])].append(log)
+    if not logs:
+        return None
+    resolvers = sorted(logs)
+    names = logs[resolvers[0]][0].meta["joint_names"]
+    fig = Figure(figsize=(3.0 * len(resolvers) + 0.5, 1.6 * len(names) + 0.6), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(len(names), len(resolvers), sharex=True, sharey="row", squeeze=False)
+    for c, res in enumerate(resolvers):
+        m = np.concatenate([lg.manipulability for lg in logs[res]])
+        qd = np.abs(np.concatenate([lg.qdot for lg in logs[res]]))
+        for j, name in enumerate(names):
+            ax = axes[j, c]
+            ax.scatter(m, qd[:, j], s=3, alpha=0.1, edgecolors="none", rasterized=True,
+                       color="tab:orange" if j < logs[res][0].n_platform else "k")
+            ax.grid(alpha=0.3)
+            if j == 0:
+                ax.set_title(res)
+            if c == 0:
+                ax.set_ylabel(f"|q̇| {name}", fontsize=8)
+        axes[-1, c].set_xlabel("manipulability m")
+    fig.suptitle("Joint speed against manipulability (the saved episodes of the study)")
+    p = Path(path)
+    fig.savefig(p, dpi=120)
+    return p

@@ -1,0 +1,81 @@
+"""Evaluate resolvers against synthetic users: the project's main job.
+
+    python scripts/evaluate.py                               # the default study into results/study
+    python scripts/evaluate.py --config study.toml --out results/my-study
+    python scripts/evaluate.py --resolvers mpp,pg-exp1,pg-exp2 --profiles novice,elderly --users 8
+    python scripts/evaluate.py --backend ray [--address ray://host:10001]
+
+Runs resolvers × operators (the ideal trajectory follower, synthetic populations by profile,
+learned policies when given) × tasks × seeds, one episode per job, on a local process pool
+(default) or Ray. Writes into ``--out``: ``rows.csv`` (one row per episode, appended as episodes
+finish: running the same command again resumes a killed study), ``study.json`` (the full
+configuration and the package version), ``populations/`` (the users, to repeat the study
+exactly), ``summary.md`` (means with 95 % CIs per resolver and profile; each resolver paired against
+MPP with a Wilcoxon signed-rank test and an effect size; the transfer table of learned
+operators), ``boxplots.png``, ``velocity_scatter.png`` and a few episode logs in ``episodes/``.
+The keys of a study file are in ``mm_phri_env/study/config.py``; unknown keys and names, and
+impossible values, are refused before any episode runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from mm_phri_env.study.config import StudyConfig
+from mm_phri_env.study.runner import BACKENDS, run_study
+from mm_phri_env.study.summary import box_plots, summary_markdown, velocity_scatter
+
+
+def _names(text: str | None) -> list[str] | None:
+    return None if text is None else [t for t in text.split(",") if t]
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Parse the study, run it, write the summary and figures."""
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--config", type=Path, default=None, help="a study TOML file")
+    p.add_argument("--out", type=Path, default=Path("results/study"), help="output folder")
+    p.add_argument("--resolvers", default=None, help="comma-separated presets")
+    p.add_argument("--tasks", default=None, help="comma-separated task names")
+    p.add_argument("--profiles", default=None, help="comma-separated profiles ('' for none)")
+    p.add_argument("--users", type=int, default=None, help="people per profile")
+    p.add_argument("--seeds", default=None, help="comma-separated env seeds")
+    p.add_argument("--policy", action="append", default=[], help="a trained operator's run folder")
+    p.add_argument("--env", default=None, help="environment id")
+    p.add_argument("--backend", default="local", choices=BACKENDS)
+    p.add_argument("--address", default=None, help="address of an existing Ray cluster")
+    p.add_argument("--workers", type=int, default=2, help="processes (local) or CPUs (ray)")
+    p.add_argument("--no-progress", action="store_true")
+    args = p.parse_args(argv)
+    data = {} if args.config is None else StudyConfig.from_toml(args.config).to_dict()
+    for key, value in (("resolvers", _names(args.resolvers)), ("tasks", _names(args.tasks)),
+                       ("profiles", _names(args.profiles)), ("users", args.users), ("env", args.env)):
+        if value is not None:
+            data[key] = value
+    if args.seeds is not None:
+        data["seeds"] = [int(s) for s in args.seeds.split(",")]
+    if args.policy:
+        data["policies"] = [{"path": path, "name": Path(path).name} for path in args.policy]
+    config = StudyConfig.from_mapping(data)
+    start = time.perf_counter()
+    rows = run_study(config, args.out, backend=args.backend, workers=args.workers,
+                     address=args.address, progress=not args.no_progress)
+    wall = time.perf_counter() - start
+    header = (f"# Study summary\n\n{len(rows)} episodes; configuration in study.json "
+              f"(`{json.dumps(config.to_dict())}`); this run took {wall:.0f} s.\n")
+    text = summary_markdown(rows, header=header)
+    (args.out / "summary.md").write_text(text, encoding="utf-8")
+    box_plots(rows, args.out / "boxplots.png")
+    velocity_scatter(sorted((args.out / "episodes").glob("*.npz")), args.out / "velocity_scatter.png")
+    print(text)
+    print(f"wrote rows.csv, summary.md and figures to {args.out}/")
+
+
+if __name__ == "__main__":
+    main()
