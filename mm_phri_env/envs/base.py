@@ -364,6 +364,27 @@ class MMPhriEnv(gym.Env):
                 info[key] = last[key]
         return info
 
+    # -- copies -----------------------------------------------------------------------------------
+    def __getstate__(self) -> dict[str, Any]:
+        """The whole state, so that a copy or an unpickled env continues the same episode.
+
+        MuJoCo's model and data, the controllers' and filters' states, the task's progress, the
+        base model and every random generator are kept; the live renderer and viewer are not (a
+        copy opens its own on its first render).
+        """
+        state = self.__dict__.copy()
+        renderer = state.get("_scene_renderer")
+        if renderer is not None:
+            quiet = copy.copy(renderer)
+            quiet._renderer = None
+            quiet._viewer = None
+            state["_scene_renderer"] = quiet
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`__getstate__` kept."""
+        self.__dict__.update(state)
+
     # -- rendering ------------------------------------------------------------------------------
     def render(self):
         """Render the current state.
