@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
+import numpy as np
+
 
 class MMPhriError(Exception):
     """Base class of every error raised by mm-phri-env."""
@@ -26,6 +28,10 @@ class NonFiniteInputError(MMPhriError, ValueError):
     """An array argument contains NaN or inf."""
 
 
+class InvalidTypeError(MMPhriError, TypeError):
+    """An argument is the wrong kind of object (a string for a number, a name for a robot, ...)."""
+
+
 class UnknownNameError(MMPhriError, KeyError):
     """A name (preset, task, robot, option) is not one of the valid choices."""
 
@@ -39,13 +45,46 @@ class UnknownNameError(MMPhriError, KeyError):
         return str(self.args[0])
 
 
+def _number(name: str, value: object) -> float:
+    """``value`` as a float if it is a real number (not a bool, string, complex or None)."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.integer | np.floating):
+        if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
+            return float(value)
+        raise InvalidTypeError(f"{name} must be a real number, got {value!r} ({type(value).__name__})")
+    return float(value)
+
+
+def check_instance(name: str, value: object, cls: type, what: str | None = None) -> None:
+    """Refuse ``value`` unless it is a ``cls``.
+
+    Raises:
+        InvalidTypeError: naming the parameter, what it got and what it needs.
+    """
+    if not isinstance(value, cls):
+        raise InvalidTypeError(
+            f"{name} must be {what or cls.__name__}, got {value!r} ({type(value).__name__})")
+
+
+def check_name(kind: str, value: object, valid: Iterable[str]) -> str:
+    """Return ``value`` if it is one of the ``valid`` names.
+
+    Raises:
+        UnknownNameError: if it is not (also for a value that is not a string at all).
+    """
+    choices = tuple(valid)
+    if not isinstance(value, str) or value not in choices:
+        raise UnknownNameError(kind, value, choices)
+    return value
+
+
 def check_positive(name: str, value: float) -> float:
     """Return ``value`` as a float if it is finite and > 0.
 
     Raises:
+        InvalidTypeError: if ``value`` is not a real number.
         InvalidParameterError: if ``value`` is not finite or not positive.
     """
-    v = float(value)
+    v = _number(name, value)
     if not (v > 0.0 and v < float("inf")):
         raise InvalidParameterError(f"{name} must be a finite number > 0, got {value!r}")
     return v
@@ -55,9 +94,10 @@ def check_nonnegative(name: str, value: float) -> float:
     """Return ``value`` as a float if it is finite and >= 0.
 
     Raises:
+        InvalidTypeError: if ``value`` is not a real number.
         InvalidParameterError: if ``value`` is not finite or negative.
     """
-    v = float(value)
+    v = _number(name, value)
     if not (v >= 0.0 and v < float("inf")):
         raise InvalidParameterError(f"{name} must be a finite number >= 0, got {value!r}")
     return v
@@ -67,9 +107,10 @@ def check_open_unit(name: str, value: float) -> float:
     """Return ``value`` as a float if it lies in the open interval (0, 1).
 
     Raises:
+        InvalidTypeError: if ``value`` is not a real number.
         InvalidParameterError: if ``value`` is outside (0, 1).
     """
-    v = float(value)
+    v = _number(name, value)
     if not (0.0 < v < 1.0):
         raise InvalidParameterError(f"{name} must lie in the open interval (0, 1), got {value!r}")
     return v

@@ -27,6 +27,13 @@ from mm_phri_env.exceptions import InvalidParameterError, UnknownNameError, chec
 TABLE3_MASS = (20.0, 1.176)
 TABLE3_DAMPING = (120.0, 17.0)
 
+#: Valid ranges of the virtual dynamics per axis: mass [kg] or [kg·m²], damping [N·s/m] or
+#: [N·m·s/rad], stiffness [N/m] or [N·m/rad]. Outside them a controller is no hand-guidable
+#: admittance, and the discretisation's exponentials would over- or underflow.
+MASS_RANGE = (1e-3, 1e5)
+DAMPING_RANGE = (1e-3, 1e6)
+STIFFNESS_RANGE = (0.0, 1e7)
+
 #: Which task axes are linear, for the two task layouts of the package.
 AXES = {"planar": (True, True, False), "spatial": (True, True, True, False, False, False)}
 
@@ -36,10 +43,10 @@ class AdmittanceParams:
     """Diagonal virtual mass, damping and (optional) stiffness per task axis.
 
     Attributes:
-        mass: (n_t,) virtual mass [kg] or inertia [kg·m²], every entry > 0.
-        damping: (n_t,) damping [N·s/m] or [N·m·s/rad], every entry > 0.
-        stiffness: (n_t,) stiffness [N/m] or [N·m/rad], every entry ≥ 0 (zeros: no spring, as in
-            the paper).
+        mass: (n_t,) virtual mass [kg] or inertia [kg·m²], every entry in [1e-3, 1e5].
+        damping: (n_t,) damping [N·s/m] or [N·m·s/rad], every entry in [1e-3, 1e6].
+        stiffness: (n_t,) stiffness [N/m] or [N·m/rad], every entry in [0, 1e7] (zeros: no spring,
+            as in the paper).
     """
 
     mass: np.ndarray
@@ -54,12 +61,12 @@ class AdmittanceParams:
         mass = as_fixed("mass", mass, n)
         if mass.ndim != 1 or n == 0:
             raise InvalidParameterError(f"mass must be a non-empty vector, got {self.mass!r}")
-        if not np.all(mass > 0):
-            raise InvalidParameterError(f"mass must be > 0 on every axis, got {mass}")
-        if not np.all(damping > 0):
-            raise InvalidParameterError(f"damping must be > 0 on every axis, got {damping}")
-        if not np.all(stiffness >= 0):
-            raise InvalidParameterError(f"stiffness must be >= 0 on every axis, got {stiffness}")
+        for label, arr, (lo, hi) in (("mass", mass, MASS_RANGE), ("damping", damping, DAMPING_RANGE),
+                                     ("stiffness", stiffness, STIFFNESS_RANGE)):
+            if not np.all((arr >= lo) & (arr <= hi)):
+                raise InvalidParameterError(
+                    f"{label} must lie in [{lo:g}, {hi:g}] on every axis (a physically meaningful "
+                    f"virtual {label}), got {arr}")
         for name, arr in (("mass", mass), ("damping", damping), ("stiffness", stiffness)):
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)

@@ -61,8 +61,18 @@ def primary_weights(gamma: object, n_platform: int, n_arm: int) -> np.ndarray:
     """Diagonal of W = diag((1 − γ) I_np, γ I_nm) (eq. 6), shape (..., n_platform + n_arm).
 
     A larger weight makes that joint more expensive, i.e. used less.
+
+    Raises:
+        InvalidParameterError: if γ is not finite or outside [0, 1] (eq. 7 gives γ ∈ [0, 1]; the
+            weights would turn negative), or a count is not a non-negative integer.
     """
-    g = np.asarray(gamma, dtype=np.float64)[..., None]
+    g = np.asarray(gamma, dtype=np.float64)
+    if not np.isfinite(g).all() or np.any(g < 0.0) or np.any(g > 1.0):
+        raise InvalidParameterError(f"gamma must lie in [0, 1], got {gamma!r}")
+    for name, count in (("n_platform", n_platform), ("n_arm", n_arm)):
+        if isinstance(count, bool) or not isinstance(count, int | np.integer) or count < 0:
+            raise InvalidParameterError(f"{name} must be an integer >= 0, got {count!r}")
+    g = g[..., None]
     return np.concatenate(
         [np.broadcast_to(1.0 - g, (*g.shape[:-1], n_platform)),
          np.broadcast_to(g, (*g.shape[:-1], n_arm))],

@@ -23,7 +23,9 @@ import numpy as np
 
 from mm_phri_env.exceptions import (
     InvalidShapeError,
+    InvalidTypeError,
     NonFiniteInputError,
+    check_instance,
     check_positive,
 )
 from mm_phri_env.kinematics.robots import Robot
@@ -65,6 +67,9 @@ class Resolver(ABC):
     name: str = "resolver"
 
     def __init__(self, robot: Robot, *, limit_speed: bool = False, rcond: float = 1e-12) -> None:
+        check_instance("robot", robot, Robot, "a Robot (e.g. planar_2p3r())")
+        if not isinstance(limit_speed, bool | np.bool_):
+            raise InvalidTypeError(f"limit_speed must be True or False, got {limit_speed!r}")
         self.robot = robot
         self.limit_speed = bool(limit_speed)
         self.rcond = check_positive("rcond", rcond)

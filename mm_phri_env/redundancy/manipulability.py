@@ -5,11 +5,14 @@ from __future__ import annotations
 import numpy as np
 
 from mm_phri_env._validation import as_vectors
+from mm_phri_env.exceptions import check_instance, check_positive
 from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.redundancy import _kernels as K
 
 
 def _run(robot: Robot, q: object, want_grad: bool, rcond: float):
+    check_instance("robot", robot, Robot, "a Robot (e.g. planar_2p3r())")
+    rcond = check_positive("rcond", rcond)
     Q = as_vectors("q", q, robot.n)
     lead = Q.shape[:-1]
     Qf = np.ascontiguousarray(Q.reshape(-1, robot.n))

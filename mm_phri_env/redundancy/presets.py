@@ -5,7 +5,7 @@ from __future__ import annotations
 import inspect
 from typing import Any
 
-from mm_phri_env.exceptions import InvalidParameterError, UnknownNameError
+from mm_phri_env.exceptions import InvalidParameterError
 from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.redundancy.base import Resolver
 from mm_phri_env.redundancy.projected_gradient import ProjectedGradient
@@ -45,8 +45,10 @@ def make_resolver(name: str, robot: Robot, **overrides: Any) -> Resolver:
         InvalidParameterError: if an override is not an argument of the preset's class, or is out of
             range.
     """
-    if name not in PRESETS:
-        raise UnknownNameError("resolver preset", name, PRESETS)
+    from mm_phri_env.exceptions import check_instance, check_name
+
+    check_name("resolver preset", name, PRESETS)
+    check_instance("robot", robot, Robot, "a Robot (e.g. planar_2p3r())")
     cls, kwargs = PRESETS[name]
     valid = tuple(p for p in inspect.signature(cls.__init__).parameters if p not in ("self", "robot"))
     unknown = sorted(set(overrides) - set(valid))

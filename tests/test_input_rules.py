@@ -1,0 +1,50 @@
+"""Bad input is refused where it enters, with a named error: the examples the hardening issue lists."""
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from mm_phri_env.control import AdmittanceController, AdmittanceParams
+from mm_phri_env.exceptions import (
+    InvalidParameterError,
+    InvalidTypeError,
+    MMPhriError,
+    UnknownNameError,
+    check_positive,
+)
+from mm_phri_env.kinematics import planar_2p3r
+from mm_phri_env.redundancy import make_resolver, manipulability_gradient
+from mm_phri_env.redundancy.activation import primary_weights
+
+
+def test_the_wrong_kind_of_object_gets_a_named_error():
+    robot = planar_2p3r()
+    with pytest.raises(InvalidTypeError, match=r"robot must be a Robot.*'planar_2p3r'"):
+        make_resolver("mpp", "planar_2p3r")
+    with pytest.raises(InvalidTypeError, match="rcond must be a real number, got None"):
+        manipulability_gradient(robot, np.zeros(5), rcond=None)
+    with pytest.raises(UnknownNameError, match="valid choices: mpp"):
+        make_resolver(["mpp"], robot)
+    with pytest.raises(InvalidTypeError, match="limit_speed must be True or False"):
+        make_resolver("mpp", robot, limit_speed="yes")
+    for bad in ("1.0", 1 + 2j, None, True):
+        with pytest.raises(InvalidTypeError, match="x must be a real number"):
+            check_positive("x", bad)
+    assert issubclass(InvalidTypeError, TypeError) and issubclass(InvalidTypeError, MMPhriError)
+
+
+def test_values_outside_their_domain_are_refused():
+    with pytest.raises(InvalidParameterError, match=r"gamma must lie in \[0, 1\]"):
+        primary_weights(2.0, 2, 3)
+    with pytest.raises(InvalidParameterError, match=r"mass must lie in \[0.001, 100000\]"):
+        AdmittanceParams(mass=[1e-50], damping=[1.0])
+
+
+@given(st.floats(1e-3, 1e5), st.floats(1e-3, 1e6), st.floats(0.0, 1e7), st.floats(1e-4, 1.0),
+       st.floats(-1e6, 1e6))
+def test_every_valid_admittance_stays_finite(mass, damping, stiffness, dt, force):
+    adm = AdmittanceController(AdmittanceParams([mass], [damping], [stiffness]), dt)
+    for _ in range(3):
+        v = adm.step([force])
+    assert np.isfinite(v).all() and np.isfinite(adm.position).all()
