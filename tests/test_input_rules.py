@@ -48,3 +48,27 @@ def test_every_valid_admittance_stays_finite(mass, damping, stiffness, dt, force
     for _ in range(3):
         v = adm.step([force])
     assert np.isfinite(v).all() and np.isfinite(adm.position).all()
+
+
+@pytest.mark.parametrize("limit", [True, False])
+def test_a_huge_task_velocity_near_a_singularity_gives_finite_joint_velocities(limit):
+    from mm_phri_env.kinematics import mobile_ur10e
+
+    robot = mobile_ur10e()
+    q = robot.home_q.copy()
+    q[4] = 1e-6  # the elbow almost straight: near the elbow singularity
+    res = make_resolver("pg-physical", robot, limit_speed=limit)
+    xdot = np.array([1e300, 0, 0, 0, 0, 0])
+    sol = res.solve(q, xdot)
+    assert np.isfinite(sol.qdot).all() and np.isfinite(sol.primary).all()
+    small = res.solve(q, xdot / 1e300)
+    if limit:
+        assert np.all(np.abs(sol.qdot) <= robot.qdot_max * (1 + 1e-12))
+        # the direction of the primary part is that of the ordinary solve
+        a = sol.primary / np.linalg.norm(sol.primary)
+        b = small.primary / np.linalg.norm(small.primary)
+        np.testing.assert_allclose(a, b, atol=1e-9)
+    else:
+        np.testing.assert_allclose(sol.primary, small.primary * 1e300, rtol=1e-9)
+    batch = res.solve(np.tile(q, (3, 1)), np.array([xdot, xdot / 1e300, -xdot]))
+    assert np.isfinite(batch.qdot).all()
