@@ -22,6 +22,8 @@ RENDER_MODES = ("human", "rgb_array")
 #: Colours of the drawn overlays: the intended path (grey) and the end-effector trace (orange).
 PATH_RGBA = (0.55, 0.55, 0.55, 0.8)
 TRACE_RGBA = (1.0, 0.55, 0.0, 1.0)
+#: Largest frame side [px].
+MAX_SIZE = 8192
 #: Most path segments drawn (the path is thinned to this many).
 MAX_PATH_SEGMENTS = 300
 
@@ -49,8 +51,10 @@ class SceneRenderer:
                  trace_width: float = 0.02) -> None:
         if render_mode not in RENDER_MODES:
             raise UnknownNameError("render_mode", render_mode, RENDER_MODES)
-        if int(width) < 1 or int(height) < 1:
-            raise InvalidParameterError(f"width and height must be >= 1, got {width}, {height}")
+        for label, v in (("width", width), ("height", height)):
+            if isinstance(v, bool) or not isinstance(v, int | np.integer) or not 1 <= v <= MAX_SIZE:
+                raise InvalidParameterError(
+                    f"{label} must be an integer in [1, {MAX_SIZE}] px, got {v!r}")
         cameras = [model.camera(i).name for i in range(model.ncam)]
         if camera not in cameras:
             raise UnknownNameError("camera", camera, cameras)

@@ -86,6 +86,9 @@ class RewardWeights:
             return cls()
         if isinstance(weights, RewardWeights):
             return weights
+        if not isinstance(weights, Mapping):
+            raise InvalidParameterError(
+                f"reward_weights must be a dict of weights, RewardWeights or None, got {weights!r}")
         valid = [f.name for f in fields(cls)]
         bad = sorted(set(weights) - set(valid))
         if bad:

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from mm_phri_env._validation import as_fixed, as_vectors
+from mm_phri_env._validation import as_fixed, as_real_array, as_vectors
 from mm_phri_env.exceptions import InvalidParameterError, UnknownNameError, check_positive
 
 #: Table 3 of the paper: linear and rotational virtual mass [kg], [kg·m²] and damping (as read in
@@ -54,7 +54,7 @@ class AdmittanceParams:
     stiffness: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        mass = np.atleast_1d(np.asarray(self.mass, dtype=np.float64))
+        mass = np.atleast_1d(as_real_array("mass", self.mass))
         n = mass.shape[0]
         damping = as_fixed("damping", self.damping, n)
         stiffness = as_fixed("stiffness", 0.0 if self.stiffness is None else self.stiffness, n)

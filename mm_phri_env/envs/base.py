@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 from mm_phri_env import rewards as R
+from mm_phri_env._validation import as_real_array
 from mm_phri_env.control import AdmittanceController, AdmittanceParams, ForceTorqueSensor
 from mm_phri_env.exceptions import (
     InvalidParameterError,
@@ -38,6 +39,9 @@ from mm_phri_env.tasks import Task, make_task
 STARTS = ("task", "home", "zero")
 #: The reward terms, in the order of ``info["reward_components"]``.
 REWARD_NAMES = ("progress", "completion", "platform", "manipulability", "effort")
+#: Longest control period [s] and most physics steps per control step.
+MAX_CONTROL_DT = 1.0
+MAX_FRAME_SKIP = 1000
 #: Height at which planar paths and traces are drawn [m] (just above the floor).
 PLANAR_OVERLAY_HEIGHT = 0.01
 
@@ -82,6 +86,10 @@ class MMPhriEnv(gym.Env):
         self.robot = robot
         self.plant = plant
         self.control_dt = check_positive("control_dt", control_dt)
+        if self.control_dt > MAX_CONTROL_DT:
+            raise InvalidParameterError(
+                f"control_dt must lie in (0, {MAX_CONTROL_DT:g}] s (a hand-guiding controller runs "
+                f"at 1 Hz or faster), got {control_dt!r}")
         sim_dt = float(plant.sim_dt)
         ratio = self.control_dt / sim_dt
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
@@ -89,6 +97,13 @@ class MMPhriEnv(gym.Env):
                 f"control_dt ({control_dt}) must be a whole multiple of the physics step sim_dt "
                 f"({sim_dt})")
         self.frame_skip = round(ratio)
+        if self.frame_skip > MAX_FRAME_SKIP:
+            raise InvalidParameterError(
+                f"control_dt / sim_dt = {self.frame_skip} physics steps per control step; at most "
+                f"{MAX_FRAME_SKIP} are allowed")
+        for label, kw in (("resolver_kwargs", resolver_kwargs), ("task_kwargs", task_kwargs)):
+            if kw is not None and not isinstance(kw, dict):
+                raise InvalidParameterError(f"{label} must be a dict or None, got {kw!r}")
         if isinstance(resolver, Resolver):
             if resolver_kwargs:
                 raise InvalidParameterError("resolver_kwargs only apply to a preset name")
@@ -118,12 +133,7 @@ class MMPhriEnv(gym.Env):
             raise InvalidParameterError(
                 f"admittance has {self.admittance_params.n} axes, the task has {robot.n_task}")
         self.admittance = AdmittanceController(self.admittance_params, self.control_dt)
-        try:
-            self.wrench_scale = np.asarray(wrench_scale, dtype=np.float64)
-        except (TypeError, ValueError) as err:
-            raise InvalidParameterError(
-                f"wrench_scale must be {robot.n_task} finite positive numbers, got {wrench_scale!r}"
-            ) from err
+        self.wrench_scale = as_real_array("wrench_scale", wrench_scale).copy()
         if (self.wrench_scale.shape != (robot.n_task,) or not np.all(self.wrench_scale > 0)
                 or not np.isfinite(self.wrench_scale).all()):
             raise InvalidParameterError(
@@ -136,12 +146,7 @@ class MMPhriEnv(gym.Env):
                 raise UnknownNameError("start", start, STARTS)
             self._start: str | np.ndarray = start
         else:
-            try:
-                q0 = np.asarray(start, dtype=np.float64)
-            except (TypeError, ValueError) as err:
-                raise InvalidShapeError(
-                    f"start must be one of {', '.join(STARTS)} or a finite ({robot.n},) q, got "
-                    f"{start!r}") from err
+            q0 = as_real_array("start", start)
             if q0.shape != (robot.n,):
                 raise InvalidShapeError(
                     f"start must be one of {', '.join(STARTS)} or a finite ({robot.n},) q")
@@ -154,6 +159,11 @@ class MMPhriEnv(gym.Env):
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise UnknownNameError("render_mode", render_mode, RENDER_MODES)
         self.render_mode = render_mode
+        for label, v in (("width", width), ("height", height)):
+            if isinstance(v, bool) or not isinstance(v, int | np.integer) or not 1 <= v <= 8192:
+                raise InvalidParameterError(f"{label} must be an integer in [1, 8192] px, got {v!r}")
+        if not isinstance(camera, str):
+            raise UnknownNameError("camera", camera, ())
         self.width, self.height, self.camera = int(width), int(height), camera
         scene = plant.mujoco_scene()
         self._scene_renderer: SceneRenderer | None = None
@@ -277,7 +287,7 @@ class MMPhriEnv(gym.Env):
         """
         if not self._ready:
             raise MMPhriError("call reset() before step()")
-        a = np.asarray(action, dtype=np.float64)
+        a = as_real_array("action", action)
         if a.shape != self.action_space.shape:
             raise InvalidShapeError(
                 f"action must have shape {self.action_space.shape}, got {a.shape}")

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mm_phri_env._validation import as_real_array
 from mm_phri_env.exceptions import (
     InvalidParameterError,
     InvalidShapeError,
@@ -164,8 +165,8 @@ def pose_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
         NonFiniteInputError: if a pose holds NaN or inf.
         InvalidParameterError: if a spatial pose's quaternion is zero.
     """
-    t = np.asarray(target, dtype=np.float64)
-    c = np.asarray(current, dtype=np.float64)
+    t = as_real_array("target", target)
+    c = as_real_array("current", current)
     if not (np.isfinite(t).all() and np.isfinite(c).all()):
         raise NonFiniteInputError(f"poses must be finite, got {t!r} and {c!r}")
     if t.shape[-1:] == (7,) and (np.any(np.linalg.norm(t[..., 3:], axis=-1) < 1e-9)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mm_phri_env._validation import as_real_array
 from mm_phri_env.exceptions import (
     InvalidParameterError,
     check_nonnegative,
@@ -52,7 +53,9 @@ def activation(
         InvalidParameterError: on a parameter outside its range.
     """
     check_activation_params(beta, tau, m_a, gamma_min)
-    m_arr = np.asarray(m, dtype=np.float64)
+    m_arr = as_real_array("m", m)
+    if not np.isfinite(m_arr).all() or np.any(m_arr < 0):
+        raise InvalidParameterError(f"m must be finite and >= 0, got {m!r}")
     gamma = np.power(beta, (m_arr - m_a) / tau)
     return np.clip(gamma, gamma_min, 1.0 - gamma_min)
 
@@ -66,7 +69,7 @@ def primary_weights(gamma: object, n_platform: int, n_arm: int) -> np.ndarray:
         InvalidParameterError: if γ is not finite or outside [0, 1] (eq. 7 gives γ ∈ [0, 1]; the
             weights would turn negative), or a count is not a non-negative integer.
     """
-    g = np.asarray(gamma, dtype=np.float64)
+    g = as_real_array("gamma", gamma)
     if not np.isfinite(g).all() or np.any(g < 0.0) or np.any(g > 1.0):
         raise InvalidParameterError(f"gamma must lie in [0, 1], got {gamma!r}")
     for name, count in (("n_platform", n_platform), ("n_arm", n_arm)):

@@ -21,6 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from mm_phri_env._validation import as_real_array
 from mm_phri_env.exceptions import (
     InvalidShapeError,
     InvalidTypeError,
@@ -120,8 +121,8 @@ class Resolver(ABC):
         """
         n = self.robot.n
         t = self.robot.n_task
-        Q = np.asarray(q, dtype=np.float64)
-        X = np.asarray(xdot, dtype=np.float64)
+        Q = as_real_array("q", q)
+        X = as_real_array("xdot", xdot)
         if Q.ndim == 0 or Q.shape[-1] != n:
             raise InvalidShapeError(f"q must have shape (..., {n}), got shape {Q.shape}")
         if X.ndim == 0 or X.shape[-1] != t:

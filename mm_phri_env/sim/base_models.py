@@ -13,6 +13,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from mm_phri_env._validation import as_real_array
 from mm_phri_env.exceptions import (
     InvalidParameterError,
     InvalidShapeError,
@@ -24,7 +25,7 @@ from mm_phri_env.exceptions import (
 
 
 def _as_command(command: object) -> np.ndarray:
-    cmd = np.asarray(command, dtype=np.float64)
+    cmd = as_real_array("command", command)
     if cmd.ndim != 1:
         raise InvalidShapeError(f"command must have shape (n_p,), got shape {cmd.shape}")
     if not np.isfinite(cmd).all():

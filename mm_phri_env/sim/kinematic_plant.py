@@ -37,6 +37,8 @@ class KinematicPlant(Plant):
             raise InvalidParameterError(f"robot must be a Robot, got {type(robot).__name__}")
         self.robot = robot
         self._sim_dt = check_positive("sim_dt", sim_dt)
+        if self._sim_dt > 1.0:
+            raise InvalidParameterError(f"sim_dt must lie in (0, 1] s, got {sim_dt!r}")
         self.base_model: BaseModel = copy.deepcopy(make_base_model(base_model))
         self._q = robot.home_q.copy()
         self._qdot = np.zeros(robot.n)

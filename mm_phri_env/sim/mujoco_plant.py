@@ -89,7 +89,10 @@ class MujocoPlant(Plant):
             raise InvalidParameterError(f"scene file {str(path)!r} does not exist")
         self._model = mujoco.MjModel.from_xml_path(str(path))
         if sim_dt is not None:
-            self._model.opt.timestep = check_positive("sim_dt", sim_dt)
+            sim_dt = check_positive("sim_dt", sim_dt)
+            if not 1e-5 <= sim_dt <= 0.05:
+                raise InvalidParameterError(f"sim_dt must lie in [1e-05, 0.05] s, got {sim_dt!r}")
+            self._model.opt.timestep = sim_dt
         self._data = mujoco.MjData(self._model)
         self.base_model: BaseModel = copy.deepcopy(make_base_model(base_model))
         self._n_platform = robot.n_platform
