@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from mm_phri_env._validation import as_real_array
 from mm_phri_env.exceptions import InvalidParameterError, check_nonnegative, check_positive
 from mm_phri_env.study.episode_log import EpisodeLog
 
@@ -143,7 +144,9 @@ def spectral_arc_length(speed: np.ndarray, control_dt: float, cutoff_hz: float =
     check_positive("cutoff_hz", cutoff_hz)
     if not 0 < amplitude_threshold < 1:
         raise InvalidParameterError(f"amplitude_threshold must lie in (0, 1), got {amplitude_threshold}")
-    s = np.asarray(speed, dtype=np.float64)
+    s = as_real_array("speed", speed)
+    if s.ndim != 1 or not np.isfinite(s).all():
+        raise InvalidParameterError(f"speed must be a finite 1-D profile, got shape {s.shape}")
     if s.size < 2 or not np.any(s > 0):
         return 0.0
     n = int(2 ** (np.ceil(np.log2(s.size)) + padding))

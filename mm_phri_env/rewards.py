@@ -12,7 +12,15 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from mm_phri_env.exceptions import InvalidParameterError, check_nonnegative, check_positive
+from mm_phri_env._validation import as_real_array
+from mm_phri_env.exceptions import (
+    InvalidParameterError,
+    InvalidShapeError,
+    InvalidTypeError,
+    NonFiniteInputError,
+    check_nonnegative,
+    check_positive,
+)
 
 
 def progress(previous: float, current: float) -> float:
@@ -22,6 +30,8 @@ def progress(previous: float, current: float) -> float:
         InvalidParameterError: if a fraction is outside [0, 1].
     """
     for name, v in (("previous", previous), ("current", current)):
+        if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating):
+            raise InvalidTypeError(f"{name} progress must be a number in [0, 1], got {v!r}")
         if not 0.0 <= v <= 1.0:
             raise InvalidParameterError(f"{name} progress must lie in [0, 1], got {v}")
     return float(current - previous)
@@ -35,7 +45,7 @@ def completion(success: bool) -> float:
 def platform_motion(platform_velocity: np.ndarray, control_dt: float) -> float:
     """Minus the distance the platform was commanded to travel this step, ``−‖v_p‖·control_dt`` [m] (≤ 0)."""
     check_positive("control_dt", control_dt)
-    v = np.asarray(platform_velocity, dtype=np.float64)
+    v = _finite_vector("platform_velocity", platform_velocity)
     return -math.sqrt(float(v @ v)) * control_dt
 
 
@@ -50,7 +60,18 @@ def manipulability_term(m: float, m_max: float, control_dt: float) -> float:
 def effort(action: np.ndarray, control_dt: float) -> float:
     """Minus the squared normalised wrench times the period, ``−‖a‖²·control_dt`` (≤ 0): effort."""
     check_positive("control_dt", control_dt)
+    action = _finite_vector("action", action)
     return -float(np.dot(action, action)) * control_dt
+
+
+def _finite_vector(name: str, value: object) -> np.ndarray:
+    """A finite float64 vector (1-D), or a named error."""
+    arr = as_real_array(name, value)
+    if arr.ndim != 1:
+        raise InvalidShapeError(f"{name} must be a vector, got shape {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise NonFiniteInputError(f"{name} contains NaN or inf: {arr!r}")
+    return arr
 
 
 @dataclass(frozen=True)

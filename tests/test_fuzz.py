@@ -141,3 +141,27 @@ def test_resolvers_at_exact_singularities_are_finite(robot):
         for scale in (0.0, 1e-300, 1.0, 1e100, 1e200):
             sol = res.solve(q, np.full(r.n_task, scale))
             _finite((sol.qdot, sol.manipulability, sol.gamma))
+
+
+@FUZZ
+@given(junk, junk)
+def test_rewards_operators_tasks_and_metrics_refuse_junk(a, b):
+    from agents import HumanLimb, ScriptedOperator, TrajectoryOperator
+    from mm_phri_env import rewards as R
+    from mm_phri_env.metrics import spectral_arc_length
+    from mm_phri_env.study.config import StudyConfig
+    from mm_phri_env.tasks import waypoint_path
+
+    calls = (
+        lambda: R.progress(a, b), lambda: R.platform_motion(a, 0.01), lambda: R.effort(a, 0.01),
+        lambda: R.manipulability_term(a, 2.0, 0.01), lambda: R.RewardWeights.from_mapping(a),
+        lambda: ScriptedOperator(a), lambda: TrajectoryOperator(position_gain=a),
+        lambda: HumanLimb(gym.make("mm_phri_env/PlanarMM-v0"), effort_weight=a),
+        lambda: spectral_arc_length(a, 0.01), lambda: waypoint_path(a, 0.01),
+        lambda: make_task("random-reach-3d", max_height=a), lambda: make_task("waypoints", points=a),
+        lambda: StudyConfig.from_mapping({"users": a}), lambda: StudyConfig.from_mapping({"seeds": a}),
+    )
+    for fn in calls:
+        out = _call(fn)
+        if isinstance(out, float | np.ndarray):
+            _finite(out)

@@ -80,6 +80,8 @@ class StudyConfig:
                 raise InvalidParameterError(f"{key} must be an integer >= {low}, got {v!r}")
         if not isinstance(self.trajectory, bool):
             raise InvalidParameterError(f"trajectory must be true or false, got {self.trajectory!r}")
+        if not isinstance(self.seeds, list | tuple):
+            raise InvalidParameterError(f"seeds must be a list of integers >= 0, got {self.seeds!r}")
         seeds = tuple(self.seeds)
         if not seeds or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds):
             raise InvalidParameterError(

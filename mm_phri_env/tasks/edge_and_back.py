@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mm_phri_env._validation import as_real_array
 from mm_phri_env.exceptions import InvalidParameterError, InvalidShapeError, check_positive
 from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.tasks.base import Task
@@ -53,7 +54,7 @@ class EdgeAndBackTask(Task):
         self.repeats = int(repeats)
         self.direction: np.ndarray | None = None
         if direction is not None:
-            d = np.asarray(direction, dtype=np.float64)
+            d = as_real_array("direction", direction)
             if d.shape != (3,) or not np.isfinite(d).all():
                 raise InvalidShapeError(f"direction must be a finite (3,) vector, got {direction!r}")
             if np.linalg.norm(d) < 1e-9:

@@ -7,6 +7,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from mm_phri_env._validation import as_real_array
 from mm_phri_env.exceptions import InvalidParameterError, check_positive
 
 #: The paper's waypoints (Sec. 3.1) in the listed order [m]: the first rectangle lies inside the
@@ -103,9 +104,9 @@ def waypoint_path(
         InvalidParameterError: on fewer than two points, points that are not 2- or 3-D, an
             orientation that does not fit them, or bad limits.
     """
-    pts = np.asarray(waypoints, dtype=np.float64)
+    pts = as_real_array("waypoints", waypoints)
     if start is not None and pts.ndim == 2:
-        pts = np.vstack([np.asarray(start, dtype=np.float64)[None, : pts.shape[1]], pts])
+        pts = np.vstack([as_real_array("start", start)[None, : pts.shape[1]], pts])
     if (pts.ndim != 2 or pts.shape[1] not in (2, 3) or pts.shape[0] < 2
             or not np.isfinite(pts).all()):
         raise InvalidParameterError(
@@ -146,12 +147,12 @@ def _hold_orientation(pose: np.ndarray, vel: np.ndarray, orientation: object):
     """Append a constant orientation to positions (T, 2) or (T, 3) and zero angular velocity."""
     n = pose.shape[0]
     if pose.shape[1] == 2:
-        phi = np.asarray(orientation, dtype=np.float64)
+        phi = as_real_array("orientation", orientation)
         if phi.shape != () or not np.isfinite(phi):
             raise InvalidParameterError(
                 f"a planar path holds a heading (one finite angle [rad]), got {orientation!r}")
         return (np.hstack([pose, np.full((n, 1), float(phi))]), np.hstack([vel, np.zeros((n, 1))]))
-    quat = np.asarray(orientation, dtype=np.float64)
+    quat = as_real_array("orientation", orientation)
     if quat.shape != (4,) or not np.isfinite(quat).all() or abs(np.linalg.norm(quat) - 1.0) > 1e-6:
         raise InvalidParameterError(
             f"a spatial path holds a unit quaternion (w, x, y, z), got {orientation!r}")

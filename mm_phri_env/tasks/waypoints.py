@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mm_phri_env._validation import as_real_array
 from mm_phri_env.exceptions import InvalidParameterError
 from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.tasks.base import Task
@@ -37,7 +38,7 @@ class WaypointsTask(Task):
                  accel: float = PAPER_ACCEL, tolerance: float = 0.05,
                  lost_distance: float = 1.5) -> None:
         super().__init__(tolerance, lost_distance, speed, accel)
-        pts = np.asarray(points, dtype=np.float64)
+        pts = as_real_array("points", points)
         if pts.ndim == 1:
             pts = pts[None]
         if pts.ndim != 2 or pts.shape[1] not in (2, 3) or pts.shape[0] < 1 or not np.isfinite(pts).all():
@@ -45,7 +46,7 @@ class WaypointsTask(Task):
                 f"points must be a finite (W, 2) planar or (W, 3) spatial array, got {points!r}")
         self.points = pts
         self.layouts = ("planar",) if pts.shape[1] == 2 else ("spatial",)
-        self.orientation = None if orientation is None else np.asarray(orientation, dtype=np.float64)
+        self.orientation = None if orientation is None else as_real_array("orientation", orientation)
         if self.orientation is not None:  # checked now, not at the first reset
             waypoint_path(np.zeros((2, pts.shape[1])), 0.01, orientation=self.orientation)
 
