@@ -338,11 +338,8 @@ def test_wheel_servos_steer_and_spin_without_contacts(model, data):
 
 
 def test_renders_from_both_cameras(model, data):
-    try:
-        renderer = mujoco.Renderer(model, 120, 160)
-    except Exception as exc:  # no OpenGL context on this machine
-        pytest.skip(f"no rendering context: {exc}")
-    with renderer:
+    # MUJOCO_GL=egl (tests/conftest.py) gives a headless context everywhere, CI included
+    with mujoco.Renderer(model, 120, 160) as renderer:
         for camera in ("perspective", "top"):
             renderer.update_scene(data, camera=camera)
             image = renderer.render()
