@@ -24,6 +24,9 @@ QR_RANK_TOL = 1e-8
 _EPS = np.finfo(np.float64).eps
 
 # Layout of the float parameter vector passed to solve_batch.
+#: Task velocities above this would overflow the solve's intermediates (see Resolver._solve_scaled).
+HUGE_XDOT = 1e150
+
 P_BETA, P_TAU, P_MA, P_GMIN, P_EPS, P_K0, P_DYN, P_RCOND, P_FIXED_GAMMA, P_LOG_BETA = range(10)
 N_PARAMS = 10
 # Layout of the integer option vector.
@@ -279,13 +282,20 @@ def solve_batch(
 ):  # pragma: no cover - compiled
     """Solve every row of Q (N, n) with X (N, t) into out (N, 3n + 3): [qdot | primary | secondary | m, γ, s].
 
-    Returns -1 on success, or the index of the first sample whose q or ẋ holds NaN/inf (checked
-    before anything is computed).
+    Returns -1 on success, the index of the first sample whose q or ẋ holds NaN/inf, or -2 when
+    some |ẋ| exceeds HUGE_XDOT (both checked before anything is computed; the caller then solves
+    at a safe scale).
     """
     N = Q.shape[0]
+    huge = False
     for s in range(N):
         if not (_finite_row(Q[s]) and _finite_row(X[s])):
             return s
+        for v in X[s]:
+            if abs(v) > HUGE_XDOT:
+                huge = True
+    if huge:
+        return -2
     n = dh.shape[0]
     t = task_rows.shape[0]
     r = m_rows.shape[0]

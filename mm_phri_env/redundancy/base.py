@@ -32,9 +32,6 @@ from mm_phri_env.exceptions import (
 from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.redundancy import _kernels as K
 
-#: Task velocities above this are solved at a safe scale (see Resolver._solve_scaled).
-_HUGE = 1e150
-
 
 class Solution(NamedTuple):
     """Result of :meth:`Resolver.solve`; arrays carry the leading batch axes of the input.
@@ -142,16 +139,13 @@ class Resolver(ABC):
             Qf = np.ascontiguousarray(np.broadcast_to(Q, (*lead, n))).reshape(-1, n)
             Xf = np.ascontiguousarray(np.broadcast_to(X, (*lead, t))).reshape(-1, t)
         out = np.empty((Qf.shape[0], 3 * n + 3))
-        peak = float(np.abs(Xf).max()) if Xf.size else 0.0
-        if _HUGE < peak < np.inf:  # rare: solve at a safe scale, then scale back without overflow
+        bad = K.solve_batch(*self._static, Qf, Xf, self._params, self._opts, self._qdot_max, out)
+        if bad == -2:  # rare: solve at a safe scale, then scale back without overflow
             self._solve_scaled(Qf, Xf, out)
-        else:
-            bad = K.solve_batch(*self._static, Qf, Xf, self._params, self._opts, self._qdot_max,
-                                out)
-            if bad >= 0:
-                raise NonFiniteInputError(
-                    f"q or xdot contains NaN or inf (sample {bad}: q={Qf[bad]!r}, xdot={Xf[bad]!r})"
-                )
+        elif bad >= 0:
+            raise NonFiniteInputError(
+                f"q or xdot contains NaN or inf (sample {bad}: q={Qf[bad]!r}, xdot={Xf[bad]!r})"
+            )
         if single:
             o = out[0]
             return Solution(o[:n], o[n : 2 * n], o[2 * n : 3 * n], o[3 * n], o[3 * n + 1],
@@ -172,8 +166,6 @@ class Resolver(ABC):
         limiting, a result that does not fit a float raises.
         """
         n = self.robot.n
-        if not (np.isfinite(Qf).all() and np.isfinite(Xf).all()):
-            raise NonFiniteInputError("q or xdot contains NaN or inf")
         scale = np.maximum(np.abs(Xf).max(axis=1, keepdims=True), 1.0)
         opts = self._opts.copy()
         opts[K.O_LIMIT] = 0
