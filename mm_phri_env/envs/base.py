@@ -32,9 +32,12 @@ from mm_phri_env.kinematics.poses import pose_error_unchecked
 from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.redundancy import Resolver, make_resolver
 from mm_phri_env.rendering import RENDER_MODES, SceneRenderer
+from mm_phri_env.sim.kinematic_plant import KinematicPlant
 from mm_phri_env.sim.plant import Plant
 from mm_phri_env.tasks import Task, make_task
 
+#: The plants an environment can run on: MuJoCo's physics, or exact kinematic integration.
+PLANTS = ("mujoco", "kinematic")
 #: Named start configurations: the task's own start, the robot's home pose, or q = 0.
 STARTS = ("task", "home", "zero")
 #: The reward terms, in the order of ``info["reward_components"]``.
@@ -44,6 +47,20 @@ MAX_CONTROL_DT = 1.0
 MAX_FRAME_SKIP = 1000
 #: Height at which planar paths and traces are drawn [m] (just above the floor).
 PLANAR_OVERLAY_HEIGHT = 0.01
+
+
+def make_plant(plant: str, mujoco_plant: type, robot: Robot, sim_dt: float,
+               base_model: Any) -> Plant:
+    """The plant an environment asked for by name: its MuJoCo plant class, or the kinematic one.
+
+    Raises:
+        UnknownNameError: on a name not in :data:`PLANTS`.
+    """
+    if plant == "mujoco":
+        return mujoco_plant(sim_dt=sim_dt, base_model=base_model, robot=robot)
+    if plant == "kinematic":
+        return KinematicPlant(robot, sim_dt=sim_dt, base_model=base_model)
+    raise UnknownNameError("plant", plant, PLANTS)
 
 
 class MMPhriEnv(gym.Env):

@@ -8,13 +8,10 @@ import numpy as np
 from gymnasium.utils import EzPickle
 
 from mm_phri_env.control import AdmittanceParams
-from mm_phri_env.envs.base import MMPhriEnv
-from mm_phri_env.envs.planar import PLANTS
-from mm_phri_env.exceptions import UnknownNameError
+from mm_phri_env.envs.base import MMPhriEnv, make_plant
 from mm_phri_env.kinematics import mobile_ur10e
 from mm_phri_env.redundancy import Resolver
 from mm_phri_env.rewards import RewardWeights
-from mm_phri_env.sim import KinematicPlant, Plant
 from mm_phri_env.sim.mobile_ur10e_plant import MobileUR10ePlant
 from mm_phri_env.tasks import Task
 
@@ -126,12 +123,7 @@ class MobileUR10eEnv(MMPhriEnv, EzPickle):
             control_dt, sim_dt, plant, render_mode, width, height, camera,
         )
         robot = mobile_ur10e()
-        if plant == "mujoco":
-            the_plant: Plant = MobileUR10ePlant(sim_dt=sim_dt, base_model=base_model, robot=robot)
-        elif plant == "kinematic":
-            the_plant = KinematicPlant(robot, sim_dt=sim_dt, base_model=base_model)
-        else:
-            raise UnknownNameError("plant", plant, PLANTS)
+        the_plant = make_plant(plant, MobileUR10ePlant, robot, sim_dt, base_model)
         super().__init__(
             robot, the_plant, resolver=resolver, resolver_kwargs=resolver_kwargs, task=task,
             task_kwargs=task_kwargs, admittance=admittance, wrench_scale=np.asarray(wrench_scale),

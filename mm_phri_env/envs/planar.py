@@ -8,16 +8,12 @@ import numpy as np
 from gymnasium.utils import EzPickle
 
 from mm_phri_env.control import AdmittanceParams
-from mm_phri_env.envs.base import MMPhriEnv
-from mm_phri_env.exceptions import UnknownNameError
+from mm_phri_env.envs.base import MMPhriEnv, make_plant
 from mm_phri_env.kinematics import planar_2p3r
 from mm_phri_env.redundancy import Resolver
 from mm_phri_env.rewards import RewardWeights
-from mm_phri_env.sim import KinematicPlant, PlanarPlant, Plant
+from mm_phri_env.sim import PlanarPlant
 from mm_phri_env.tasks import Task
-
-#: The plants an environment can run on: MuJoCo's physics, or exact kinematic integration.
-PLANTS = ("mujoco", "kinematic")
 
 #: Default wrench at action ±1: (Fx [N], Fy [N], τz [N·m]).
 DEFAULT_WRENCH_SCALE = (150.0, 150.0, 20.0)
@@ -130,12 +126,7 @@ class PlanarMMEnv(MMPhriEnv, EzPickle):
             control_dt, sim_dt, plant, render_mode, width, height, camera,
         )
         robot = planar_2p3r()
-        if plant == "mujoco":
-            the_plant: Plant = PlanarPlant(sim_dt=sim_dt, base_model=base_model, robot=robot)
-        elif plant == "kinematic":
-            the_plant = KinematicPlant(robot, sim_dt=sim_dt, base_model=base_model)
-        else:
-            raise UnknownNameError("plant", plant, PLANTS)
+        the_plant = make_plant(plant, PlanarPlant, robot, sim_dt, base_model)
         super().__init__(
             robot, the_plant, resolver=resolver, resolver_kwargs=resolver_kwargs, task=task,
             task_kwargs=task_kwargs, admittance=admittance, wrench_scale=np.asarray(wrench_scale),

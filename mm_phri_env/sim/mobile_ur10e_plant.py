@@ -27,7 +27,6 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from mm_phri_env.exceptions import InvalidParameterError
 from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.sim.base_models import BaseModelSpec
 from mm_phri_env.sim.mujoco_plant import ASSETS_DIR, MujocoPlant, object_id
@@ -66,10 +65,7 @@ class MobileUR10ePlant(MujocoPlant):
     ) -> None:
         from mm_phri_env.kinematics.robots import mobile_ur10e
 
-        robot = mobile_ur10e() if robot is None else robot
-        if not isinstance(robot, Robot) or robot.name != "mobile_ur10e":
-            raise InvalidParameterError(
-                f"MobileUR10ePlant needs the mobile_ur10e robot without yaw, got {robot!r}")
+        robot = self._robot_or_default(robot, mobile_ur10e, "MobileUR10ePlant")
         super().__init__(robot, self.DEFAULT_SCENE if scene_path is None else scene_path, sim_dt,
                          base_model)
         m = self._model

@@ -12,6 +12,7 @@ from __future__ import annotations
 import copy
 import math
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -125,6 +126,16 @@ class MujocoPlant(Plant):
         self._dof_idx = as_slice(self._dof_adr)
         self._act_idx = as_slice(self._act_ids)
         mujoco.mj_forward(m, self._data)
+
+    @staticmethod
+    def _robot_or_default(robot: Robot | None, factory: Any, plant: str) -> Robot:
+        """``robot``, or ``factory()`` when None; refused unless it is the robot the scene models."""
+        default = factory()
+        if robot is None:
+            return default
+        if not isinstance(robot, Robot) or robot.name != default.name:
+            raise InvalidParameterError(f"{plant} needs the {default.name} robot, got {robot!r}")
+        return robot
 
     # -- commands -------------------------------------------------------------------------------
 
@@ -279,8 +290,6 @@ class PlanarPlant(MujocoPlant):
     ) -> None:
         from mm_phri_env.kinematics.robots import planar_2p3r
 
-        robot = planar_2p3r() if robot is None else robot
-        if not isinstance(robot, Robot) or robot.name != "planar_2p3r":
-            raise InvalidParameterError(f"PlanarPlant needs the planar_2p3r robot, got {robot!r}")
+        robot = self._robot_or_default(robot, planar_2p3r, "PlanarPlant")
         super().__init__(robot, self.DEFAULT_SCENE if scene_path is None else scene_path, sim_dt,
                          base_model)
