@@ -31,6 +31,7 @@ import numpy as np
 from agents.fatigue import ThreeCompartmentFatigue
 from agents.intention import IntendedPath, path_corners
 from agents.limb import MotorSystem
+from mm_phri_env._validation import check_mapping, check_rng
 from mm_phri_env.exceptions import InvalidParameterError
 from mm_phri_env.kinematics.poses import pose_error
 
@@ -217,12 +218,10 @@ class ScriptedOperator:
         Raises:
             InvalidParameterError: if ``info`` lacks what the person needs.
         """
-        missing = [k for k in ("reference", "wrench_scale", "control_dt", "ee_pose") if k not in info]
-        if missing:
-            raise InvalidParameterError(
-                f"reset info lacks {', '.join(missing)}; pass the info returned by env.reset()")
+        check_mapping("info", info, ("reference", "wrench_scale", "control_dt", "ee_pose"),
+                      "pass the info returned by env.reset()")
         m = self.model
-        rng = np.random.default_rng() if rng is None else rng
+        rng = check_rng("rng", rng)
         self._rng = rng
         ref = info["reference"]
         self._ref_pose = np.asarray(ref["pose"], dtype=np.float64)
@@ -260,8 +259,7 @@ class ScriptedOperator:
         del obs
         m = self.model
         t = self._k * self._dt
-        if "ee_pose" not in info:
-            raise InvalidParameterError("info lacks ee_pose; pass the info returned by env.step()")
+        check_mapping("info", info, ("ee_pose",), "pass the info returned by env.step()")
         ee = np.asarray(info["ee_pose"], dtype=np.float64)
         vel = np.asarray(info.get("ee_velocity", np.zeros(self._n)), dtype=np.float64)
         self._seen.append((ee, vel))

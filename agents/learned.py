@@ -11,6 +11,7 @@ import numpy as np
 
 from agents.human import HumanModel
 from agents.limb import LimbState
+from mm_phri_env._validation import check_rng
 from mm_phri_env.exceptions import InvalidParameterError
 
 #: File names beside a saved model.
@@ -87,7 +88,7 @@ class PolicyOperator:
 
     def reset(self, info: dict[str, Any], rng: np.random.Generator | None = None) -> None:
         """Start the limb for a new episode (``rng`` draws the motor noise)."""
-        self._limb = LimbState(self.human, info, np.random.default_rng() if rng is None else rng)
+        self._limb = LimbState(self.human, info, check_rng("rng", rng))
 
     def act(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
         """The env action for this step.

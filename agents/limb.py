@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 import gymnasium as gym
 import numpy as np
 
+from mm_phri_env._validation import check_mapping
 from mm_phri_env.exceptions import InvalidParameterError, check_nonnegative
 from mm_phri_env.kinematics.poses import pose_error
 
@@ -84,6 +85,8 @@ class LimbState:
     """
 
     def __init__(self, model: HumanModel, info: dict[str, Any], rng: np.random.Generator) -> None:
+        check_mapping("info", info, ("reference", "wrench_scale", "control_dt"),
+                      "pass the info returned by env.reset()")
         self.model = model
         self.scale = np.asarray(info["wrench_scale"], dtype=np.float64)
         self.control_dt = float(info["control_dt"])
@@ -109,6 +112,7 @@ class LimbState:
         ``pose_error(reference now, perceived end effector) / 0.5 m``, ``reference velocity now``
         and ``own force / max_force`` (each n_task long).
         """
+        check_mapping("info", info, ("ee_pose",), "pass the info returned by env.step()")
         ee = np.asarray(info["ee_pose"], dtype=np.float64)
         self._seen.append((np.asarray(obs, dtype=np.float32).copy(), ee))
         seen_obs, seen_ee = self._seen[0]

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from mm_phri_env._validation import check_mapping, check_rng
 from mm_phri_env.control import AdmittanceController
 from mm_phri_env.exceptions import InvalidParameterError, check_nonnegative
 from mm_phri_env.kinematics.poses import pose_error
@@ -50,12 +51,9 @@ class TrajectoryOperator:
         Raises:
             InvalidParameterError: if ``info`` lacks one of them.
         """
-        del rng  # deterministic
-        missing = [k for k in ("reference", "admittance", "wrench_scale", "control_dt")
-                   if k not in info]
-        if missing:
-            raise InvalidParameterError(
-                f"reset info lacks {', '.join(missing)}; pass the info returned by env.reset()")
+        check_rng("rng", rng)  # deterministic: checked, not used
+        check_mapping("info", info, ("reference", "admittance", "wrench_scale", "control_dt"),
+                      "pass the info returned by env.reset()")
         self._pose = np.asarray(info["reference"]["pose"])
         self._vel = np.asarray(info["reference"]["velocity"])
         self._scale = np.asarray(info["wrench_scale"], dtype=np.float64)
@@ -66,6 +64,7 @@ class TrajectoryOperator:
         """The normalised wrench for this step."""
         if self._adm is None:
             raise InvalidParameterError("call reset(info) before act()")
+        check_mapping("info", info, ("ee_pose",), "pass the info returned by env.step()")
         k = min(self._k + 1, self._pose.shape[0] - 1)
         ee = np.asarray(info["ee_pose"], dtype=np.float64)
         v_des = self._vel[k] + self.position_gain * pose_error(self._pose[k], ee)

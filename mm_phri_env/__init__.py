@@ -18,6 +18,7 @@ if "mm_phri_env/PlanarMM-v0" not in _gym.registry:
     _gym.register(
         id="mm_phri_env/PlanarMM-v0",
         entry_point="mm_phri_env.envs.planar:PlanarMMEnv",
+        vector_entry_point="mm_phri_env.envs.vector:make_planar_vector",
         max_episode_steps=PLANAR_MAX_EPISODE_STEPS,
         # the env refuses a step before reset itself, with the same error wrapped or not
         order_enforce=False,
@@ -26,6 +27,7 @@ if "mm_phri_env/MobileUR10e-v0" not in _gym.registry:
     _gym.register(
         id="mm_phri_env/MobileUR10e-v0",
         entry_point="mm_phri_env.envs.mobile_ur10e:MobileUR10eEnv",
+        vector_entry_point="mm_phri_env.envs.vector:make_mobile_ur10e_vector",
         max_episode_steps=UR10E_MAX_EPISODE_STEPS,
         order_enforce=False,
     )

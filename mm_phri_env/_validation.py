@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from mm_phri_env.exceptions import InvalidShapeError, InvalidTypeError, NonFiniteInputError
@@ -58,3 +60,79 @@ def as_fixed(name: str, value: object, size: int, *, broadcast: bool = True) -> 
     if not np.isfinite(arr).all():
         raise NonFiniteInputError(f"{name} contains NaN or inf: {arr!r}")
     return arr
+
+
+def check_mapping(name: str, value: object, required: tuple[str, ...] = (), hint: str = "") -> None:
+    """Check that ``value`` is a dict-like mapping holding every key in ``required``.
+
+    Raises:
+        InvalidTypeError: if it is not a mapping.
+        InvalidParameterError: naming the missing keys (and ``hint``, e.g. where to get them).
+    """
+    from collections.abc import Mapping
+
+    from mm_phri_env.exceptions import InvalidParameterError
+
+    if not isinstance(value, Mapping):
+        raise InvalidTypeError(f"{name} must be a dict, got {type(value).__name__} {value!r:.80}")
+    missing = [k for k in required if k not in value]
+    if missing:
+        raise InvalidParameterError(f"{name} lacks {', '.join(missing)}{'; ' + hint if hint else ''}")
+
+
+def check_rng(name: str, value: object) -> np.random.Generator:
+    """``value`` if it is a numpy Generator, a fresh unseeded one for None.
+
+    Raises:
+        InvalidTypeError: for anything else (seed with ``np.random.default_rng(seed)``).
+    """
+    if value is None:
+        return np.random.default_rng()
+    if not isinstance(value, np.random.Generator):
+        raise InvalidTypeError(
+            f"{name} must be a numpy Generator or None (e.g. np.random.default_rng(0)), got {value!r:.80}")
+    return value
+
+
+def check_path(name: str, value: object) -> Path:
+    """``value`` as a Path if it is a str or os.PathLike.
+
+    Raises:
+        InvalidTypeError: for anything else.
+    """
+    import os
+
+    if isinstance(value, bool) or not isinstance(value, str | os.PathLike):
+        raise InvalidTypeError(f"{name} must be a path (str or pathlib.Path), got {value!r:.80}")
+    return Path(value)
+
+
+def check_int(name: str, value: object, low: int, high: int | None = None) -> int:
+    """``value`` as an int if it is an integer (not a bool) in [low, high].
+
+    Raises:
+        InvalidTypeError: if it is not an integer.
+        InvalidParameterError: if it lies outside the range.
+    """
+    from mm_phri_env.exceptions import InvalidParameterError
+
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise InvalidTypeError(f"{name} must be an integer, got {value!r:.80}")
+    if value < low or (high is not None and value > high):
+        bound = f"[{low}, {high}]" if high is not None else f">= {low}"
+        raise InvalidParameterError(f"{name} must be an integer {bound}, got {value!r}")
+    return int(value)
+
+
+def check_rows(name: str, value: object, columns: tuple[str, ...] = ()) -> list:
+    """``value`` if it is a list of dicts (study rows) holding ``columns``.
+
+    Raises:
+        InvalidTypeError: if it is not a list of dicts.
+        InvalidParameterError: naming a missing column.
+    """
+    if not isinstance(value, list | tuple) or not all(isinstance(r, dict) for r in value):
+        raise InvalidTypeError(f"{name} must be a list of row dicts (from run_study), got {value!r:.80}")
+    for r in value:
+        check_mapping(name + " row", r, columns)
+    return list(value)

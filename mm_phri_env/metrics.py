@@ -8,29 +8,53 @@ quantity does not exist, e.g. the completion time of a failed episode); none ret
 
 from __future__ import annotations
 
-from typing import Any
+import functools
+from collections.abc import Callable
+from typing import Any, TypeVar, cast
 
 import numpy as np
 
 from mm_phri_env._validation import as_real_array
-from mm_phri_env.exceptions import InvalidParameterError, check_nonnegative, check_positive
+from mm_phri_env.exceptions import (
+    InvalidParameterError,
+    check_instance,
+    check_nonnegative,
+    check_open_unit,
+    check_positive,
+)
 from mm_phri_env.study.episode_log import EpisodeLog
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def _takes_log(fn: _F) -> _F:
+    """Refuse anything but an :class:`EpisodeLog` as the first argument, with a named error."""
+
+    @functools.wraps(fn)
+    def checked(log: object, *args: Any, **kwargs: Any) -> Any:
+        check_instance("log", log, EpisodeLog, "an EpisodeLog (from record_episode or EpisodeLog.load)")
+        return fn(log, *args, **kwargs)
+
+    return cast(_F, checked)
 
 
 def _n_pos(log: EpisodeLog) -> int:
     return 2 if log.ee_pose.shape[1] == 3 else 3
 
 
+@_takes_log
 def success(log: EpisodeLog) -> bool:
     """Whether the task was completed (the env's ``is_success`` at the last step)."""
     return log.success
 
 
+@_takes_log
 def completion_time(log: EpisodeLog) -> float | None:
     """T·Δt [s] when the episode succeeded, else None."""
     return log.n_steps * log.control_dt if log.success else None
 
 
+@_takes_log
 def tracking_error(log: EpisodeLog) -> tuple[float, float]:
     """RMS and maximum over the steps of e_k, the distance from the end effector to the intended path [m].
 
@@ -45,6 +69,7 @@ def tracking_error(log: EpisodeLog) -> tuple[float, float]:
     return float(np.sqrt(np.mean(e**2))), float(e.max())
 
 
+@_takes_log
 def timing_error(log: EpisodeLog) -> tuple[float, float]:
     """RMS and maximum of ‖p_k − p*_k‖ [m], p*_k the reference sample due at step k by the path's timing.
 
@@ -55,24 +80,28 @@ def timing_error(log: EpisodeLog) -> tuple[float, float]:
     return float(np.sqrt(np.mean(e**2))), float(e.max())
 
 
+@_takes_log
 def platform_path_length(log: EpisodeLog) -> float:
     """Σ_k ‖q_{k+1, :n_p} − q_{k, :n_p}‖ [m]: how far the platform travelled (executed)."""
     qp = log.q[:, : log.n_platform]
     return float(np.linalg.norm(np.diff(qp, axis=0), axis=1).sum())
 
 
+@_takes_log
 def end_effector_path_length(log: EpisodeLog) -> float:
     """Σ_k ‖p_{k+1} − p_k‖ [m]."""
     d = _n_pos(log)
     return float(np.linalg.norm(np.diff(log.ee_pose[:, :d], axis=0), axis=1).sum())
 
 
+@_takes_log
 def platform_share(log: EpisodeLog) -> float:
     """Platform path length over end-effector path length [-] (0 when the end effector is still)."""
     ee = end_effector_path_length(log)
     return platform_path_length(log) / ee if ee > 0 else 0.0
 
 
+@_takes_log
 def platform_onsets(log: EpisodeLog, rest_speed: float = 0.01, rest_time: float = 0.5) -> int:
     """Number of times the platform starts moving after a rest.
 
@@ -94,6 +123,7 @@ def platform_onsets(log: EpisodeLog, rest_speed: float = 0.01, rest_time: float 
     return onsets
 
 
+@_takes_log
 def manipulability_stats(log: EpisodeLog, threshold: float) -> dict[str, float]:
     """Time with m_k < ``threshold`` [s], and the minimum and mean m [-]."""
     m = log.manipulability
@@ -101,6 +131,7 @@ def manipulability_stats(log: EpisodeLog, threshold: float) -> dict[str, float]:
             "mean": float(m.mean())}
 
 
+@_takes_log
 def effort(log: EpisodeLog) -> dict[str, float]:
     """The person's effort: ∫‖F‖dt [N·s], work ∫F·v dt [J] and peak ‖F‖ [N] (linear parts)."""
     d = _n_pos(log)
@@ -113,11 +144,13 @@ def effort(log: EpisodeLog) -> dict[str, float]:
             "peak": float(norm.max())}
 
 
+@_takes_log
 def peak_joint_speeds(log: EpisodeLog) -> np.ndarray:
     """max_k |q̇_{k, i}| per joint (n,) [m/s] or [rad/s] (commanded)."""
     return np.abs(log.qdot).max(axis=0)
 
 
+@_takes_log
 def rms_jerk(log: EpisodeLog) -> float:
     """RMS of the end effector's jerk d³p/dt³ [m/s³], by finite differences of the executed velocity."""
     d = _n_pos(log)
@@ -142,8 +175,10 @@ def spectral_arc_length(speed: np.ndarray, control_dt: float, cutoff_hz: float =
     """
     check_positive("control_dt", control_dt)
     check_positive("cutoff_hz", cutoff_hz)
-    if not 0 < amplitude_threshold < 1:
-        raise InvalidParameterError(f"amplitude_threshold must lie in (0, 1), got {amplitude_threshold}")
+    check_open_unit("amplitude_threshold", amplitude_threshold)
+    if isinstance(padding, bool) or not isinstance(padding, int | np.integer) or not 0 <= padding <= 8:
+        raise InvalidParameterError(
+            f"padding must be an integer in [0, 8] (doublings of the FFT length), got {padding!r}")
     s = as_real_array("speed", speed)
     if s.ndim != 1 or not np.isfinite(s).all():
         raise InvalidParameterError(f"speed must be a finite 1-D profile, got shape {s.shape}")
@@ -164,12 +199,14 @@ def spectral_arc_length(speed: np.ndarray, control_dt: float, cutoff_hz: float =
     return float(-np.sum(np.sqrt(df**2 + np.diff(spec) ** 2)))
 
 
+@_takes_log
 def smoothness(log: EpisodeLog) -> float:
     """SPARC of the end effector's executed speed ‖v_k‖ [-] (see :func:`spectral_arc_length`)."""
     d = _n_pos(log)
     return spectral_arc_length(np.linalg.norm(log.ee_velocity[:, :d], axis=1), log.control_dt)
 
 
+@_takes_log
 def episode_metrics(log: EpisodeLog, low_m_fraction: float = 0.25) -> dict[str, Any]:
     """Every metric of one episode, flat and JSON-ready (one row of a study's table).
 

@@ -46,7 +46,8 @@ def platform_motion(platform_velocity: np.ndarray, control_dt: float) -> float:
     """Minus the distance the platform was commanded to travel this step, ``−‖v_p‖·control_dt`` [m] (≤ 0)."""
     check_positive("control_dt", control_dt)
     v = _finite_vector("platform_velocity", platform_velocity)
-    return -math.sqrt(float(v @ v)) * control_dt
+    # np.sum(v * v), not v @ v: the same summation as the vector env's row sums, bit for bit
+    return -math.sqrt(float(np.sum(v * v))) * control_dt
 
 
 def manipulability_term(m: float, m_max: float, control_dt: float) -> float:
@@ -61,7 +62,7 @@ def effort(action: np.ndarray, control_dt: float) -> float:
     """Minus the squared normalised wrench times the period, ``−‖a‖²·control_dt`` (≤ 0): effort."""
     check_positive("control_dt", control_dt)
     action = _finite_vector("action", action)
-    return -float(np.dot(action, action)) * control_dt
+    return -float(np.sum(action * action)) * control_dt
 
 
 def _finite_vector(name: str, value: object) -> np.ndarray:

@@ -87,3 +87,28 @@ def test_a_shared_resolver_instance_is_stateless():
         rb.append(b.step(-act)[0])
     rc = [c.step(act)[0] for act in actions]
     np.testing.assert_array_equal(np.array(ra), np.array(rc))
+
+
+@pytest.mark.parametrize("mode", ["sync", "async", "vector_entry_point"])
+def test_vector_sub_envs_from_one_set_of_instances_are_independent(mode):
+    from mm_phri_env.control import AdmittanceParams
+    from mm_phri_env.kinematics import planar_2p3r
+    from mm_phri_env.redundancy import make_resolver
+    from mm_phri_env.sim import make_base_model
+
+    kwargs = {"task": RandomReachTask(),
+              "resolver": make_resolver("pg-exp1", planar_2p3r(), limit_speed=True),
+              "base_model": make_base_model({"kind": "lagged", "slip_std": 0.05}),
+              "admittance": AdmittanceParams.table3("planar"), "sensor_noise": 1.0}
+    vec = gym.make_vec("mm_phri_env/PlanarMM-v0", num_envs=3, vectorization_mode=mode, **kwargs)
+    single = [gym.make("mm_phri_env/PlanarMM-v0", **kwargs) for _ in range(3)]
+    obs, _ = vec.reset(seed=[5, 6, 5])
+    for i, env in enumerate(single):
+        np.testing.assert_array_equal(env.reset(seed=[5, 6, 5][i])[0], obs[i])
+    rng = np.random.default_rng(2)
+    for _ in range(40):
+        a = rng.uniform(-1, 1, (3, 3)).astype(np.float32)
+        obs, *_ = vec.step(a)
+        for i, env in enumerate(single):
+            np.testing.assert_array_equal(env.step(a[i])[0], obs[i])
+    vec.close()

@@ -165,3 +165,93 @@ def test_rewards_operators_tasks_and_metrics_refuse_junk(a, b):
         out = _call(fn)
         if isinstance(out, float | np.ndarray):
             _finite(out)
+
+
+_NOWHERE = __import__("pathlib").Path(__import__("tempfile").gettempdir()) / "mm-phri-fuzz-never-written"
+PLANT_ENVS = {"planar": ("mm_phri_env/PlanarMM-v0", 3), "ur10e": ("mm_phri_env/MobileUR10e-v0", 6)}
+_plants: dict = {}
+
+
+def _plant(robot):
+    if robot not in _plants:
+        env = gym.make(PLANT_ENVS[robot][0]).unwrapped
+        env.reset(seed=0)
+        _plants[robot] = env.plant
+    return _plants[robot]
+
+
+@FUZZ
+@given(junk, st.sampled_from(sorted(PLANT_ENVS)))
+def test_plant_methods_refuse_junk(value, robot):
+    p = _plant(robot)
+    n = p.robot.n
+    for fn in (lambda: p.apply_wrench(value), lambda: p.drive(value, 0.01),
+               lambda: p.drive(np.zeros(n), value), lambda: p.step(value),
+               lambda: p.reset(value), lambda: p.reset(np.zeros(n), value)):
+        out = _call(fn)
+        if isinstance(out, np.ndarray):
+            _finite(out)
+    _finite((p.q, p.qdot, p.ee_pose))
+
+
+@FUZZ
+@given(junk)
+def test_operators_refuse_junk_info_and_rng(value):
+    from agents import ScriptedOperator, TrajectoryOperator
+
+    env = gym.make("mm_phri_env/PlanarMM-v0")
+    obs, info = env.reset(seed=0)
+    for op in (ScriptedOperator(), TrajectoryOperator()):
+        _call(op.reset, value)
+        _call(op.reset, info, value)
+        op.reset(info, np.random.default_rng(0))
+        out = _call(op.act, obs, value)
+        if out is not None:
+            _finite(out)
+
+
+@FUZZ
+@given(junk, junk)
+def test_metrics_and_study_api_refuse_junk(a, b):
+    from mm_phri_env import metrics as M
+    from mm_phri_env.study import EpisodeLog, record_episode
+    from mm_phri_env.study.config import StudyConfig
+    from mm_phri_env.study.runner import jobs, numeric, read_rows, run_job, run_study
+    from mm_phri_env.study.summary import box_plots, mean_ci, paired, summary_markdown
+
+    fns = [lambda f=f: f(a) for f in (M.success, M.completion_time, M.tracking_error, M.timing_error,
+                                      M.platform_path_length, M.platform_share, M.effort, M.rms_jerk,
+                                      M.peak_joint_speeds, M.smoothness, M.episode_metrics)]
+    fns += [lambda: M.spectral_arc_length(np.ones(20), 0.01, padding=a),
+            lambda: M.spectral_arc_length(np.ones(20), 0.01, amplitude_threshold=a),
+            lambda: run_study(a, _NOWHERE), lambda: jobs(a, "x"), lambda: run_job(a),
+            lambda: run_study(StudyConfig(), _NOWHERE, backend=a),
+            lambda: run_study(StudyConfig(), _NOWHERE, workers=a if a not in (1, 2) else 0),
+            lambda: numeric(a, "x"), lambda: numeric([{"x": "1"}], a), lambda: read_rows(a),
+            lambda: mean_ci(a), lambda: paired(a, b), lambda: summary_markdown(a),
+            lambda: box_plots(a, _NOWHERE / "b.png"), lambda: EpisodeLog.load(a),
+            lambda: StudyConfig.from_toml(a), lambda: StudyConfig.from_mapping(a),
+            lambda: record_episode(a, None, 0)]
+    for fn in fns:
+        out = _call(fn)
+        if isinstance(out, float | np.ndarray):
+            _finite(out)
+
+
+@pytest.mark.parametrize("robot", sorted(PLANT_ENVS))
+@pytest.mark.parametrize("kw", [{}, {"sensor_noise": 1e30, "sensor_cutoff_hz": 1e-3},
+                                {"wrench_scale": 1e30}, {"sensor_bias": -1e300},
+                                {"base_model": {"kind": "lagged", "slip_std": 1e3}}])
+def test_extreme_but_valid_settings_keep_the_env_finite(robot, kw):
+    env_id, n = PLANT_ENVS[robot]
+    try:
+        env = gym.make(env_id, **kw)
+    except MMPhriError:
+        return  # refused at the door with a named error: also within the rule
+    env.reset(seed=0)
+    signs = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])[:n]
+    for k in range(40):
+        obs, r, term, trunc, info = env.step((signs * (-1) ** (k // 7)).astype(np.float32))
+        _finite((obs, r, info["qdot"], info["ee_pose"]))
+        if term or trunc:
+            env.reset(seed=k)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mm_phri_env._validation import as_fixed
+from mm_phri_env._validation import as_fixed, check_rng
 from mm_phri_env.exceptions import InvalidParameterError, check_positive
 
 
@@ -59,7 +59,7 @@ class ForceTorqueSensor:
     def reset(self, seed: int | None = None, rng: np.random.Generator | None = None) -> None:
         """Forget the filter state; reseed (or adopt ``rng``) when given."""
         if rng is not None:
-            self._rng = rng
+            self._rng = check_rng("rng", rng)
         elif seed is not None:
             self._rng = np.random.default_rng(seed)
         self._state = None

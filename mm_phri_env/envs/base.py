@@ -12,6 +12,7 @@ from __future__ import annotations
 import copy
 import math
 from collections import deque
+from collections.abc import Iterator, Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -47,6 +48,38 @@ MAX_CONTROL_DT = 1.0
 MAX_FRAME_SKIP = 1000
 #: Height at which planar paths and traces are drawn [m] (just above the floor).
 PLANAR_OVERLAY_HEIGHT = 0.01
+
+
+class ReferenceInfo(Mapping[str, np.ndarray]):
+    """The intended path in the reset ``info``: read like a dict (``info["reference"]["pose"]``).
+
+    It is a read-only mapping rather than a dict so that Gymnasium's vector envs keep each
+    sub-env's own path as one object (paths differ in length, so they cannot be stacked).
+    Keys: ``t`` (T,), ``pose`` (T, layout), ``velocity`` (T, n_task), ``segment`` (T,).
+    """
+
+    __slots__ = ("_arrays",)
+
+    def __init__(self, t: np.ndarray, pose: np.ndarray, velocity: np.ndarray, segment: np.ndarray) -> None:
+        self._arrays = {"t": t, "pose": pose, "velocity": velocity, "segment": segment}
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self._arrays[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._arrays)
+
+    def __len__(self) -> int:
+        return len(self._arrays)
+
+    def __getstate__(self) -> dict[str, np.ndarray]:
+        return self._arrays
+
+    def __setstate__(self, state: dict[str, np.ndarray]) -> None:
+        self._arrays = state
+
+    def __repr__(self) -> str:
+        return f"ReferenceInfo({len(self._arrays['t'])} samples)"
 
 
 def make_plant(plant: str, mujoco_plant: type, robot: Robot, sim_dt: float,
@@ -285,8 +318,8 @@ class MMPhriEnv(gym.Env):
         self._trace.append(self._ee_point())
         self._ready = True
         info = self._info(reward_components=dict.fromkeys(REWARD_NAMES, 0.0))
-        info["reference"] = {"t": ref.t.copy(), "pose": ref.pose.copy(),
-                             "velocity": ref.velocity.copy(), "segment": ref.segment.copy()}
+        info["reference"] = ReferenceInfo(ref.t.copy(), ref.pose.copy(), ref.velocity.copy(),
+                                          ref.segment.copy())
         info["admittance"] = self.admittance_params
         info["wrench_scale"] = self.wrench_scale.copy()
         info["control_dt"] = self.control_dt

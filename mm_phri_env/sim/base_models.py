@@ -13,7 +13,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from mm_phri_env._validation import as_real_array
+from mm_phri_env._validation import as_real_array, check_rng
 from mm_phri_env.exceptions import (
     InvalidParameterError,
     InvalidShapeError,
@@ -113,7 +113,7 @@ class LaggedBase(BaseModel):
     def reset(self, rng: np.random.Generator | None = None) -> None:
         """Bring the lag state to rest and adopt ``rng`` for the slip (None: a fresh unseeded one)."""
         self._velocity = None
-        self._rng = np.random.default_rng() if rng is None else rng
+        self._rng = check_rng("rng", rng)
 
     @property
     def velocity(self) -> np.ndarray | None:

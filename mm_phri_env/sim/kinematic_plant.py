@@ -6,7 +6,7 @@ import copy
 
 import numpy as np
 
-from mm_phri_env._validation import as_fixed
+from mm_phri_env._validation import as_fixed, check_rng
 from mm_phri_env.exceptions import InvalidParameterError, check_positive
 from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.sim.base_models import BaseModel, BaseModelSpec, make_base_model
@@ -59,7 +59,7 @@ class KinematicPlant(Plant):
         """
         self._q = as_fixed("q", q, self.robot.n, broadcast=False).copy()
         self._qdot = np.zeros(self.robot.n)
-        self.base_model.reset(rng)
+        self.base_model.reset(check_rng("rng", rng))
         self._update()
 
     def apply_wrench_unchecked(self, wrench: np.ndarray) -> np.ndarray:

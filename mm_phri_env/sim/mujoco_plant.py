@@ -17,7 +17,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from mm_phri_env._validation import as_fixed
+from mm_phri_env._validation import as_fixed, check_rng
 from mm_phri_env.exceptions import InvalidParameterError, UnknownNameError, check_positive
 from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.sim.base_models import BaseModel, BaseModelSpec, make_base_model
@@ -159,7 +159,7 @@ class MujocoPlant(Plant):
         self._data.qvel[:] = 0.0
         self._data.ctrl[:] = 0.0
         mujoco.mj_forward(self._model, self._data)
-        self.base_model.reset(rng)
+        self.base_model.reset(check_rng("rng", rng))
 
     def apply_wrench_unchecked(self, wrench: np.ndarray) -> np.ndarray:
         """An ideal transducer: the reading is the wrench (the servos are stiff; no force is applied)."""

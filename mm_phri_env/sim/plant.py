@@ -27,13 +27,16 @@ from typing import TYPE_CHECKING, Protocol, runtime_checkable
 import numpy as np
 
 from mm_phri_env._validation import as_fixed
-from mm_phri_env.exceptions import InvalidParameterError, check_positive
+from mm_phri_env.exceptions import InvalidParameterError, InvalidTypeError, check_positive
 
 if TYPE_CHECKING:
     import mujoco
 
     from mm_phri_env.kinematics.robots import Robot
     from mm_phri_env.sim.base_models import BaseModel
+
+#: Most physics steps one call of :meth:`Plant.step` takes (the env's MAX_FRAME_SKIP).
+MAX_SUBSTEPS = 1000
 
 
 @runtime_checkable
@@ -150,8 +153,12 @@ class Plant(Protocol):
         """Advance by ``n_substeps`` physics steps of :attr:`sim_dt`.
 
         Raises:
-            InvalidParameterError: if ``n_substeps`` is not a positive integer.
+            InvalidTypeError: if ``n_substeps`` is not an integer.
+            InvalidParameterError: if it lies outside [1, :data:`MAX_SUBSTEPS`].
         """
-        if isinstance(n_substeps, bool) or int(n_substeps) != n_substeps or n_substeps < 1:
-            raise InvalidParameterError(f"n_substeps must be a positive integer, got {n_substeps!r}")
+        if isinstance(n_substeps, bool) or not isinstance(n_substeps, int | np.integer):
+            raise InvalidTypeError(f"n_substeps must be an integer, got {n_substeps!r}")
+        if not 1 <= n_substeps <= MAX_SUBSTEPS:
+            raise InvalidParameterError(
+                f"n_substeps must lie in [1, {MAX_SUBSTEPS}], got {n_substeps!r}")
         self.step_unchecked(int(n_substeps))

@@ -29,6 +29,7 @@ from typing import Any
 
 import gymnasium as gym
 
+from mm_phri_env._validation import check_mapping, check_path
 from mm_phri_env.exceptions import InvalidParameterError, UnknownNameError
 from mm_phri_env.redundancy import preset_names
 from mm_phri_env.tasks import TASKS
@@ -115,8 +116,9 @@ class StudyConfig:
         Raises:
             InvalidParameterError: on unknown keys (naming the valid ones).
         """
+        check_mapping("study", data)
         valid = [f.name for f in dataclasses.fields(cls)]
-        bad = sorted(set(data) - set(valid))
+        bad = sorted(str(k) for k in set(data) - set(valid))
         if bad:
             raise InvalidParameterError(f"unknown study key(s) {', '.join(bad)}; valid: {', '.join(valid)}")
         return cls(**data)
@@ -128,8 +130,9 @@ class StudyConfig:
         Raises:
             InvalidParameterError: if the file cannot be read or parsed, or holds bad keys or values.
         """
+        path = check_path("path", path)
         try:
-            data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
         except (OSError, tomllib.TOMLDecodeError) as err:
             raise InvalidParameterError(f"cannot read the study {str(path)!r}: {err}") from err
         return cls.from_mapping(data)

@@ -19,7 +19,13 @@ from typing import Any
 
 import numpy as np
 
-from mm_phri_env.exceptions import InvalidParameterError, InvalidShapeError, NonFiniteInputError
+from mm_phri_env._validation import check_int, check_mapping, check_path
+from mm_phri_env.exceptions import (
+    InvalidParameterError,
+    InvalidShapeError,
+    InvalidTypeError,
+    NonFiniteInputError,
+)
 
 #: The per-step arrays of a log: name → description (T rows each).
 FIELDS = {
@@ -131,8 +137,9 @@ class EpisodeLog:
         Raises:
             InvalidParameterError: if the file is not an episode log.
         """
+        path = check_path("path", path)
         try:
-            with np.load(Path(path), allow_pickle=False) as data:
+            with np.load(path, allow_pickle=False) as data:
                 meta = json.loads(str(data["meta"]))
                 arrays = {k[2:]: data[k] for k in data.files if k.startswith("a_")}
                 comps = {k[2:]: data[k] for k in data.files if k.startswith("r_")}
@@ -159,6 +166,23 @@ def record_episode(env: Any, operator: Any, seed: int, meta: dict[str, Any] | No
     Returns:
         The :class:`EpisodeLog`.
     """
+    import gymnasium as gym
+
+    from mm_phri_env.envs.base import MMPhriEnv
+
+    if not isinstance(env, gym.Env) or not isinstance(env.unwrapped, MMPhriEnv):
+        raise InvalidTypeError(
+            f"env must be an mm-phri-env environment (gym.make('mm_phri_env/...')), got {env!r:.80}")
+    if not (callable(getattr(operator, "reset", None)) and callable(getattr(operator, "act", None))):
+        raise InvalidTypeError(
+            f"operator must have reset(info, rng) and act(obs, info), got {operator!r:.80}")
+    seed = check_int("seed", seed, 0)
+    if meta is not None:
+        check_mapping("meta", meta)
+    if max_steps is not None:
+        check_int("max_steps", max_steps, 1)
+    if frames is not None:
+        check_mapping("frames", frames)
     base = env.unwrapped
     obs, info = env.reset(seed=seed)
     operator.reset(info, np.random.default_rng(seed))

@@ -18,7 +18,13 @@ from typing import Any
 
 import numpy as np
 
-from mm_phri_env.exceptions import InvalidParameterError, UnknownNameError
+from mm_phri_env._validation import check_int, check_mapping, check_path, check_rows
+from mm_phri_env.exceptions import (
+    InvalidParameterError,
+    InvalidTypeError,
+    check_instance,
+    check_name,
+)
 from mm_phri_env.study.config import StudyConfig
 
 BACKENDS = ("local", "ray")
@@ -29,6 +35,9 @@ KEY_COLUMNS = ("resolver", "operator", "profile", "user", "task", "seed")
 def jobs(config: StudyConfig, out: Path) -> list[dict[str, Any]]:
     """Every job of the study (its populations are written to ``out`` so the study repeats exactly)."""
     from agents import sample_population, save_population
+
+    check_instance("config", config, StudyConfig, "a StudyConfig (StudyConfig.from_toml or from_mapping)")
+    out = check_path("out", out)
 
     operators: list[dict[str, Any]] = []
     if config.trajectory:
@@ -60,8 +69,17 @@ def job_key(row: dict[str, Any]) -> tuple[str, ...]:
 
 
 def run_job(job: dict[str, Any], episode_path: str | None = None) -> dict[str, Any]:
-    """Run one job and return its row (and save its episode log when ``episode_path`` is given)."""
+    """Run one job and return its row (and save its episode log when ``episode_path`` is given).
+
+    Raises:
+        InvalidTypeError / InvalidParameterError: if ``job`` is not a dict from :func:`jobs`.
+    """
     import gymnasium as gym
+
+    check_mapping("job", job, (*KEY_COLUMNS, "env", "env_kwargs", "max_seconds"),
+                  "pass a job from jobs(config, out)")
+    if episode_path is not None:
+        check_path("episode_path", episode_path)
 
     import mm_phri_env  # noqa: F401  (registers the envs in a worker)
     from agents import PolicyOperator, ScriptedOperator, TrajectoryOperator, load_population
@@ -141,6 +159,7 @@ def _run_ray(tasks: list[tuple[dict[str, Any], str | None]], workers: int,
 
 def read_rows(path: Path) -> list[dict[str, str]]:
     """The rows written so far (an incomplete last line, from a killed run, is dropped)."""
+    path = check_path("path", path)
     if not path.is_file():
         return []
     text = path.read_text(encoding="utf-8")
@@ -161,9 +180,14 @@ def run_study(config: StudyConfig, out: str | os.PathLike[str], backend: str = "
     """
     import mm_phri_env
 
-    if backend not in BACKENDS:
-        raise UnknownNameError("backend", backend, BACKENDS)
-    out = Path(out)
+    check_instance("config", config, StudyConfig, "a StudyConfig (StudyConfig.from_toml or from_mapping)")
+    backend = check_name("backend", backend, BACKENDS)
+    check_int("workers", workers, 1, 256)
+    if address is not None and not isinstance(address, str):
+        raise InvalidTypeError(f"address must be a Ray address string or None, got {address!r}")
+    if on_row is not None and not callable(on_row):
+        raise InvalidTypeError(f"on_row must be callable or None, got {on_row!r}")
+    out = check_path("out", out)
     out.mkdir(parents=True, exist_ok=True)
     cfg_path = out / "study.json"
     record = {"config": config.to_dict(), "package_version": mm_phri_env.__version__}
@@ -206,5 +230,16 @@ def run_study(config: StudyConfig, out: str | os.PathLike[str], backend: str = "
 
 
 def numeric(rows: list[dict[str, str]], column: str) -> np.ndarray:
-    """A column as floats (empty cells: NaN-free, dropped by the caller via the mask below)."""
-    return np.array([float(r[column]) if r[column] not in ("", "None") else np.nan for r in rows])
+    """A column as floats; empty cells (a quantity that does not exist, e.g. a failed episode's time) are NaN.
+
+    Raises:
+        InvalidTypeError / InvalidParameterError: if ``rows`` are not row dicts holding ``column``.
+        InvalidParameterError: if a cell is not a number.
+    """
+    if not isinstance(column, str):
+        raise InvalidTypeError(f"column must be a string, got {column!r}")
+    rows = check_rows("rows", rows, (column,))
+    try:
+        return np.array([float(r[column]) if r[column] not in ("", "None") else np.nan for r in rows])
+    except (TypeError, ValueError) as err:
+        raise InvalidParameterError(f"column {column!r} holds a cell that is not a number: {err}") from err

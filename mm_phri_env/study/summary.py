@@ -15,7 +15,16 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from mm_phri_env._validation import as_real_array, check_path, check_rows
+from mm_phri_env.exceptions import InvalidParameterError, InvalidShapeError, InvalidTypeError
 from mm_phri_env.study.runner import numeric
+
+
+def _profile(name: str, x: object) -> np.ndarray:
+    a = as_real_array(name, x)
+    if a.ndim != 1:
+        raise InvalidShapeError(f"{name} must be a 1-D array of values, got shape {a.shape}")
+    return a
 
 #: The metrics the summary reports: column → (label, unit).
 KEY_METRICS = {
@@ -39,6 +48,7 @@ def _values(rows: list[dict[str, str]], column: str) -> np.ndarray:
 
 def mean_ci(x: np.ndarray) -> tuple[float, float, float] | None:
     """Mean and its 95 % t-interval of the finite values of ``x`` (None when there are none)."""
+    x = _profile("x", x)
     x = x[np.isfinite(x)]
     if x.size == 0:
         return None
@@ -51,6 +61,9 @@ def mean_ci(x: np.ndarray) -> tuple[float, float, float] | None:
 
 def paired(a: np.ndarray, b: np.ndarray) -> dict[str, float] | None:
     """Paired comparison a − b: mean difference with its 95 % CI, Wilcoxon p, effect size d_z."""
+    a, b = _profile("a", a), _profile("b", b)
+    if a.shape != b.shape:
+        raise InvalidShapeError(f"a and b must pair up, got shapes {a.shape} and {b.shape}")
     ok = np.isfinite(a) & np.isfinite(b)
     d = a[ok] - b[ok]
     if d.size == 0:
@@ -73,6 +86,10 @@ def _fmt(v: float) -> str:
 def summary_markdown(rows: list[dict[str, str]], baseline: str = "mpp",
                      header: str = "") -> str:
     """The study's summary as Markdown."""
+    rows = check_rows("rows", rows, ("resolver", "profile"))
+    for label, v in (("baseline", baseline), ("header", header)):
+        if not isinstance(v, str):
+            raise InvalidTypeError(f"{label} must be a string, got {v!r}")
     lines = [header] if header else []
     by = defaultdict(list)
     for r in rows:
@@ -142,6 +159,13 @@ def box_plots(rows: list[dict[str, str]], path: str | PathLike[str],
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
+    if not isinstance(metrics, list | tuple) or not metrics or not all(isinstance(m, str) for m in metrics):
+        raise InvalidTypeError(f"metrics must be a non-empty tuple of column names, got {metrics!r}")
+    rows = check_rows("rows", rows, ("resolver", "profile", *metrics))
+    if not rows:
+        raise InvalidParameterError("rows is empty: there is nothing to plot")
+    path = check_path("path", path)
+
     resolvers = sorted({r["resolver"] for r in rows})
     profiles = sorted({r["profile"] for r in rows})
     fig = Figure(figsize=(4.2 * len(metrics), 4.0), layout="constrained")
@@ -182,6 +206,10 @@ def velocity_scatter(episode_paths: list[Path], path: str | PathLike[str]) -> Pa
 
     from mm_phri_env.study.episode_log import EpisodeLog
 
+    if not isinstance(episode_paths, list | tuple):
+        raise InvalidTypeError(f"episode_paths must be a list of paths, got {episode_paths!r:.80}")
+    episode_paths = [check_path("episode_paths entry", p) for p in episode_paths]
+    path = check_path("path", path)
     logs: dict[str, list[Any]] = defaultdict(list)
     for ep in episode_paths:
         log = EpisodeLog.load(ep)

@@ -1,0 +1,381 @@
+"""A native vector environment: N robots stepped with one batched pass through the data path.
+
+``gym.make_vec("mm_phri_env/PlanarMM-v0", num_envs=N, vectorization_mode="vector_entry_point")``
+(or MobileUR10e-v0) returns a :class:`MMPhriVectorEnv`. Each sub-env is a full single environment
+built from the same keyword arguments (so it owns copies of the task, base model and plant, and
+its own random generator); the vector env uses them for resets, and steps them all at once:
+
+    clip and scale the N actions → N wrench transducers → one batched F/T signal model →
+    one batched admittance step → one batched resolver call → N plants (one loop over MuJoCo's
+    step) → N task updates → one batched reward and observation pass
+
+The batched stages do the single env's arithmetic element for element, so a sub-env's trajectory
+is bit-identical to a single env's with the same seed and actions, through resets (tested).
+Autoreset follows Gymnasium 1.x's default (``AutoresetMode.NEXT_STEP``): the step after a
+sub-env's episode ends resets it and returns its first observation with reward 0.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from mm_phri_env._validation import as_real_array, check_int
+from mm_phri_env.envs.base import REWARD_NAMES, MMPhriEnv
+from mm_phri_env.exceptions import (
+    InvalidParameterError,
+    InvalidShapeError,
+    MMPhriError,
+    NonFiniteInputError,
+)
+from mm_phri_env.kinematics import _pose_kernels
+from mm_phri_env.sim.mujoco_plant import MujocoPlant
+
+#: Most sub-environments one vector env holds.
+MAX_NUM_ENVS = 65536
+
+#: Keys of every step's ``info`` (batched along the first axis), as in the single env.
+STEP_INFO_KEYS = ("manipulability", "gamma", "qdot", "q", "q_velocity", "ee_pose", "ee_velocity",
+                  "target", "tracking_error", "path_error", "progress", "is_success", "step",
+                  "xdot", "wrench", "measured_wrench", "sensed_wrench", "scale", "primary",
+                  "secondary", "unrecoverable")
+
+
+class MMPhriVectorEnv(VectorEnv):
+    """N sub-environments of one env class stepped together (see the module docstring).
+
+    Args:
+        env_class: The single env class (:class:`~mm_phri_env.envs.PlanarMMEnv` or
+            :class:`~mm_phri_env.envs.MobileUR10eEnv`).
+        num_envs: Number of sub-environments, in [1, :data:`MAX_NUM_ENVS`].
+        max_episode_steps: Steps after which a sub-env's episode is truncated (None: never).
+        **kwargs: Keyword arguments of the single env, shared by every sub-env (instances are
+            copied per sub-env by the single env's constructor).
+
+    Raises:
+        InvalidParameterError: on a bad ``num_envs`` or ``max_episode_steps``; the single env's
+            errors for bad keyword arguments.
+    """
+
+    metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP}  # noqa: RUF012
+
+    def __init__(self, env_class: type[MMPhriEnv], num_envs: int, max_episode_steps: int | None = None,
+                 **kwargs: Any) -> None:
+        self.num_envs = check_int("num_envs", num_envs, 1, MAX_NUM_ENVS)
+        if max_episode_steps is not None:
+            check_int("max_episode_steps", max_episode_steps, 1)
+        self.max_episode_steps = max_episode_steps
+        self.envs: list[MMPhriEnv] = [env_class(**kwargs) for _ in range(self.num_envs)]
+        e0 = self.envs[0]
+        self.render_mode = e0.render_mode
+        self.metadata = {**e0.metadata, "autoreset_mode": AutoresetMode.NEXT_STEP}
+        self.single_action_space = e0.action_space
+        self.single_observation_space = e0.observation_space
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        r = e0.robot
+        self.robot = r
+        self._n, self._t, self._np = r.n, r.n_task, r.n_platform
+        self._planar = r.pose_layout == "planar"
+        self._dt = e0.control_dt
+        self._skip = e0.frame_skip
+        self._m_scale = r.manipulability_scale
+        self._w = e0.weights
+        self._scale = e0.wrench_scale.copy()
+        # the ideal transducer of the MuJoCo plant reads the wrench itself: no per-env call
+        self._ideal_transducer = all(
+            type(e.plant).apply_wrench_unchecked is MujocoPlant.apply_wrench_unchecked for e in self.envs)
+        s = e0.sensor
+        self._bias, self._noise_std, self._alpha = s.bias, s.noise_std, s.alpha
+        self._noisy = bool(s._noisy)
+        a = e0.admittance
+        self._p = (a._p00, a._p01, a._g0, a._p10, a._p11, a._g1)
+        N, t, n = self.num_envs, self._t, self._n
+        self._sensor_state = np.zeros((N, t))
+        self._sensor_fresh = np.ones(N, dtype=bool)
+        self._adm_x = np.zeros((N, t))
+        self._adm_v = np.zeros((N, t))
+        self._q = np.zeros((N, n))
+        self._qd = np.zeros((N, n))
+        self._ee = np.zeros((N, 3 if self._planar else 7))
+        self._ee_vel = np.zeros((N, t))
+        self._target = np.zeros_like(self._ee)
+        self._m = np.zeros(N)
+        self._gamma = np.zeros(N)
+        self._progress = np.zeros(N)
+        self._steps = np.zeros(N, dtype=np.int64)
+        self._elapsed = np.zeros(N, dtype=np.int64)
+        self._autoreset = np.zeros(N, dtype=bool)
+        obs_size = e0.observation_space.shape[0]  # type: ignore[index]
+        self._obs = np.zeros((N, obs_size), dtype=np.float32)
+        self._ready = False
+
+    # -- reset ------------------------------------------------------------------------------------
+    def reset(self, *, seed: int | list[int | None] | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset every sub-env (or those in ``options["reset_mask"]``).
+
+        ``seed``: None, one int (sub-env i gets ``seed + i``) or a list of N ints or Nones.
+
+        Raises:
+            InvalidParameterError: on a bad seed list or reset mask.
+        """
+        N = self.num_envs
+        if seed is None or (isinstance(seed, int | np.integer) and not isinstance(seed, bool)):
+            seeds: list[int | None] = [None] * N if seed is None else [int(seed) + i for i in range(N)]
+        elif isinstance(seed, list | tuple) and len(seed) == N:
+            seeds = list(seed)
+        else:
+            raise InvalidParameterError(f"seed must be None, an int or a list of {N} seeds, got {seed!r}")
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
+        if mask is None:
+            mask = np.ones(N, dtype=bool)
+        else:
+            mask = np.asarray(mask)
+            if mask.shape != (N,) or mask.dtype != np.bool_:
+                raise InvalidParameterError(
+                    f"options['reset_mask'] must be a ({N},) bool array, got {mask!r}")
+        if not self._ready and not mask.all():
+            raise MMPhriError("the first reset() must reset every sub-env (no reset_mask)")
+        infos: dict[str, Any] = {}
+        for i in np.flatnonzero(mask):
+            infos = self._add_info(infos, self._reset_one(int(i), seeds[i], options or None), int(i))
+        self._ready = True
+        return self._obs.copy(), infos
+
+    def _reset_one(self, i: int, seed: int | None, options: dict[str, Any] | None) -> dict[str, Any]:
+        env = self.envs[i]
+        obs, info = env.reset(seed=seed, options=options)
+        self._obs[i] = obs
+        self._sensor_fresh[i] = True
+        self._adm_x[i] = env.admittance.position
+        self._adm_v[i] = env.admittance.velocity
+        self._q[i], self._qd[i], self._ee[i], self._ee_vel[i] = env._q, env._qd, env._ee, env._ee_vel
+        self._target[i] = env._status.target
+        self._m[i], self._gamma[i] = env._last["manipulability"], env._last["gamma"]
+        self._progress[i] = 0.0
+        self._steps[i] = 0
+        self._elapsed[i] = 0
+        self._autoreset[i] = False
+        return info
+
+    # -- step -------------------------------------------------------------------------------------
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Step every sub-env with its row of ``actions`` (N, n_task); see the module docstring.
+
+        Raises:
+            MMPhriError: before the first :meth:`reset`.
+            InvalidShapeError / NonFiniteInputError: on actions of the wrong shape or with NaN/inf.
+        """
+        if not self._ready:
+            raise MMPhriError("call reset() before step()")
+        N, t = self.num_envs, self._t
+        A = as_real_array("actions", actions)
+        if A.shape != (N, t):
+            raise InvalidShapeError(f"actions must have shape ({N}, {t}), got {A.shape}")
+        if not np.isfinite(A).all():
+            raise NonFiniteInputError(f"actions contain NaN or inf: {A!r}")
+        rewards = np.zeros(N)
+        terminated = np.zeros(N, dtype=bool)
+        truncated = np.zeros(N, dtype=bool)
+        resetting = self._autoreset.copy()
+        idx = np.flatnonzero(~resetting)
+        all_step = idx.size == N
+        infos: dict[str, Any] = {}
+        if idx.size:
+            infos = self._step_rows(idx, all_step, A if all_step else A[idx], rewards, terminated,
+                                    truncated)
+        for i in np.flatnonzero(resetting):
+            infos = self._add_info(infos, self._reset_one(int(i), None, None), int(i))
+        self._autoreset = terminated | truncated
+        return self._obs.copy(), rewards, terminated, truncated, infos
+
+    def _step_rows(self, idx: np.ndarray, all_step: bool, A: np.ndarray, rewards: np.ndarray,
+                   terminated: np.ndarray, truncated: np.ndarray) -> dict[str, Any]:
+        """Step the sub-envs ``idx`` (A holds their actions) and fill their rows of the outputs."""
+        t, n, npf, dt = self._t, self._n, self._np, self._dt
+        envs = self.envs
+        rows = slice(None) if all_step else idx
+        a = np.minimum(np.maximum(A, -1.0), 1.0)
+        wrench = a * self._scale
+        if self._ideal_transducer:
+            measured = wrench.copy()
+        else:
+            measured = np.empty_like(wrench)
+            for k, i in enumerate(idx):
+                measured[k] = envs[i].plant.apply_wrench_unchecked(wrench[k])
+        # the F/T signal model (ForceTorqueSensor.sense_unchecked, row by row)
+        u = measured + self._bias
+        if self._noisy:
+            z = np.empty_like(u)
+            for k, i in enumerate(idx):
+                z[k] = envs[i].sensor._rng.standard_normal(t)
+            u = u + self._noise_std * z
+        state = self._sensor_state[rows]
+        fresh = self._sensor_fresh[rows]
+        if fresh.any():
+            state[fresh] = self._bias
+        state = state + self._alpha * (u - state)
+        self._sensor_state[rows] = state
+        self._sensor_fresh[rows] = False
+        sensed = state.copy()
+        # the admittance (AdmittanceController.step_unchecked, row by row)
+        p00, p01, g0, p10, p11, g1 = self._p
+        x, v = self._adm_x[rows], self._adm_v[rows]
+        x_new = p00 * x + p01 * v + g0 * sensed
+        xdot = p10 * x + p11 * v + g1 * sensed
+        self._adm_x[rows], self._adm_v[rows] = x_new, xdot
+        # one batched resolver call (the same compiled kernel, sample by sample, as a single solve)
+        sol = envs[0].resolver.solve(self._q[rows], xdot)
+        qdot = sol.qdot
+        # the plants and the tasks, one sub-env after another
+        success = np.zeros(idx.size, dtype=bool)
+        lost = np.zeros(idx.size, dtype=bool)
+        task_prog = np.zeros(idx.size)
+        err = np.zeros(idx.size)
+        path_err = np.zeros(idx.size)
+        q, qd = np.empty((idx.size, n)), np.empty((idx.size, n))
+        ee, ee_vel = np.empty((idx.size, self._ee.shape[1])), np.empty((idx.size, t))
+        target = np.empty_like(ee)
+        for k, i in enumerate(idx):
+            env = envs[i]
+            plant = env.plant
+            plant.drive_unchecked(qdot[k], dt)
+            plant.step_unchecked(self._skip)
+            q[k], qd[k] = plant.q, plant.qdot
+            e = plant.ee_pose
+            ee[k], ee_vel[k] = e, plant.ee_velocity
+            st = env.task.update(e)
+            target[k] = st.target
+            task_prog[k], success[k], lost[k] = st.progress, st.success, st.lost
+            err[k], path_err[k] = st.error, st.path_error
+        self._q[rows], self._qd[rows], self._ee[rows], self._ee_vel[rows] = q, qd, ee, ee_vel
+        self._target[rows] = target
+        steps = self._steps[rows] + 1
+        self._steps[rows] = steps
+        prev = self._progress[rows].copy()  # a view when every row steps
+        progress = np.maximum(prev, task_prog)
+        self._progress[rows] = progress
+        # the reward terms (mm_phri_env.rewards, row by row) and their weighted sum
+        w = self._w
+        m = np.asarray(sol.manipulability, dtype=np.float64)
+        vp = qdot[:, :npf]
+        comps = {
+            "progress": w.progress * (progress - prev),
+            "completion": w.completion * success.astype(np.float64),
+            "platform": w.platform * (-np.sqrt(np.sum(vp * vp, axis=-1)) * dt),
+            "manipulability": w.manipulability * (np.minimum(m / self._m_scale, 1.0) * dt),
+            "effort": w.effort * (-np.sum(a * a, axis=-1) * dt),
+        }
+        total = np.zeros(idx.size)
+        for name in REWARD_NAMES:
+            total = total + comps[name]
+        rewards[idx] = total
+        inside = ((q >= self.robot.q_lower) & (q <= self.robot.q_upper)).all(axis=1)
+        unrecoverable = lost | ~inside
+        terminated[idx] = success | unrecoverable
+        self._elapsed[rows] += 1
+        if self.max_episode_steps is not None:
+            truncated[idx] = self._elapsed[rows] >= self.max_episode_steps
+        gamma = np.asarray(sol.gamma, dtype=np.float64)
+        self._m[rows], self._gamma[rows] = m, gamma
+        self._write_obs(rows, idx.size, ee, ee_vel, target, q, qd, m, gamma)
+        values = {"manipulability": m, "gamma": gamma, "qdot": qdot, "q": q, "q_velocity": qd,
+                  "ee_pose": ee, "ee_velocity": ee_vel, "target": target, "tracking_error": err,
+                  "path_error": path_err, "progress": progress, "is_success": success,
+                  "step": steps, "xdot": xdot, "wrench": wrench, "measured_wrench": measured,
+                  "sensed_wrench": sensed, "scale": np.asarray(sol.scale, dtype=np.float64),
+                  "primary": sol.primary, "secondary": sol.secondary, "unrecoverable": unrecoverable}
+        return self._batched_info(idx, all_step, values, comps)
+
+    def _write_obs(self, rows: slice | np.ndarray, count: int, ee: np.ndarray, ee_vel: np.ndarray,
+                   target: np.ndarray, q: np.ndarray, qd: np.ndarray, m: np.ndarray,
+                   gamma: np.ndarray) -> None:
+        """The observations of the stepped rows, laid out as :meth:`MMPhriEnv._get_obs` does."""
+        t, n = self._t, self._n
+        obs = np.empty((count, self._obs.shape[1]))
+        perr = np.empty((count, t))
+        if self._planar:
+            obs[:, 0], obs[:, 1] = ee[:, 0], ee[:, 1]
+            obs[:, 2], obs[:, 3] = np.cos(ee[:, 2]), np.sin(ee[:, 2])
+            i = 4
+            for k in range(count):
+                _pose_kernels.planar_error(target[k], ee[k], perr[k])
+        else:
+            obs[:, :7] = ee
+            i = 7
+            for k in range(count):
+                _pose_kernels.spatial_error(target[k], ee[k], perr[k])
+        obs[:, i: i + t] = ee_vel
+        i += t
+        obs[:, i: i + t] = perr
+        i += t
+        obs[:, i: i + n] = q
+        i += n
+        obs[:, i: i + n] = qd
+        i += n
+        obs[:, i], obs[:, i + 1] = m, gamma
+        self._obs[rows] = obs.astype(np.float32)
+
+    def _batched_info(self, idx: np.ndarray, all_step: bool, values: dict[str, np.ndarray],
+                      comps: dict[str, np.ndarray]) -> dict[str, Any]:
+        """Gymnasium's vector ``info``: every key an (N, ...) array beside its ``_key`` mask."""
+        N = self.num_envs
+        mask = np.ones(N, dtype=bool) if all_step else np.isin(np.arange(N), idx)
+        infos: dict[str, Any] = {}
+
+        def put(target: dict[str, Any], key: str, value: np.ndarray) -> None:
+            if all_step:
+                target[key] = value
+            else:
+                full = np.zeros((N, *value.shape[1:]), dtype=value.dtype)
+                full[idx] = value
+                target[key] = full
+            target["_" + key] = mask.copy()
+
+        for key in STEP_INFO_KEYS:
+            put(infos, key, values[key])
+        rc: dict[str, Any] = {}
+        for name in REWARD_NAMES:
+            put(rc, name, comps[name])
+        infos["reward_components"] = rc
+        infos["_reward_components"] = mask.copy()
+        return infos
+
+    # -- rendering and closing ----------------------------------------------------------------------
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """Each sub-env's frame (``render_mode="rgb_array"``), or None without a render mode."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode=...")
+            return None
+        return tuple(e.render() for e in self.envs)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """Close every sub-env's renderer."""
+        for e in self.envs:
+            e.close()
+
+    def __repr__(self) -> str:
+        return f"MMPhriVectorEnv({type(self.envs[0]).__name__}, num_envs={self.num_envs})"
+
+
+def make_planar_vector(num_envs: int, max_episode_steps: int | None = None,
+                       **kwargs: Any) -> MMPhriVectorEnv:
+    """The vector entry point of ``mm_phri_env/PlanarMM-v0``."""
+    from mm_phri_env.envs.planar import PlanarMMEnv
+
+    return MMPhriVectorEnv(PlanarMMEnv, num_envs, max_episode_steps, **kwargs)
+
+
+def make_mobile_ur10e_vector(num_envs: int, max_episode_steps: int | None = None,
+                             **kwargs: Any) -> MMPhriVectorEnv:
+    """The vector entry point of ``mm_phri_env/MobileUR10e-v0``."""
+    from mm_phri_env.envs.mobile_ur10e import MobileUR10eEnv
+
+    return MMPhriVectorEnv(MobileUR10eEnv, num_envs, max_episode_steps, **kwargs)
+

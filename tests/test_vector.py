@@ -1,0 +1,114 @@
+"""The native vector env: bit-identical to single envs through resets, Gymnasium semantics, SB3."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import mm_phri_env  # noqa: F401
+from mm_phri_env.envs.vector import MMPhriVectorEnv
+from mm_phri_env.exceptions import MMPhriError
+
+CASES = [
+    ("mm_phri_env/PlanarMM-v0", {"task": "random-reach", "sensor_noise": 1.0, "sensor_cutoff_hz": 20.0,
+                                 "base_model": {"kind": "lagged", "slip_std": 0.05}}),
+    ("mm_phri_env/MobileUR10e-v0", {"task": "random-reach-3d", "sensor_noise": 1.0,
+                                    "sensor_cutoff_hz": 20.0}),
+]
+
+
+def _vec(env_id, n, **kw):
+    return gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kw)
+
+
+@pytest.mark.parametrize(("env_id", "kwargs"), CASES)
+def test_each_sub_env_is_bit_identical_to_a_single_env_through_resets(env_id, kwargs):
+    n, horizon = 3, 40  # a short time limit, so every sub-env is reset several times
+    vec = _vec(env_id, n, max_episode_steps=horizon, **kwargs)
+    assert isinstance(vec, MMPhriVectorEnv)
+    singles = [gym.make(env_id, max_episode_steps=horizon, **kwargs) for _ in range(n)]
+    obs, _ = vec.reset(seed=[7, 8, 7])
+    for i, env in enumerate(singles):
+        np.testing.assert_array_equal(obs[i], env.reset(seed=[7, 8, 7][i])[0])
+    rng = np.random.default_rng(0)
+    ended = np.zeros(n, dtype=bool)
+    resets = 0
+    for _ in range(130):
+        actions = rng.uniform(-1, 1, (n, vec.single_action_space.shape[0])).astype(np.float32)
+        obs, rew, term, trunc, info = vec.step(actions)
+        for i, env in enumerate(singles):
+            if ended[i]:  # Gymnasium's next-step autoreset: this step only resets the sub-env
+                expected = (env.reset()[0], 0.0, False, False)
+                resets += 1
+            else:
+                o, r, te, tr, inf = env.step(actions[i])
+                expected = (o, r, te, tr)
+                np.testing.assert_array_equal(info["qdot"][i], inf["qdot"])
+                assert info["reward_components"]["platform"][i] == inf["reward_components"]["platform"]
+            np.testing.assert_array_equal(obs[i], expected[0])
+            assert (rew[i], term[i], trunc[i]) == expected[1:]
+        ended = term | trunc
+    assert resets >= 2 * n
+
+
+def test_reset_mask_seeds_and_info_masks():
+    vec = _vec("mm_phri_env/PlanarMM-v0", 4)
+    a, _ = vec.reset(seed=3)
+    b, _ = _vec("mm_phri_env/PlanarMM-v0", 4).reset(seed=[3, 4, 5, 6])
+    np.testing.assert_array_equal(a, b)
+    vec.step(np.zeros((4, 3), dtype=np.float32))
+    mask = np.array([True, False, True, False])
+    obs, info = vec.reset(seed=[3, None, 5, None], options={"reset_mask": mask})
+    np.testing.assert_array_equal(obs[mask], a[mask])
+    assert not np.array_equal(obs[~mask], a[~mask])  # the others kept their stepped state
+    np.testing.assert_array_equal(info["_reference"], mask)
+    assert info["reference"][0]["pose"].shape[1] == 3
+    _, _, _, _, info = vec.step(np.zeros((4, 3), dtype=np.float32))
+    assert info["q"].shape == (4, 5) and info["_q"].all()
+    assert set(info["reward_components"]) >= {"progress", "_progress"}
+
+
+def test_bad_use_gets_named_errors():
+    vec = _vec("mm_phri_env/PlanarMM-v0", 2)
+    with pytest.raises(MMPhriError, match=r"call reset\(\) before step\(\)"):
+        vec.step(np.zeros((2, 3), dtype=np.float32))
+    vec.reset(seed=0)
+    for bad in (np.zeros((3, 3)), np.full((2, 3), np.nan), "a", None):
+        with pytest.raises(MMPhriError):
+            vec.step(bad)
+    for kwargs in ({"num_envs": 0}, {"num_envs": 2.5}, {"num_envs": True}):
+        with pytest.raises(MMPhriError, match="num_envs"):
+            gym.make_vec("mm_phri_env/PlanarMM-v0", vectorization_mode="vector_entry_point", **kwargs)
+    with pytest.raises(MMPhriError, match="seed"):
+        vec.reset(seed=[1, 2, 3])
+    with pytest.raises(MMPhriError, match="reset_mask"):
+        vec.reset(options={"reset_mask": [1, 0]})
+
+
+def test_sub_envs_made_from_one_set_of_instances_are_independent():
+    from mm_phri_env.tasks import RandomReachTask
+
+    vec = _vec("mm_phri_env/PlanarMM-v0", 3, task=RandomReachTask())
+    vec.reset(seed=[1, 2, 3])
+    tasks = [e.task for e in vec.unwrapped.envs]
+    assert len({id(t) for t in tasks}) == 3
+    assert len({tuple(t.target) for t in tasks}) == 3
+    plants = [e.plant for e in vec.unwrapped.envs]
+    assert len({id(p) for p in plants}) == 3 and len({id(p.data) for p in plants}) == 3
+
+
+def test_ppo_trains_on_the_vector_env():
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from agents.sb3_vec import SB3VectorEnv
+
+    vec = _vec("mm_phri_env/PlanarMM-v0", 8, max_episode_steps=50, task="random-reach")
+    env = VecMonitor(SB3VectorEnv(vec))
+    env.seed(0)
+    model = PPO("MlpPolicy", env, n_steps=32, batch_size=64, n_epochs=2, seed=0, device="cpu")
+    model.learn(total_timesteps=512)
+    assert model.num_timesteps >= 512
+    assert len(model.ep_info_buffer) >= 8  # episodes ended (time limit) and were reset in step
+    obs = env.reset()
+    action, _ = model.predict(obs, deterministic=True)
+    assert action.shape == (8, 3) and np.isfinite(action).all()
