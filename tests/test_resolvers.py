@@ -10,7 +10,7 @@ from mm_phri_env.exceptions import (
     NonFiniteInputError,
     UnknownNameError,
 )
-from mm_phri_env.kinematics import planar_2p3r
+from mm_phri_env.kinematics import mobile_ur10e, planar_2p3r
 from mm_phri_env.kinematics.planar_ik import planar_arm_ik
 from mm_phri_env.redundancy import (
     PRESETS,
@@ -264,3 +264,30 @@ def test_bad_input_errors():
         res.solve(np.zeros((2, 5)), [[0, 0, 0], [0, np.inf, 0]])
     with pytest.raises(InvalidParameterError):
         activation(0.5, beta=1.5, tau=0.7)
+
+
+@pytest.mark.parametrize("preset", ["mpp", "pg-exp1", "pg-physical"])
+@pytest.mark.parametrize("limit_speed", [False, True])
+def test_the_structure_of_arrays_kernel_is_bit_identical_to_the_per_sample_one(preset, limit_speed):
+    from mm_phri_env.redundancy import _kernels as K
+    from mm_phri_env.redundancy import _soa_kernels as S
+
+    robot = planar_2p3r()
+    res = make_resolver(preset, robot, limit_speed=limit_speed)
+    assert res._soa
+    rng = np.random.default_rng(3)
+    N = 1000  # not a multiple of the chunk: the last chunk is partial
+    Q = rng.uniform(np.maximum(robot.q_lower, -np.pi), np.minimum(robot.q_upper, np.pi), (N, robot.n))
+    X = rng.normal(size=(N, robot.n_task)) * rng.choice([1e-6, 1.0, 50.0], (N, 1))
+    Q[:40, 2:] = 0.0  # stretched arm: m = 0, the SVD path
+    Q[40:60, 3] = np.pi  # folded arm
+    Q[60:80, 2:] = rng.normal(scale=1e-9, size=(20, 3))  # near the singularity
+    a = np.empty((N, 3 * robot.n + 3))
+    b = np.empty_like(a)
+    K.solve_batch(*res._static, Q, X, res._params, res._opts, res._qdot_max, a)
+    S.solve_batch_soa(*res._static, Q, X, res._params, res._opts, res._qdot_max, b)
+    np.testing.assert_array_equal(a, b)
+    sol = res.solve(Q, X)  # the public batched call takes it, and agrees with single solves
+    for i in (0, 45, 70, 999):
+        np.testing.assert_array_equal(sol.qdot[i], res.solve(Q[i], X[i]).qdot)
+    assert not make_resolver(preset, mobile_ur10e())._soa  # six manipulability rows: per sample

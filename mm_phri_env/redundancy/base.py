@@ -31,6 +31,7 @@ from mm_phri_env.exceptions import (
 )
 from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.redundancy import _kernels as K
+from mm_phri_env.redundancy import _soa_kernels as _soa
 
 
 class Solution(NamedTuple):
@@ -85,6 +86,9 @@ class Resolver(ABC):
             np.asarray(robot.manipulability_rows, dtype=np.int64),
         )
         self._qdot_max = np.ascontiguousarray(robot.qdot_max, dtype=np.float64)
+        # batches of CHUNK or more take the structure-of-arrays kernel where the robot allows it;
+        # it computes the per-sample kernel's operations in the same order (bit-identical, tested)
+        self._soa = _soa.supports(robot.n_platform, ch.prismatic, self._static[6])
         self._params = np.zeros(K.N_PARAMS)
         self._opts = np.zeros(3, dtype=np.int64)
         self._refresh()
@@ -139,7 +143,8 @@ class Resolver(ABC):
             Qf = np.ascontiguousarray(np.broadcast_to(Q, (*lead, n))).reshape(-1, n)
             Xf = np.ascontiguousarray(np.broadcast_to(X, (*lead, t))).reshape(-1, t)
         out = np.empty((Qf.shape[0], 3 * n + 3))
-        bad = K.solve_batch(*self._static, Qf, Xf, self._params, self._opts, self._qdot_max, out)
+        kernel = _soa.solve_batch_soa if self._soa and Qf.shape[0] >= _soa.CHUNK else K.solve_batch
+        bad = kernel(*self._static, Qf, Xf, self._params, self._opts, self._qdot_max, out)
         if bad == -2:  # rare: solve at a safe scale, then scale back without overflow
             self._solve_scaled(Qf, Xf, out)
         elif bad >= 0:
