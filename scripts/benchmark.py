@@ -10,6 +10,11 @@ Sections:
     env    environment steps per second (random actions, resets included) of PlanarMM-v0 with
            MPP and with PG against Gymnasium's Reacher-v5, and of MobileUR10e-v0 against
            Gymnasium's Pusher-v5 (the 7-DoF arm of Gymnasium's MuJoCo suite), in the same run.
+    vector the native vector env at N = 256 against the single env, and MuJoCo's physics for
+           the N robots alone (the floor of a vector step).
+
+Every section ends in one summary table: each figure beside its baseline from the same run, the
+ratio, and the issue's target.
 
 The machines this runs on are shared and noisy: read the ratios, not the absolute numbers, and run
 it on an otherwise idle machine. Pin one core with ``taskset -c 0`` for the one-core figures.
@@ -153,6 +158,44 @@ def bench_env(min_time: float) -> list[tuple]:
     return rows
 
 
+def bench_vector(min_time: float, num_envs: int = 256) -> list[tuple]:
+    """Rows (env, vector steps/s, single steps/s, physics-floor steps/s) at ``num_envs``."""
+    import gymnasium as gym
+    import mujoco
+
+    import mm_phri_env  # noqa: F401
+
+    rows = []
+    for env_id, task in (("mm_phri_env/PlanarMM-v0", "random-reach"),
+                         ("mm_phri_env/MobileUR10e-v0", "random-reach-3d")):
+        vec = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point",
+                           task=task)
+        vec.reset(seed=0)
+        rng = np.random.default_rng(0)
+        actions = rng.uniform(-1, 1, (20, num_envs, vec.single_action_space.shape[0])).astype(np.float32)
+
+        def run(vec=vec, actions=actions) -> None:
+            for a in actions:
+                vec.step(a)
+
+        vector = rate(run, actions.shape[0] * num_envs, min_time)
+        single = env_rate(lambda env_id=env_id, task=task: gym.make(env_id, task=task), min_time)
+        subs = vec.unwrapped.envs
+        skip = subs[0].frame_skip
+        scenes = [e.plant.mujoco_scene() for e in subs]
+
+        def physics(scenes=scenes, skip=skip) -> None:
+            for model, data in scenes:
+                for _ in range(skip):
+                    mujoco.mj_step(model, data)
+                mujoco.mj_forward(model, data)
+
+        floor = rate(physics, num_envs, min_time)
+        rows.append((env_id.split("/")[1], vector, single, floor))
+        vec.close()
+    return rows
+
+
 def print_table(title: str, header: tuple[str, ...], rows: list[tuple]) -> None:
     """Print a Markdown table."""
     print(f"\n### {title}\n")
@@ -167,19 +210,41 @@ def print_table(title: str, header: tuple[str, ...], rows: list[tuple]) -> None:
 def main(argv: list[str] | None = None) -> None:
     """Parse arguments and run the chosen sections."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--section", choices=("all", "solve", "env"), default="all")
+    parser.add_argument("--section", choices=("all", "solve", "env", "vector"), default="all")
     parser.add_argument("--min-time", type=float, default=1.0,
                         help="seconds each measurement runs for (default 1.0)")
     args = parser.parse_args(argv)
+    summary: list[tuple] = []
     if args.section in ("all", "solve"):
         rows = bench_solve(args.min_time, (1, 64, 4096))
         print_table("PG solves per second (pg-exp1), compiled vs numpy reference",
                     ("robot", "batch", "mm_phri_env [1/s]", "numpy reference [1/s]", "ratio"),
                     rows)
+        for robot, batch, fast, slow, ratio in rows:
+            target = ">= 1.4 M/s" if (robot, batch) == ("planar_2p3r", 4096) else ""
+            summary.append((f"{robot} PG solves/s, batch {batch}", fast, "numpy reference", slow,
+                            ratio, target))
     if args.section in ("all", "env"):
+        rows = bench_env(args.min_time)
         print_table("Environment steps per second (random actions), against Gymnasium's MuJoCo envs",
-                    ("env", "steps/s", "baseline", "ratio to baseline"), bench_env(args.min_time))
-
+                    ("env", "steps/s", "baseline", "ratio to baseline"), rows)
+        rates = {name: r for name, r, _, _ in rows}
+        for name, r, base, ratio in rows:
+            if name != base:
+                target = ">= 1.0" if name in ("PlanarMM-v0 (pg-exp1)", "MobileUR10e-v0 (pg-physical)") else ""
+                summary.append((f"{name} steps/s", r, base, rates[base], ratio, target))
+    if args.section in ("all", "vector"):
+        rows = bench_vector(args.min_time)
+        print_table("Native vector env, N = 256 (one core)",
+                    ("env", "vector steps/s", "single env steps/s", "physics alone (floor) steps/s"),
+                    rows)
+        for name, vector, single, floor in rows:
+            summary.append((f"{name} vector N=256 steps/s", vector, f"{name} single env", single,
+                            vector / single, ">= 10, or floor time ratio <= 1.5"))
+            summary.append((f"{name} vector N=256: floor time / vector time", vector,
+                            "physics of 256 robots alone (floor)", floor, vector / floor, ">= 0.67"))
+    print_table("Summary: every figure beside its baseline from this run",
+                ("figure", "value [1/s]", "baseline", "baseline [1/s]", "ratio", "target"), summary)
 
 if __name__ == "__main__":
     main()
