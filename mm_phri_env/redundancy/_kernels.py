@@ -277,6 +277,19 @@ def _finite_row(a):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
+def scan_inputs(Q, X):  # pragma: no cover - compiled
+    """-1 if every q and ẋ is finite with |ẋ| <= HUGE_XDOT; else the first non-finite sample, or -2."""
+    huge = False
+    for s in range(Q.shape[0]):
+        if not (_finite_row(Q[s]) and _finite_row(X[s])):
+            return s
+        for v in X[s]:
+            if abs(v) > HUGE_XDOT:
+                huge = True
+    return -2 if huge else -1
+
+
+@njit(cache=True, nogil=True)
 def solve_batch(
     dh, prismatic, base, tool, n_p, task_rows, m_rows, Q, X, params, opts, qdot_max, out
 ):  # pragma: no cover - compiled
@@ -287,15 +300,9 @@ def solve_batch(
     at a safe scale).
     """
     N = Q.shape[0]
-    huge = False
-    for s in range(N):
-        if not (_finite_row(Q[s]) and _finite_row(X[s])):
-            return s
-        for v in X[s]:
-            if abs(v) > HUGE_XDOT:
-                huge = True
-    if huge:
-        return -2
+    bad = scan_inputs(Q, X)
+    if bad != -1:
+        return bad
     n = dh.shape[0]
     t = task_rows.shape[0]
     r = m_rows.shape[0]

@@ -19,7 +19,6 @@ from numba import njit
 
 from mm_phri_env.redundancy._kernels import (
     _EPS,
-    HUGE_XDOT,
     O_LIMIT,
     O_PG,
     O_SECONDARY,
@@ -35,7 +34,7 @@ from mm_phri_env.redundancy._kernels import (
     QR_RANK_TOL,
     SECONDARY_DYNAMIC,
     SECONDARY_NONE,
-    _finite_row,
+    scan_inputs,
     solve_batch,
 )
 
@@ -127,15 +126,9 @@ def solve_batch_soa(
 ):  # pragma: no cover - compiled
     """Like :func:`~mm_phri_env.redundancy._kernels.solve_batch` (same arguments, same returns)."""
     N = Q.shape[0]
-    huge = False
-    for s in range(N):
-        if not (_finite_row(Q[s]) and _finite_row(X[s])):
-            return s
-        for v in X[s]:
-            if abs(v) > HUGE_XDOT:
-                huge = True
-    if huge:
-        return -2
+    bad = scan_inputs(Q, X)
+    if bad != -1:
+        return bad
     n = dh.shape[0]
     t = task_rows.shape[0]
     na = n - n_p
