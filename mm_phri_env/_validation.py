@@ -2,11 +2,18 @@
 
 from __future__ import annotations
 
+import os
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
-from mm_phri_env.exceptions import InvalidShapeError, InvalidTypeError, NonFiniteInputError
+from mm_phri_env.exceptions import (
+    InvalidParameterError,
+    InvalidShapeError,
+    InvalidTypeError,
+    NonFiniteInputError,
+)
 
 
 def as_real_array(name: str, value: object) -> np.ndarray:
@@ -69,10 +76,6 @@ def check_mapping(name: str, value: object, required: tuple[str, ...] = (), hint
         InvalidTypeError: if it is not a mapping.
         InvalidParameterError: naming the missing keys (and ``hint``, e.g. where to get them).
     """
-    from collections.abc import Mapping
-
-    from mm_phri_env.exceptions import InvalidParameterError
-
     if not isinstance(value, Mapping):
         raise InvalidTypeError(f"{name} must be a dict, got {type(value).__name__} {value!r:.80}")
     missing = [k for k in required if k not in value]
@@ -100,8 +103,6 @@ def check_path(name: str, value: object) -> Path:
     Raises:
         InvalidTypeError: for anything else.
     """
-    import os
-
     if isinstance(value, bool) or not isinstance(value, str | os.PathLike):
         raise InvalidTypeError(f"{name} must be a path (str or pathlib.Path), got {value!r:.80}")
     return Path(value)
@@ -114,8 +115,6 @@ def check_int(name: str, value: object, low: int, high: int | None = None) -> in
         InvalidTypeError: if it is not an integer.
         InvalidParameterError: if it lies outside the range.
     """
-    from mm_phri_env.exceptions import InvalidParameterError
-
     if isinstance(value, bool) or not isinstance(value, int | np.integer):
         raise InvalidTypeError(f"{name} must be an integer, got {value!r:.80}")
     if value < low or (high is not None and value > high):

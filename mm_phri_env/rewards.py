@@ -6,9 +6,9 @@ by its weight and puts the product in ``info["reward_components"]``, whose value
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
@@ -34,7 +34,7 @@ def progress(previous: float, current: float) -> float:
             raise InvalidTypeError(f"{name} progress must be a number in [0, 1], got {v!r}")
         if not 0.0 <= v <= 1.0:
             raise InvalidParameterError(f"{name} progress must lie in [0, 1], got {v}")
-    return float(current - previous)
+    return float(progress_unchecked(previous, current))
 
 
 def completion(success: bool) -> float:
@@ -46,8 +46,7 @@ def platform_motion(platform_velocity: np.ndarray, control_dt: float) -> float:
     """Minus the distance the platform was commanded to travel this step, ``−‖v_p‖·control_dt`` [m] (≤ 0)."""
     check_positive("control_dt", control_dt)
     v = _finite_vector("platform_velocity", platform_velocity)
-    # np.sum(v * v), not v @ v: the same summation as the vector env's row sums, bit for bit
-    return -math.sqrt(float(np.sum(v * v))) * control_dt
+    return float(platform_motion_unchecked(v, control_dt))
 
 
 def manipulability_term(m: float, m_max: float, control_dt: float) -> float:
@@ -55,14 +54,41 @@ def manipulability_term(m: float, m_max: float, control_dt: float) -> float:
     check_positive("m_max", m_max)
     check_positive("control_dt", control_dt)
     check_nonnegative("m", m)
-    return float(min(m / m_max, 1.0)) * control_dt
+    return float(manipulability_term_unchecked(m, m_max, control_dt))
 
 
 def effort(action: np.ndarray, control_dt: float) -> float:
     """Minus the squared normalised wrench times the period, ``−‖a‖²·control_dt`` (≤ 0): effort."""
     check_positive("control_dt", control_dt)
     action = _finite_vector("action", action)
-    return -float(np.sum(action * action)) * control_dt
+    return float(effort_unchecked(action, control_dt))
+
+
+# -- unchecked twins: the same formulas for validated input, one step (n,) or a batch (N, n) ------
+# The environments call these, the single env and the vector env alike, so both compute every term
+# with the same operations. Squares are summed with np.sum(v * v), not v @ v: BLAS's dot product
+# rounds differently from a row sum in about one case in five.
+
+
+def progress_unchecked(previous: Any, current: Any) -> Any:
+    """Like :func:`progress` (no checks)."""
+    return current - previous
+
+
+def platform_motion_unchecked(platform_velocity: np.ndarray, control_dt: float) -> Any:
+    """Like :func:`platform_motion` for finite velocities (..., n_p) (no checks)."""
+    v = platform_velocity
+    return -np.sqrt(np.sum(v * v, axis=-1)) * control_dt
+
+
+def manipulability_term_unchecked(m: Any, m_max: float, control_dt: float) -> Any:
+    """Like :func:`manipulability_term` for m ≥ 0 (scalar or (N,)) (no checks)."""
+    return np.minimum(m / m_max, 1.0) * control_dt
+
+
+def effort_unchecked(action: np.ndarray, control_dt: float) -> Any:
+    """Like :func:`effort` for finite actions (..., n) (no checks)."""
+    return -np.sum(action * action, axis=-1) * control_dt
 
 
 def _finite_vector(name: str, value: object) -> np.ndarray:

@@ -103,6 +103,21 @@ class AdmittanceParams:
         return self.mass / self.damping
 
 
+Coefficients = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def advance(coefficients: Coefficients, position: np.ndarray, velocity: np.ndarray,
+            wrench: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One exact zero-order-hold step of the admittance, for one state (n,) or a batch (N, n).
+
+    ``coefficients`` = (φ00, φ01, Γ0, φ10, φ11, Γ1) per axis (:attr:`AdmittanceController.coefficients`):
+    ``x' = φ00 x + φ01 v + Γ0 F`` and ``v' = φ10 x + φ11 v + Γ1 F``. Returns (x', v').
+    """
+    p00, p01, g0, p10, p11, g1 = coefficients
+    return (p00 * position + p01 * velocity + g0 * wrench,
+            p10 * position + p11 * velocity + g1 * wrench)
+
+
 class AdmittanceController:
     """Exact zero-order-hold discretisation of ``F = M ẍ + C ẋ + K x`` per task axis.
 
@@ -136,10 +151,10 @@ class AdmittanceController:
             e = scipy.linalg.expm(aug * self.control_dt)
             self._phi[i] = e[:2, :2]
             self._gamma[i] = e[:2, 2]
-        # the per-axis coefficients as contiguous vectors for the step
-        self._p00, self._p01 = self._phi[:, 0, 0].copy(), self._phi[:, 0, 1].copy()
-        self._p10, self._p11 = self._phi[:, 1, 0].copy(), self._phi[:, 1, 1].copy()
-        self._g0, self._g1 = self._gamma[:, 0].copy(), self._gamma[:, 1].copy()
+        # the per-axis coefficients as contiguous vectors for the step (see advance)
+        self.coefficients = (self._phi[:, 0, 0].copy(), self._phi[:, 0, 1].copy(),
+                             self._gamma[:, 0].copy(), self._phi[:, 1, 0].copy(),
+                             self._phi[:, 1, 1].copy(), self._gamma[:, 1].copy())
         self.position = np.zeros(n)
         self.velocity = np.zeros(n)
 
@@ -180,9 +195,7 @@ class AdmittanceController:
 
     def step_unchecked(self, wrench: np.ndarray) -> np.ndarray:
         """Like :meth:`step`, for a wrench the caller has already validated (no checks)."""
-        x, v = self.position, self.velocity
-        self.position = self._p00 * x + self._p01 * v + self._g0 * wrench
-        self.velocity = self._p10 * x + self._p11 * v + self._g1 * wrench
+        self.position, self.velocity = advance(self.coefficients, self.position, self.velocity, wrench)
         return self.velocity.copy()
 
     def wrench_for(self, velocity_next: object) -> np.ndarray:

@@ -13,6 +13,11 @@ from mm_phri_env._validation import as_fixed, check_rng
 from mm_phri_env.exceptions import InvalidParameterError, check_positive
 
 
+def low_pass(state: np.ndarray, u: np.ndarray, alpha: float) -> np.ndarray:
+    """One step of the filter, ``y + α (u − y)``, for one wrench (n,) or a batch (N, n)."""
+    return state + alpha * (u - state)
+
+
 class ForceTorqueSensor:
     """Noise, bias and a first-order low-pass filter on an (n,)-wrench.
 
@@ -77,8 +82,17 @@ class ForceTorqueSensor:
         """Like :meth:`sense`, for a wrench the caller has already validated (no checks)."""
         u = wrench + self.bias
         if self._noisy:
-            u = u + self.noise_std * self._rng.standard_normal(self.n)
+            u = u + self.draw_noise()
         if self._state is None:
             self._state = self.bias.copy()  # at rest before contact the filter has settled on the bias
-        self._state = self._state + self.alpha * (u - self._state)
+        self._state = low_pass(self._state, u, self.alpha)
         return self._state.copy()
+
+    @property
+    def noisy(self) -> bool:
+        """Whether any component has noise (a noiseless sensor draws nothing from its generator)."""
+        return self._noisy
+
+    def draw_noise(self) -> np.ndarray:
+        """One sample of the additive noise (n,) [N], [N·m], from the sensor's generator."""
+        return self.noise_std * self._rng.standard_normal(self.n)

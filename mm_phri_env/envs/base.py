@@ -10,7 +10,6 @@ Subclasses only choose the robot, the plant and their defaults.
 from __future__ import annotations
 
 import copy
-import math
 from collections import deque
 from collections.abc import Iterator, Mapping
 from typing import Any
@@ -80,6 +79,35 @@ class ReferenceInfo(Mapping[str, np.ndarray]):
 
     def __repr__(self) -> str:
         return f"ReferenceInfo({len(self._arrays['t'])} samples)"
+
+
+def fill_observation(obs: np.ndarray, planar: bool, ee: np.ndarray, ee_vel: np.ndarray,
+                     pose_err: np.ndarray, q: np.ndarray, qd: np.ndarray, m: Any, gamma: Any) -> None:
+    """Write the observation (layout in :class:`MMPhriEnv`'s docstring) into ``obs``.
+
+    For one state (``obs`` (k,)) or a batch (``obs`` (N, k), every other argument with the same
+    leading axis), so the single and the vector env lay it out with the same code.
+    """
+    if planar:
+        obs[..., 0] = ee[..., 0]
+        obs[..., 1] = ee[..., 1]
+        obs[..., 2] = np.cos(ee[..., 2])
+        obs[..., 3] = np.sin(ee[..., 2])
+        i = 4
+    else:
+        obs[..., :7] = ee
+        i = 7
+    t, n = ee_vel.shape[-1], q.shape[-1]
+    obs[..., i: i + t] = ee_vel
+    i += t
+    obs[..., i: i + t] = pose_err
+    i += t
+    obs[..., i: i + n] = q
+    i += n
+    obs[..., i: i + n] = qd
+    i += n
+    obs[..., i] = m
+    obs[..., i + 1] = gamma
 
 
 def make_plant(plant: str, mujoco_plant: type, robot: Robot, sim_dt: float,
@@ -263,26 +291,9 @@ class MMPhriEnv(gym.Env):
     def _get_obs(self) -> np.ndarray:
         """The observation for the current state (layout in the class docstring)."""
         obs = self._obs_buffer
-        ee = self._ee
-        r = self.robot
-        i = 0
-        if self._planar:
-            x, y, phi = ee
-            obs[0], obs[1], obs[2], obs[3] = x, y, math.cos(phi), math.sin(phi)
-            i = 4
-        else:
-            obs[:7] = ee
-            i = 7
-        t = r.n_task
-        obs[i: i + t] = self._ee_vel
-        i += t
-        obs[i: i + t] = pose_error_unchecked(self._status.target, ee)
-        i += t
-        obs[i: i + r.n] = self._q
-        i += r.n
-        obs[i: i + r.n] = self._qd
-        i += r.n
-        obs[i], obs[i + 1] = self._last["manipulability"], self._last["gamma"]
+        fill_observation(obs, self._planar, self._ee, self._ee_vel,
+                         pose_error_unchecked(self._status.target, self._ee), self._q, self._qd,
+                         self._last["manipulability"], self._last["gamma"])
         return obs.astype(np.float32)
 
     # -- gymnasium API --------------------------------------------------------------------------
@@ -360,12 +371,15 @@ class MMPhriEnv(gym.Env):
         dt = self.control_dt
         w = self.weights
         m = float(sol.manipulability)
+        # the unchecked twins of the reward terms: every input here is already finite and in range
         comps = {
-            "progress": w.progress * R.progress(prev, self._progress),
+            "progress": w.progress * float(R.progress_unchecked(prev, self._progress)),
             "completion": w.completion * R.completion(status.success),
-            "platform": w.platform * R.platform_motion(sol.qdot[: self.robot.n_platform], dt),
-            "manipulability": w.manipulability * R.manipulability_term(m, self._m_scale, dt),
-            "effort": w.effort * R.effort(a, dt),
+            "platform": w.platform * float(R.platform_motion_unchecked(
+                sol.qdot[: self.robot.n_platform], dt)),
+            "manipulability": w.manipulability * float(R.manipulability_term_unchecked(
+                m, self._m_scale, dt)),
+            "effort": w.effort * float(R.effort_unchecked(a, dt)),
         }
         reward = float(sum(comps.values()))
         q = self._q

@@ -24,8 +24,11 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from mm_phri_env import rewards as R
 from mm_phri_env._validation import as_real_array, check_int
-from mm_phri_env.envs.base import REWARD_NAMES, MMPhriEnv
+from mm_phri_env.control.admittance import advance
+from mm_phri_env.control.ft_sensor import low_pass
+from mm_phri_env.envs.base import REWARD_NAMES, MMPhriEnv, fill_observation
 from mm_phri_env.exceptions import (
     InvalidParameterError,
     InvalidShapeError,
@@ -90,10 +93,8 @@ class MMPhriVectorEnv(VectorEnv):
         self._ideal_transducer = all(
             type(e.plant).apply_wrench_unchecked is MujocoPlant.apply_wrench_unchecked for e in self.envs)
         s = e0.sensor
-        self._bias, self._noise_std, self._alpha = s.bias, s.noise_std, s.alpha
-        self._noisy = bool(s._noisy)
-        a = e0.admittance
-        self._p = (a._p00, a._p01, a._g0, a._p10, a._p11, a._g1)
+        self._bias, self._alpha, self._noisy = s.bias, s.alpha, s.noisy
+        self._coefficients = e0.admittance.coefficients
         N, t, n = self.num_envs, self._t, self._n
         self._sensor_state = np.zeros((N, t))
         self._sensor_fresh = np.ones(N, dtype=bool)
@@ -212,23 +213,20 @@ class MMPhriVectorEnv(VectorEnv):
         # the F/T signal model (ForceTorqueSensor.sense_unchecked, row by row)
         u = measured + self._bias
         if self._noisy:
-            z = np.empty_like(u)
+            noise = np.empty_like(u)
             for k, i in enumerate(idx):
-                z[k] = envs[i].sensor._rng.standard_normal(t)
-            u = u + self._noise_std * z
+                noise[k] = envs[i].sensor.draw_noise()
+            u = u + noise
         state = self._sensor_state[rows]
         fresh = self._sensor_fresh[rows]
         if fresh.any():
             state[fresh] = self._bias
-        state = state + self._alpha * (u - state)
+        state = low_pass(state, u, self._alpha)
         self._sensor_state[rows] = state
         self._sensor_fresh[rows] = False
         sensed = state.copy()
         # the admittance (AdmittanceController.step_unchecked, row by row)
-        p00, p01, g0, p10, p11, g1 = self._p
-        x, v = self._adm_x[rows], self._adm_v[rows]
-        x_new = p00 * x + p01 * v + g0 * sensed
-        xdot = p10 * x + p11 * v + g1 * sensed
+        x_new, xdot = advance(self._coefficients, self._adm_x[rows], self._adm_v[rows], sensed)
         self._adm_x[rows], self._adm_v[rows] = x_new, xdot
         # one batched resolver call (the same compiled kernel, sample by sample, as a single solve)
         sol = envs[0].resolver.solve(self._q[rows], xdot)
@@ -261,16 +259,16 @@ class MMPhriVectorEnv(VectorEnv):
         prev = self._progress[rows].copy()  # a view when every row steps
         progress = np.maximum(prev, task_prog)
         self._progress[rows] = progress
-        # the reward terms (mm_phri_env.rewards, row by row) and their weighted sum
+        # the reward terms (the unchecked twins in mm_phri_env.rewards) and their weighted sum
         w = self._w
         m = np.asarray(sol.manipulability, dtype=np.float64)
         vp = qdot[:, :npf]
         comps = {
-            "progress": w.progress * (progress - prev),
+            "progress": w.progress * R.progress_unchecked(prev, progress),
             "completion": w.completion * success.astype(np.float64),
-            "platform": w.platform * (-np.sqrt(np.sum(vp * vp, axis=-1)) * dt),
-            "manipulability": w.manipulability * (np.minimum(m / self._m_scale, 1.0) * dt),
-            "effort": w.effort * (-np.sum(a * a, axis=-1) * dt),
+            "platform": w.platform * R.platform_motion_unchecked(vp, dt),
+            "manipulability": w.manipulability * R.manipulability_term_unchecked(m, self._m_scale, dt),
+            "effort": w.effort * R.effort_unchecked(a, dt),
         }
         total = np.zeros(idx.size)
         for name in REWARD_NAMES:
@@ -296,30 +294,13 @@ class MMPhriVectorEnv(VectorEnv):
     def _write_obs(self, rows: slice | np.ndarray, count: int, ee: np.ndarray, ee_vel: np.ndarray,
                    target: np.ndarray, q: np.ndarray, qd: np.ndarray, m: np.ndarray,
                    gamma: np.ndarray) -> None:
-        """The observations of the stepped rows, laid out as :meth:`MMPhriEnv._get_obs` does."""
-        t, n = self._t, self._n
+        """The observations of the stepped rows (:func:`~mm_phri_env.envs.base.fill_observation`)."""
+        perr = np.empty((count, self._t))
+        error = _pose_kernels.planar_error if self._planar else _pose_kernels.spatial_error
+        for k in range(count):
+            error(target[k], ee[k], perr[k])
         obs = np.empty((count, self._obs.shape[1]))
-        perr = np.empty((count, t))
-        if self._planar:
-            obs[:, 0], obs[:, 1] = ee[:, 0], ee[:, 1]
-            obs[:, 2], obs[:, 3] = np.cos(ee[:, 2]), np.sin(ee[:, 2])
-            i = 4
-            for k in range(count):
-                _pose_kernels.planar_error(target[k], ee[k], perr[k])
-        else:
-            obs[:, :7] = ee
-            i = 7
-            for k in range(count):
-                _pose_kernels.spatial_error(target[k], ee[k], perr[k])
-        obs[:, i: i + t] = ee_vel
-        i += t
-        obs[:, i: i + t] = perr
-        i += t
-        obs[:, i: i + n] = q
-        i += n
-        obs[:, i: i + n] = qd
-        i += n
-        obs[:, i], obs[:, i + 1] = m, gamma
+        fill_observation(obs, self._planar, ee, ee_vel, perr, q, qd, m, gamma)
         self._obs[rows] = obs.astype(np.float32)
 
     def _batched_info(self, idx: np.ndarray, all_step: bool, values: dict[str, np.ndarray],
