@@ -28,6 +28,7 @@ from mm_phri_env.exceptions import (
     UnknownNameError,
     check_positive,
 )
+from mm_phri_env.envs.fast_path import FastPath, fast_path_refusal
 from mm_phri_env.kinematics.poses import pose_error_unchecked
 from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.redundancy import Resolver, make_resolver
@@ -156,6 +157,7 @@ class MMPhriEnv(gym.Env):
         width: int,
         height: int,
         camera: str,
+        fast_path: bool = True,
     ) -> None:
         if not isinstance(robot, Robot):
             raise InvalidParameterError(f"robot must be a Robot, got {type(robot).__name__}")
@@ -264,6 +266,17 @@ class MMPhriEnv(gym.Env):
         self._trace: deque[np.ndarray] = deque(maxlen=4000)
         self._last: dict[str, Any] = {}
         self._ready = False
+        if not isinstance(fast_path, bool | np.bool_):
+            raise InvalidParameterError(f"fast_path must be True or False, got {fast_path!r}")
+        #: Why a step takes the general path (None: the compiled fast path runs).
+        self.fast_path_refusal: str | None = (
+            fast_path_refusal(self) if fast_path else "fast_path=False was given")
+        self._fast = FastPath(self) if self.fast_path_refusal is None else None
+
+    @property
+    def fast_path(self) -> bool:
+        """Whether a step runs the compiled fast path (:mod:`mm_phri_env.envs.fast_path`)."""
+        return self._fast is not None
 
     # -- observation ----------------------------------------------------------------------------
     def _obs_bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -334,6 +347,8 @@ class MMPhriEnv(gym.Env):
         info["admittance"] = self.admittance_params
         info["wrench_scale"] = self.wrench_scale.copy()
         info["control_dt"] = self.control_dt
+        if self._fast is not None:
+            self._fast.bind()
         if self.render_mode == "human":
             self.render()
         return self._get_obs(), info
@@ -348,6 +363,8 @@ class MMPhriEnv(gym.Env):
         """
         if not self._ready:
             raise MMPhriError("call reset() before step()")
+        if self._fast is not None:
+            return self._fast.step(action)
         a = as_real_array("action", action)
         if a.shape != self.action_space.shape:
             raise InvalidShapeError(
@@ -381,7 +398,9 @@ class MMPhriEnv(gym.Env):
                 m, self._m_scale, dt)),
             "effort": w.effort * float(R.effort_unchecked(a, dt)),
         }
-        reward = float(sum(comps.values()))
+        reward = 0.0  # summed in this order on every path (sum() rounds differently on 3.12+)
+        for value in comps.values():
+            reward += value
         q = self._q
         # NaN fails both comparisons, so a non-finite q counts as out of range too
         inside = bool(((q >= self.robot.q_lower) & (q <= self.robot.q_upper)).all())

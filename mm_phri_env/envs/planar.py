@@ -93,6 +93,7 @@ class PlanarMMEnv(MMPhriEnv, EzPickle):
     | width | ``640`` | rendered width [px] |
     | height | ``480`` | rendered height [px] |
     | camera | ``"top"`` | camera name in the scene |
+    | fast_path | ``True`` | the compiled step when every component is built in (``env.unwrapped.fast_path`` says if it runs); False: always the general path |
 
     ## Version history
     * v0: first release.
@@ -119,11 +120,12 @@ class PlanarMMEnv(MMPhriEnv, EzPickle):
         width: int = 640,
         height: int = 480,
         camera: str = "top",
+        fast_path: bool = True,
     ) -> None:
         EzPickle.__init__(
             self, resolver, resolver_kwargs, task, task_kwargs, admittance, wrench_scale,
             sensor_noise, sensor_bias, sensor_cutoff_hz, base_model, reward_weights, start,
-            control_dt, sim_dt, plant, render_mode, width, height, camera,
+            control_dt, sim_dt, plant, render_mode, width, height, camera, fast_path,
         )
         robot = planar_2p3r()
         the_plant = make_plant(plant, PlanarPlant, robot, sim_dt, base_model)
@@ -133,4 +135,5 @@ class PlanarMMEnv(MMPhriEnv, EzPickle):
             sensor_noise=sensor_noise, sensor_bias=sensor_bias, sensor_cutoff_hz=sensor_cutoff_hz,
             reward_weights=reward_weights, start=start, control_dt=control_dt,
             render_mode=render_mode, width=width, height=height, camera=camera,
+            fast_path=fast_path,
         )

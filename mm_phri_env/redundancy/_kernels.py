@@ -24,7 +24,7 @@ QR_RANK_TOL = 1e-8
 _EPS = np.finfo(np.float64).eps
 
 # Layout of the float parameter vector passed to solve_batch.
-#: Task velocities above this would overflow the solve's intermediates (see Resolver._solve_scaled).
+#: Task velocities above this would overflow the solve's intermediates (see solve_scaled_batch).
 HUGE_XDOT = 1e150
 
 P_BETA, P_TAU, P_MA, P_GMIN, P_EPS, P_K0, P_DYN, P_RCOND, P_FIXED_GAMMA, P_LOG_BETA = range(10)
@@ -398,6 +398,63 @@ def solve_batch(
         o[3 * n] = m
         o[3 * n + 1] = gamma
         o[3 * n + 2] = scale
+    return -1
+
+#: What solve_scaled_batch returns when a joint velocity does not fit in a float.
+UNFIT = -3
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def solve_scaled_batch(
+    dh, prismatic, base, tool, n_p, task_rows, m_rows, Q, X, params, opts, qdot_max, out
+):  # pragma: no cover - compiled
+    """Like solve_batch, for finite ẋ too large for its intermediates (|ẋ| > HUGE_XDOT).
+
+    The primary part is linear in ẋ, so each sample is solved with ẋ / s (s its largest entry,
+    at least 1) and no speed limit, and scaled back: primary = s·p, secondary unchanged. With
+    speed limiting the uniform factor k is applied as k·s = min(s, min_i q̇max_i / |p_i + sec_i / s|),
+    which never forms s·p, so the result is finite whenever the limited one is. Returns -1, or
+    UNFIT when a result does not fit in a float (possible only without limiting).
+    """
+    N = X.shape[0]
+    n = Q.shape[1]
+    t = X.shape[1]
+    Xs = np.empty_like(X)
+    scale = np.empty(N)
+    for s in range(N):
+        top = 0.0
+        for j in range(t):
+            a = abs(X[s, j])
+            if a > top:
+                top = a
+        sc = top if top > 1.0 else 1.0
+        scale[s] = sc
+        for j in range(t):
+            Xs[s, j] = X[s, j] / sc
+    plain = opts.copy()
+    plain[O_LIMIT] = 0
+    solve_batch(dh, prismatic, base, tool, n_p, task_rows, m_rows, Q, Xs, params, plain, qdot_max,
+                out)
+    limit = opts[O_LIMIT] != 0
+    for s in range(N):
+        sc = scale[s]
+        o = out[s]
+        ks = sc
+        if limit:
+            for i in range(n):
+                r = qdot_max[i] / abs(o[n + i] + o[2 * n + i] / sc)
+                if r < ks:
+                    ks = r
+        kr = ks / sc
+        for i in range(n):
+            primary = ks * o[n + i]
+            secondary = kr * o[2 * n + i]
+            if not (np.isfinite(primary) and np.isfinite(secondary)):
+                return UNFIT
+            o[n + i] = primary
+            o[2 * n + i] = secondary
+            o[i] = primary + secondary
+        o[3 * n + 2] = kr
     return -1
 
 

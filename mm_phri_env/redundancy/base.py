@@ -34,6 +34,10 @@ from mm_phri_env.redundancy import _kernels as K
 from mm_phri_env.redundancy import _soa_kernels as _soa
 
 
+#: The error for a task velocity whose joint velocities do not fit in a float.
+UNFIT_MESSAGE = "the joint velocities for this xdot do not fit in a float; enable limit_speed"
+
+
 class Solution(NamedTuple):
     """Result of :meth:`Resolver.solve`; arrays carry the leading batch axes of the input.
 
@@ -146,7 +150,9 @@ class Resolver(ABC):
         kernel = _soa.solve_batch_soa if self._soa and Qf.shape[0] >= _soa.CHUNK else K.solve_batch
         bad = kernel(*self._static, Qf, Xf, self._params, self._opts, self._qdot_max, out)
         if bad == -2:  # rare: solve at a safe scale, then scale back without overflow
-            self._solve_scaled(Qf, Xf, out)
+            if K.solve_scaled_batch(*self._static, Qf, Xf, self._params, self._opts,
+                                    self._qdot_max, out) == K.UNFIT:
+                raise NonFiniteInputError(UNFIT_MESSAGE)
         elif bad >= 0:
             raise NonFiniteInputError(
                 f"q or xdot contains NaN or inf (sample {bad}: q={Qf[bad]!r}, xdot={Xf[bad]!r})"
@@ -160,40 +166,6 @@ class Resolver(ABC):
             out[..., :n], out[..., n : 2 * n], out[..., 2 * n : 3 * n],
             out[..., 3 * n], out[..., 3 * n + 1], out[..., 3 * n + 2],
         )
-
-    def _solve_scaled(self, Qf: np.ndarray, Xf: np.ndarray, out: np.ndarray) -> None:
-        """Solve with ẋ too large for the kernel's intermediates (|ẋ| > 1e150).
-
-        The primary part is linear in ẋ, so each sample is solved with ẋ / s (s its largest
-        entry) and no speed limit, and scaled back: primary = s·p, secondary unchanged. With speed
-        limiting the uniform factor k is applied as k·s = min(s, min_i q̇max_i / |p_i + sec_i / s|),
-        which never forms s·p, so the result is finite whenever the limited one is; without
-        limiting, a result that does not fit a float raises.
-        """
-        n = self.robot.n
-        scale = np.maximum(np.abs(Xf).max(axis=1, keepdims=True), 1.0)
-        opts = self._opts.copy()
-        opts[K.O_LIMIT] = 0
-        K.solve_batch(*self._static, Qf, Xf / scale, self._params, opts, self._qdot_max, out)
-        p = out[:, n : 2 * n].copy()  # (N, n) primary of ẋ / s
-        sec = out[:, 2 * n : 3 * n].copy()  # (N, n) null-space part, independent of ẋ
-        s = scale[:, 0]
-        if self.limit_speed:
-            with np.errstate(divide="ignore"):
-                ratio = self._qdot_max / np.abs(p + sec / s[:, None])
-            ks = np.minimum(s, ratio.min(axis=1))
-        else:
-            ks = s
-        with np.errstate(over="ignore"):
-            primary = ks[:, None] * p
-            secondary = (ks / s)[:, None] * sec
-        if not (np.isfinite(primary).all() and np.isfinite(secondary).all()):
-            raise NonFiniteInputError(
-                "the joint velocities for this xdot do not fit in a float; enable limit_speed")
-        out[:, n : 2 * n] = primary
-        out[:, 2 * n : 3 * n] = secondary
-        out[:, :n] = primary + secondary
-        out[:, 3 * n + 2] = ks / s
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(robot={self.robot.name!r}, limit_speed={self.limit_speed})"

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.sim.base_models import BaseModelSpec
@@ -111,35 +112,10 @@ class MobileUR10ePlant(MujocoPlant):
         at the tool's centre of mass, with the moment of the force about it).
         """
         d = self._data
-        p = d.site_xpos[self._ft_site]
-        c = d.xipos[self._tool]
-        rx, ry, rz = p[0] - c[0], p[1] - c[1], p[2] - c[2]
-        reading = self._read(rx, ry, rz) - self._tare
-        f = wrench[:3]
-        t = wrench[3:]
-        xfrc = d.xfrc_applied[self._tool]
-        xfrc[:3] = f
-        # the torque about the centre of mass: T + (p − c) × F
-        xfrc[3] = t[0] + ry * f[2] - rz * f[1]
-        xfrc[4] = t[1] + rz * f[0] - rx * f[2]
-        xfrc[5] = t[2] + rx * f[1] - ry * f[0]
+        reading = np.empty(6)
+        ft_exchange(d.site_xpos, d.xipos, d.site_xmat, d.sensordata, d.xfrc_applied, self._ft_site,
+                    self._tool, self._f_adr, self._t_adr, self._weight, self._tare, wrench, reading)
         return reading
-
-    def _read(self, rx: float, ry: float, rz: float) -> np.ndarray:
-        """The applied wrench (6,) the sensor implies, quasi-statically, at the last forward pass.
-
-        The sensor reads the wrench the wrist exerts on the tool, W; the tool at rest balances
-        W + (F, T) + its weight = 0, so F = −R·f − m g and T = −R·t − (c − p) × m g.
-        """
-        d = self._data
-        R = d.site_xmat[self._ft_site].reshape(3, 3)
-        out = self._reading
-        w = self._weight
-        out[:3] = -(R @ d.sensordata[self._f_adr: self._f_adr + 3]) - w
-        cx, cy, cz = -rx, -ry, -rz  # c − p
-        out[3:] = -(R @ d.sensordata[self._t_adr: self._t_adr + 3]) - np.array(
-            [cy * w[2] - cz * w[1], cz * w[0] - cx * w[2], cx * w[1] - cy * w[0]])
-        return out.copy()
 
     # -- driving, with the wheels drawn -------------------------------------------------------
     def drive_unchecked(self, qdot: np.ndarray, control_dt: float) -> np.ndarray:
@@ -151,18 +127,8 @@ class MobileUR10ePlant(MujocoPlant):
             d.ctrl[self._steer_act] = steer
             d.ctrl[self._drive_act] = self.base_model.wheel_speeds  # type: ignore[attr-defined]
         else:  # no module state: the wheels point along the executed velocity
-            vx, vy = float(ctrl[0]), float(ctrl[1])
-            speed = math.hypot(vx, vy)
-            if speed > 1e-6:
-                heading = math.atan2(vy, vx)
-                # the shorter turn: a wheel may roll backwards rather than turn half round
-                delta = (heading - self._steer_visual + math.pi / 2) % math.pi - math.pi / 2
-                self._steer_visual = self._steer_visual + delta
-                sign = np.cos(self._steer_visual - heading)
-                d.ctrl[self._drive_act] = np.sign(sign) * speed / self._wheel_radius
-            else:
-                d.ctrl[self._drive_act] = 0.0
-            d.ctrl[self._steer_act] = self._steer_visual
+            draw_wheels(d.ctrl, self._steer_act, self._drive_act, float(ctrl[0]), float(ctrl[1]),
+                        self._steer_visual, self._wheel_radius)
         return ctrl
 
     @property
@@ -174,3 +140,66 @@ class MobileUR10ePlant(MujocoPlant):
     def tool_mass(self) -> float:
         """Mass of the tool the F/T sensor carries [kg]."""
         return self._tool_mass
+
+
+@njit(cache=True, nogil=True)
+def ft_exchange(site_xpos, xipos, site_xmat, sensordata, xfrc_applied, ft_site, tool, f_adr, t_adr,
+                weight, tare, wrench, reading):  # pragma: no cover - compiled
+    """Read the F/T sensor into ``reading`` (6,), then put ``wrench`` (6,) on the tool.
+
+    The reading is the applied wrench the sensor implies, quasi-statically, at the last forward
+    pass. The sensor reads the wrench W the wrist exerts on the tool; the tool at rest balances
+    W + (F, T) + its weight = 0, so F = −R·f − m g and T = −R·t − (c − p) × m g; then the tare is
+    subtracted. The wrench goes to ``xfrc_applied[tool]`` at the tool's centre of mass c, with the
+    moment of the force about it, T + (p − c) × F. Shared by
+    :meth:`MobileUR10ePlant.apply_wrench_unchecked` and the environments' compiled step.
+    """
+    p = site_xpos[ft_site]
+    c = xipos[tool]
+    rx = p[0] - c[0]
+    ry = p[1] - c[1]
+    rz = p[2] - c[2]
+    R = site_xmat[ft_site]  # (9,), row-major
+    w0, w1, w2 = weight[0], weight[1], weight[2]
+    cx, cy, cz = -rx, -ry, -rz  # c − p
+    moment = (cy * w2 - cz * w1, cz * w0 - cx * w2, cx * w1 - cy * w0)
+    for i in range(3):
+        f = R[3 * i] * sensordata[f_adr] + R[3 * i + 1] * sensordata[f_adr + 1] \
+            + R[3 * i + 2] * sensordata[f_adr + 2]
+        t = R[3 * i] * sensordata[t_adr] + R[3 * i + 1] * sensordata[t_adr + 1] \
+            + R[3 * i + 2] * sensordata[t_adr + 2]
+        reading[i] = (-f - weight[i]) - tare[i]
+        reading[3 + i] = (-t - moment[i]) - tare[3 + i]
+    xfrc = xfrc_applied[tool]
+    fx, fy, fz = wrench[0], wrench[1], wrench[2]
+    xfrc[0] = fx
+    xfrc[1] = fy
+    xfrc[2] = fz
+    xfrc[3] = wrench[3] + ry * fz - rz * fy
+    xfrc[4] = wrench[4] + rz * fx - rx * fz
+    xfrc[5] = wrench[5] + rx * fy - ry * fx
+
+
+@njit(cache=True, nogil=True)
+def draw_wheels(ctrl, steer_act, drive_act, vx, vy, visual, radius):  # pragma: no cover - compiled
+    """Point the drawn wheels along the executed platform velocity (vx, vy), in place.
+
+    Each module takes the shorter turn to the heading (a wheel may roll backwards rather than
+    turn half round) and spins at the ground speed; below 1 µm/s the wheels keep their angles and
+    stop. ``visual`` (4,) holds the drawn steering angles. Shared by
+    :meth:`MobileUR10ePlant.drive_unchecked` and the environments' compiled step.
+    """
+    speed = math.hypot(vx, vy)
+    if speed > 1e-6:
+        heading = math.atan2(vy, vx)
+        for i in range(visual.shape[0]):
+            delta = (heading - visual[i] + math.pi / 2) % math.pi - math.pi / 2
+            visual[i] = visual[i] + delta
+            s = math.cos(visual[i] - heading)
+            sign = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
+            ctrl[drive_act[i]] = sign * speed / radius
+    else:
+        for i in range(visual.shape[0]):
+            ctrl[drive_act[i]] = 0.0
+    for i in range(visual.shape[0]):
+        ctrl[steer_act[i]] = visual[i]

@@ -177,8 +177,7 @@ class MujocoPlant(Plant):
     def step_unchecked(self, n_substeps: int) -> None:
         """Like :meth:`step`, for a positive int (no checks)."""
         m, d = self._model, self._data
-        for _ in range(n_substeps):
-            mujoco.mj_step(m, d)
+        mujoco.mj_step(m, d, n_substeps)
         mujoco.mj_forward(m, d)
 
     # -- state ----------------------------------------------------------------------------------

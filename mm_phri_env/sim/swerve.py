@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from mm_phri_env.exceptions import (
     InvalidParameterError,
@@ -121,30 +122,28 @@ class SwerveBase(BaseModel):
         self.wheel_speed_limit = check_positive("wheel_speed_limit", wheel_speed_limit)
         self.speed_deadband = check_nonnegative("speed_deadband", speed_deadband)
         self.slow_while_steering = bool(slow_while_steering)
-        # Least-squares fit of the twist to the module velocities. Per module: its position and its
-        # two columns of the fit (how its x and y ground velocity enter vx, vy and ω).
+        # Least-squares fit of the twist to the module velocities. Per module a row of eight:
+        # its position (x, y) and its two columns of the fit (how its x and y ground velocity
+        # enter vx, vy and ω), the layout swerve_execute reads.
         pinv = np.linalg.pinv(A)
-        self._module_rows = tuple(
-            (
-                float(pos[i, 0]),
-                float(pos[i, 1]),
-                tuple(pinv[:, 2 * i].tolist()),
-                tuple(pinv[:, 2 * i + 1].tolist()),
-            )
-            for i in range(n)
-        )
-        self._steer_list = [0.0] * n
-        self._wheel_list = [0.0] * n
-        self._heading = 0.0
+        rows = np.empty((n, 8))
+        rows[:, 0:2] = pos
+        rows[:, 2:5] = pinv[:, 0::2].T
+        rows[:, 5:8] = pinv[:, 1::2].T
+        rows.setflags(write=False)
+        self._rows = rows
+        # the state, updated in place by swerve_execute: steering angles, wheel speeds, heading
+        self._steer = np.zeros(n)
+        self._wheel = np.zeros(n)
+        self._heading_cell = np.zeros(1)
         self._n_p: int | None = None
 
     def reset(self, rng: np.random.Generator | None = None) -> None:
         """Put every module at steering angle 0 and wheel speed 0, and the heading at 0 (no randomness)."""
         del rng
-        n = self.n_modules
-        self._steer_list = [0.0] * n
-        self._wheel_list = [0.0] * n
-        self._heading = 0.0
+        self._steer[:] = 0.0
+        self._wheel[:] = 0.0
+        self._heading_cell[0] = 0.0
         self._n_p = None
 
     @property
@@ -155,24 +154,24 @@ class SwerveBase(BaseModel):
     @property
     def steering_angles(self) -> np.ndarray:
         """Steering angles (N,) [rad] in the base frame, 0 = wheel rolling along base +x (a copy)."""
-        return np.array(self._steer_list)
+        return self._steer.copy()
 
     @property
     def wheel_speeds(self) -> np.ndarray:
         """Wheel speeds (N,) [rad/s], positive = rolling along the steering direction (a copy)."""
-        return np.array(self._wheel_list)
+        return self._wheel.copy()
 
     @property
     def heading(self) -> float:
         """Base heading ψ [rad] used with n_p = 3 (integrated executed yaw rate); 0 after a reset."""
-        return self._heading
+        return float(self._heading_cell[0])
 
     @heading.setter
     def heading(self, value: float) -> None:
         v = float(value)
         if not np.isfinite(v):
             raise InvalidParameterError(f"heading must be finite, got {value!r}")
-        self._heading = v
+        self._heading_cell[0] = v
 
     def execute_unchecked(self, command: np.ndarray, control_dt: float) -> np.ndarray:
         """Advance the modules by ``control_dt`` [s] under ``command`` (n_p,); return the executed velocity.
@@ -181,77 +180,27 @@ class SwerveBase(BaseModel):
             InvalidShapeError: if n_p is not 2 or 3, or changes between resets.
         """
         n_p = command.shape[0]
+        self.check_command_size(n_p)
+        out = np.empty(n_p)
+        swerve_execute(command, control_dt, self._rows, self.steering_rate, self.wheel_acceleration,
+                       self.wheel_radius, self.wheel_speed_limit, self.speed_deadband,
+                       self.slow_while_steering, self._steer, self._wheel, self._heading_cell, out)
+        return out
+
+    def check_command_size(self, n_p: int) -> None:
+        """Fix the command length until the next reset, as the first :meth:`execute` does.
+
+        Raises:
+            InvalidShapeError: if ``n_p`` is not 2 or 3, or differs from the length in use.
+        """
         if self._n_p != n_p:
             if n_p not in (2, 3):
                 raise InvalidShapeError(
-                    f"command must have shape (2,) or (3,) (vx, vy[, yaw rate]), got {command.shape}"
-                )
+                    f"command must have shape (2,) or (3,) (vx, vy[, yaw rate]), got ({n_p},)")
             if self._n_p is not None:
                 raise InvalidShapeError(
-                    f"command must have shape ({self._n_p},) until the next reset, got {command.shape}"
-                )
+                    f"command must have shape ({self._n_p},) until the next reset, got ({n_p},)")
             self._n_p = n_p
-        vx = float(command[0])
-        vy = float(command[1])
-        psi = self._heading
-        if n_p == 3:
-            w = float(command[2])
-            cp, sp = math.cos(psi), math.sin(psi)
-            vx, vy = cp * vx + sp * vy, cp * vy - sp * vx
-        else:
-            w = 0.0
-        # Plain floats over the few modules: the same steps in numpy cost several times as much in
-        # per-call overhead (about 40 µs against 5 µs for four modules).
-        steer, wheel = self._steer_list, self._wheel_list
-        step = self.steering_rate * control_dt
-        dw = self.wheel_acceleration * control_dt
-        radius, limit = self.wheel_radius, self.wheel_speed_limit
-        inv_radius = 1.0 / radius
-        dead2 = self.speed_deadband * self.speed_deadband
-        slow = self.slow_while_steering
-        tx = ty = tw = 0.0
-        for i, (px, py, fx, fy) in enumerate(self._module_rows):
-            # Wanted ground velocity of the module and the closer of its two equivalent headings.
-            ux = vx - w * py
-            uy = vy + w * px
-            theta = steer[i]
-            speed2 = ux * ux + uy * uy
-            if speed2 > dead2:
-                diff = (math.atan2(uy, ux) - theta + _PI) % _TWO_PI - _PI
-                if diff > _HALF_PI:
-                    diff -= _PI
-                    wanted = -math.sqrt(speed2)
-                elif diff < -_HALF_PI:
-                    diff += _PI
-                    wanted = -math.sqrt(speed2)
-                else:
-                    wanted = math.sqrt(speed2)
-            else:  # keep the heading; drive the (tiny) wanted velocity along it
-                diff = 0.0
-                wanted = ux * math.cos(theta) + uy * math.sin(theta)
-            # Rate-limited steering, then the wheel speed towards its wanted value.
-            turn = step if diff > step else (-step if diff < -step else diff)
-            theta += turn
-            steer[i] = theta
-            wanted *= inv_radius
-            if slow:
-                wanted *= max(math.cos(diff - turn), 0.0)
-            wanted = limit if wanted > limit else (-limit if wanted < -limit else wanted)
-            delta = wanted - wheel[i]
-            omega = wheel[i] + (dw if delta > dw else (-dw if delta < -dw else delta))
-            wheel[i] = omega
-            # What the module delivers with its current heading, into the least-squares fit.
-            g = radius * omega
-            mx = g * math.cos(theta)
-            my = g * math.sin(theta)
-            tx += fx[0] * mx + fy[0] * my
-            ty += fx[1] * mx + fy[1] * my
-            tw += fx[2] * mx + fy[2] * my
-        if n_p == 2:
-            return np.array((tx, ty))
-        cp, sp = math.cos(psi), math.sin(psi)
-        self._heading = psi + tw * control_dt
-        return np.array((cp * tx - sp * ty, sp * tx + cp * ty, tw))
 
     def __repr__(self) -> str:
         return (
@@ -260,3 +209,81 @@ class SwerveBase(BaseModel):
             f"wheel_speed_limit={self.wheel_speed_limit}, speed_deadband={self.speed_deadband}, "
             f"slow_while_steering={self.slow_while_steering})"
         )
+
+
+@njit(cache=True, nogil=True)
+def swerve_execute(command, control_dt, rows, steering_rate, wheel_acceleration, radius, limit,
+                   deadband, slow, steer, wheel, heading, out):  # pragma: no cover - compiled
+    """One control period of the swerve model (the steps of :class:`SwerveBase`), in place.
+
+    ``command`` (n_p,), n_p = 2 or 3; ``rows`` (N, 8) per module (x, y, its fit column for the
+    x ground velocity (3), for the y one (3)); ``steer``, ``wheel`` (N,) and ``heading`` (1,) are
+    the state, updated in place; the executed platform velocity goes to ``out`` (n_p,). Shared by
+    :meth:`SwerveBase.execute_unchecked` and the environments' compiled step.
+    """
+    n_p = command.shape[0]
+    vx = command[0]
+    vy = command[1]
+    psi = heading[0]
+    if n_p == 3:
+        w = command[2]
+        cp, sp = math.cos(psi), math.sin(psi)
+        vx, vy = cp * vx + sp * vy, cp * vy - sp * vx
+    else:
+        w = 0.0
+    step = steering_rate * control_dt
+    dw = wheel_acceleration * control_dt
+    inv_radius = 1.0 / radius
+    dead2 = deadband * deadband
+    tx = 0.0
+    ty = 0.0
+    tw = 0.0
+    for i in range(rows.shape[0]):
+        px = rows[i, 0]
+        py = rows[i, 1]
+        # wanted ground velocity of the module and the closer of its two equivalent headings
+        ux = vx - w * py
+        uy = vy + w * px
+        theta = steer[i]
+        speed2 = ux * ux + uy * uy
+        if speed2 > dead2:
+            diff = (math.atan2(uy, ux) - theta + _PI) % _TWO_PI - _PI
+            if diff > _HALF_PI:
+                diff -= _PI
+                wanted = -math.sqrt(speed2)
+            elif diff < -_HALF_PI:
+                diff += _PI
+                wanted = -math.sqrt(speed2)
+            else:
+                wanted = math.sqrt(speed2)
+        else:  # keep the heading; drive the (tiny) wanted velocity along it
+            diff = 0.0
+            wanted = ux * math.cos(theta) + uy * math.sin(theta)
+        # rate-limited steering, then the wheel speed towards its wanted value
+        turn = step if diff > step else (-step if diff < -step else diff)
+        theta += turn
+        steer[i] = theta
+        wanted *= inv_radius
+        if slow:
+            c = math.cos(diff - turn)
+            wanted *= c if c > 0.0 else 0.0
+        wanted = limit if wanted > limit else (-limit if wanted < -limit else wanted)
+        delta = wanted - wheel[i]
+        omega = wheel[i] + (dw if delta > dw else (-dw if delta < -dw else delta))
+        wheel[i] = omega
+        # what the module delivers with its current heading, into the least-squares fit
+        g = radius * omega
+        mx = g * math.cos(theta)
+        my = g * math.sin(theta)
+        tx += rows[i, 2] * mx + rows[i, 5] * my
+        ty += rows[i, 3] * mx + rows[i, 6] * my
+        tw += rows[i, 4] * mx + rows[i, 7] * my
+    if n_p == 2:
+        out[0] = tx
+        out[1] = ty
+        return
+    cp, sp = math.cos(psi), math.sin(psi)
+    heading[0] = psi + tw * control_dt
+    out[0] = cp * tx - sp * ty
+    out[1] = sp * tx + cp * ty
+    out[2] = tw

@@ -1,0 +1,551 @@
+"""The compiled fast path of one environment step.
+
+When every component of an environment is the project's own (the F/T signal model, the
+admittance, a kernel-based resolver, a built-in base model, a task that keeps the base class's
+progress tracking, a MuJoCo plant of this package), a step runs as two compiled calls around
+MuJoCo's physics instead of about forty small numpy calls:
+
+1. :func:`control_step`: clip and scale the action, the wrench transducer (ideal, or the UR10e's
+   F/T sensor with the wrench put on the tool), the F/T signal model, the admittance, the resolver
+   (the same compiled solve as :meth:`Resolver.solve`, the safe-scale solve included), the base
+   model, the servo limits and the controls (and the UR10e's drawn wheels);
+2. ``mj_step`` × frame_skip and ``mj_forward`` (MuJoCo's own calls, as on the general path), and
+   the two MuJoCo helpers the plant's properties use (``mju_mat2Quat``, ``mj_objectVelocity``);
+3. :func:`observe_step`: read the state, advance the task's progress and status, the reward terms
+   and their sum, termination and the observation.
+
+Python is left with the random draws (from the same generators, in the same order as the general
+path: sensor noise, then base slip) and building ``info``. Every formula is the one the general
+path runs, in the same order (several are literally shared: the resolver, swerve, F/T and
+wheel kernels), so both paths give bitwise-identical episodes; ``tests/test_fast_path.py`` checks
+that on both robots with noise and slip on. The components keep their state (the filter, the
+admittance, the base model, the task's counters) in their own attributes, updated in place, so a
+component can be inspected, copied or pickled mid-episode whichever path runs.
+
+:func:`fast_path_refusal` says why an environment takes the general path; anything a user supplies
+(a resolver that overrides ``solve``, a base model or task of their own, a plant of another kind)
+does.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import mujoco
+import numpy as np
+from numba import njit
+
+from mm_phri_env._validation import as_real_array
+from mm_phri_env.exceptions import InvalidShapeError, NonFiniteInputError
+from mm_phri_env.kinematics._pose_kernels import last_within, nearest_within, planar_error, spatial_error
+from mm_phri_env.redundancy import Resolver
+from mm_phri_env.redundancy import _kernels as K
+from mm_phri_env.redundancy.base import UNFIT_MESSAGE
+from mm_phri_env.sim.base_models import IdealBase, LaggedBase
+from mm_phri_env.sim.mobile_ur10e_plant import MobileUR10ePlant, draw_wheels, ft_exchange
+from mm_phri_env.sim.mujoco_plant import MujocoPlant, PlanarPlant
+from mm_phri_env.sim.swerve import SwerveBase, swerve_execute
+from mm_phri_env.tasks import Task
+from mm_phri_env.tasks import base as task_base
+from mm_phri_env.tasks.base import TaskStatus
+
+if TYPE_CHECKING:
+    from mm_phri_env.envs.base import MMPhriEnv
+
+#: The plant classes whose transducer, drive and state the fast path reproduces.
+FAST_PLANTS = (MujocoPlant, PlanarPlant, MobileUR10ePlant)
+#: The base models it reproduces, by kind code (0 ideal, 1 lagged, 2 swerve).
+FAST_BASES = {IdealBase: 0, LaggedBase: 1, SwerveBase: 2}
+
+# return codes of control_step (≥ 0: the resolver's non-finite sample)
+OK, NONFINITE_ACTION, UNFIT = -1, -4, -3
+
+
+def fast_path_refusal(env: MMPhriEnv) -> str | None:
+    """Why ``env`` must take the general path, or None when the compiled one reproduces it."""
+    plant = env.plant
+    if type(plant) not in FAST_PLANTS:
+        return f"the plant is a {type(plant).__name__}, not one of this package's MuJoCo plants"
+    if type(plant.base_model) not in FAST_BASES:
+        return f"the base model is a {type(plant.base_model).__name__}, not a built-in one"
+    solve = type(env.resolver).solve
+    if solve is not Resolver.solve:
+        return f"the resolver {type(env.resolver).__name__} overrides solve()"
+    task_cls = type(env.task)
+    if task_cls.update is not Task.update or task_cls.status is not Task.status:
+        return f"the task {task_cls.__name__} overrides update() or status()"
+    from mm_phri_env.envs.base import MMPhriEnv
+
+    for name in ("_info", "_get_obs", "_read_plant"):
+        if getattr(type(env), name) is not getattr(MMPhriEnv, name):
+            return f"{type(env).__name__} overrides {name}()"
+    return None
+
+
+@njit(cache=True, nogil=True)
+def control_step(
+    action, noise, slip, wrench_scale,
+    ft, site_xpos, xipos, site_xmat, sensordata, xfrc_applied, ft_ids, weight, tare,
+    bias, alpha, filt, coefficients, adm_x, adm_v,
+    dh, prismatic, base, tool, n_p, task_rows, m_rows, q, params, opts, qdot_max,
+    base_kind, lag_alpha, slip_std, lag_v, sw_rows, sw_params, steer, wheel, heading,
+    ctrl_lower, ctrl_upper, ctrl, act_ids, wheels, steer_act, drive_act, visual, wheel_radius,
+    control_dt, out,
+):  # pragma: no cover - compiled
+    """Everything of a step before MuJoCo's physics, into ``out`` and the components' states.
+
+    ``out`` = [a (t) | wrench (t) | measured (t) | sensed (t) | ẋ (t) | solution (3n + 3) |
+    ctrl (n)]. Returns OK, NONFINITE_ACTION, UNFIT, or the resolver's code for a non-finite q.
+    """
+    t = action.shape[0]
+    n = q.shape[0]
+    for i in range(t):
+        if not np.isfinite(action[i]):
+            return NONFINITE_ACTION
+    a = out[0:t]
+    wrench = out[t:2 * t]
+    measured = out[2 * t:3 * t]
+    sensed = out[3 * t:4 * t]
+    xdot = out[4 * t:5 * t]
+    sol = out[5 * t:5 * t + 3 * n + 3]
+    cmd = out[5 * t + 3 * n + 3:5 * t + 4 * n + 3]
+    # the action, clipped and scaled (MMPhriEnv.step)
+    for i in range(t):
+        v = action[i]
+        v = v if v >= -1.0 else -1.0
+        v = v if v <= 1.0 else 1.0
+        a[i] = v
+        wrench[i] = v * wrench_scale[i]
+    # the wrench transducer (the plant's apply_wrench_unchecked)
+    if ft:
+        ft_exchange(site_xpos, xipos, site_xmat, sensordata, xfrc_applied, ft_ids[0], ft_ids[1],
+                    ft_ids[2], ft_ids[3], weight, tare, wrench, measured)
+    else:
+        measured[:] = wrench
+    # the F/T signal model (ForceTorqueSensor.sense_unchecked and low_pass)
+    for i in range(t):
+        u = measured[i] + bias[i]
+        if noise.shape[0]:
+            u = u + noise[i]
+        y = filt[i]
+        y = y + alpha * (u - y)
+        filt[i] = y
+        sensed[i] = y
+    # the admittance (control.admittance.advance)
+    p00, p01, g0 = coefficients[0], coefficients[1], coefficients[2]
+    p10, p11, g1 = coefficients[3], coefficients[4], coefficients[5]
+    for i in range(t):
+        x = adm_x[i]
+        v = adm_v[i]
+        f = sensed[i]
+        adm_x[i] = p00[i] * x + p01[i] * v + g0[i] * f
+        v = p10[i] * x + p11[i] * v + g1[i] * f
+        adm_v[i] = v
+        xdot[i] = v
+    # the resolver (Resolver.solve: the same kernels)
+    Q = q.reshape((1, n))
+    X = xdot.reshape((1, t))
+    S = sol.reshape((1, 3 * n + 3))
+    bad = K.solve_batch(dh, prismatic, base, tool, n_p, task_rows, m_rows, Q, X, params, opts,
+                        qdot_max, S)
+    if bad == -2:
+        if K.solve_scaled_batch(dh, prismatic, base, tool, n_p, task_rows, m_rows, Q, X, params,
+                                opts, qdot_max, S) == K.UNFIT:
+            return UNFIT
+    elif bad >= 0:
+        return bad
+    # the plant's drive: the base model on the platform part, then the servo limits
+    for i in range(n):
+        cmd[i] = sol[i]
+    if base_kind == 1:  # LaggedBase.execute_unchecked
+        for i in range(n_p):
+            lag_v[i] += lag_alpha * (cmd[i] - lag_v[i])
+        if slip_std == 0.0:
+            for i in range(n_p):
+                cmd[i] = lag_v[i]
+        else:
+            for i in range(n_p):
+                cmd[i] = lag_v[i] * (1.0 + slip_std * slip[i])
+    elif base_kind == 2:  # SwerveBase.execute_unchecked
+        executed = np.empty(n_p)
+        swerve_execute(cmd[:n_p], control_dt, sw_rows, sw_params[0], sw_params[1], sw_params[2],
+                       sw_params[3], sw_params[4], sw_params[5] != 0.0, steer, wheel, heading,
+                       executed)
+        for i in range(n_p):
+            cmd[i] = executed[i]
+    for i in range(n):
+        v = cmd[i]
+        v = v if v >= ctrl_lower[i] else ctrl_lower[i]
+        v = v if v <= ctrl_upper[i] else ctrl_upper[i]
+        cmd[i] = v
+        ctrl[act_ids[i]] = v
+    # the UR10e's drawn wheels (MobileUR10ePlant.drive_unchecked)
+    if wheels:
+        if base_kind == 2:
+            for i in range(steer_act.shape[0]):
+                ctrl[steer_act[i]] = steer[i]
+            for i in range(drive_act.shape[0]):
+                ctrl[drive_act[i]] = wheel[i]
+        else:
+            draw_wheels(ctrl, steer_act, drive_act, cmd[0], cmd[1], visual, wheel_radius)
+    return OK
+
+
+@njit(cache=True, nogil=True)
+def _distance(a, b, d):  # pragma: no cover - compiled
+    """tasks.base._distance: the Euclidean distance of the first ``d`` entries."""
+    s = 0.0
+    for i in range(d):
+        e = a[i] - b[i]
+        s += e * e
+    return math.sqrt(s)
+
+
+@njit(cache=True, nogil=True)
+def observe_step(
+    qpos, qvel, qpos_adr, dof_adr, site_xpos, site_xmat, ee_site, planar, quat, vel6, vel_rows,
+    t_pos, t_corner, t_pose, tol2, tolerance, lost_distance, look_ahead, counters,
+    weights, prev_progress, control, n_p, m_scale, dt, q_lower, q_upper, obs64, obs32, out,
+    flags,
+):  # pragma: no cover - compiled
+    """Everything of a step after MuJoCo's physics, into ``out``, ``flags`` and the observation.
+
+    ``control`` is control_step's ``out``. ``out`` = [q (n) | q̇ (n) | ee (L) | ee velocity (t) |
+    target (L) | reward terms (5) | reward | progress | tracking error | path error];
+    ``flags`` = [success, lost, inside]; ``counters`` = the task's [reached, step], in place.
+    """
+    n = qpos_adr.shape[0]
+    t = vel_rows.shape[0]
+    L = 3 if planar else 7
+    d = 2 if planar else 3
+    q = out[0:n]
+    qd = out[n:2 * n]
+    ee = out[2 * n:2 * n + L]
+    ee_vel = out[2 * n + L:2 * n + L + t]
+    target = out[2 * n + L + t:2 * n + 2 * L + t]
+    comps = out[2 * n + 2 * L + t:2 * n + 2 * L + t + 5]
+    k0 = 2 * n + 2 * L + t + 5
+    # the plant's state (MujocoPlant.q, qdot, ee_pose, ee_velocity)
+    for i in range(n):
+        q[i] = qpos[qpos_adr[i]]
+        qd[i] = qvel[dof_adr[i]]
+    pos = site_xpos[ee_site]
+    if planar:
+        R = site_xmat[ee_site]
+        ee[0] = pos[0]
+        ee[1] = pos[1]
+        ee[2] = math.atan2(R[3], R[0])
+    else:
+        ee[0] = pos[0]
+        ee[1] = pos[1]
+        ee[2] = pos[2]
+        neg = quat[0] < 0.0
+        for i in range(4):
+            ee[3 + i] = -quat[i] if neg else quat[i]
+    for i in range(t):
+        ee_vel[i] = vel6[vel_rows[i]]
+    # the task (Task.update, then Task.status)
+    counters[1] += 1
+    reached = counters[0]
+    stop = reached + look_ahead
+    if t_corner[reached] < stop:
+        stop = t_corner[reached]
+    k = last_within(t_pos, reached, stop + 1, ee, tol2)
+    if k >= 0:
+        reached = k
+        counters[0] = k
+    last = t_pos.shape[0] - 1
+    kk = counters[1] if counters[1] < last else last
+    err = _distance(t_pos[kk], ee, d)
+    final = _distance(t_pos[last], ee, d)
+    success = reached >= last and final < tolerance
+    lo = reached - look_ahead if reached - look_ahead > 0 else 0
+    hi = reached + look_ahead if reached + look_ahead < last else last
+    off = math.sqrt(nearest_within(t_pos, lo, hi + 1, ee))
+    lost = off > lost_distance
+    for i in range(L):
+        target[i] = t_pose[kk, i]
+    task_progress = reached / (last if last > 1 else 1)
+    progress = task_progress if task_progress > prev_progress else prev_progress
+    # the reward terms (the rewards' unchecked twins) and their sum
+    tt = control.shape[0] - 4 * n - 3
+    tt //= 5
+    a = control[0:tt]
+    sol = control[5 * tt:5 * tt + 3 * n + 3]
+    m = sol[3 * n]
+    gamma = sol[3 * n + 1]
+    comps[0] = weights[0] * (progress - prev_progress)
+    comps[1] = weights[1] * (1.0 if success else 0.0)
+    s = 0.0
+    for i in range(n_p):
+        s += sol[i] * sol[i]
+    comps[2] = weights[2] * (-math.sqrt(s) * dt)
+    r = m / m_scale
+    comps[3] = weights[3] * ((r if r <= 1.0 else 1.0) * dt)
+    s = 0.0
+    for i in range(tt):
+        s += a[i] * a[i]
+    comps[4] = weights[4] * (-s * dt)
+    total = 0.0
+    for i in range(5):
+        total += comps[i]
+    out[k0] = total
+    out[k0 + 1] = progress
+    out[k0 + 2] = err
+    out[k0 + 3] = off
+    inside = True
+    for i in range(n):
+        if not (q[i] >= q_lower[i] and q[i] <= q_upper[i]):
+            inside = False
+    flags[0] = success
+    flags[1] = lost
+    flags[2] = inside
+    # the observation (envs.base.fill_observation, with the pose error to the target)
+    if planar:
+        obs64[0] = ee[0]
+        obs64[1] = ee[1]
+        obs64[2] = math.cos(ee[2])
+        obs64[3] = math.sin(ee[2])
+        j = 4
+    else:
+        for i in range(7):
+            obs64[i] = ee[i]
+        j = 7
+    for i in range(t):
+        obs64[j + i] = ee_vel[i]
+    j += t
+    perr = obs64[j:j + t]
+    if planar:
+        planar_error(target, ee, perr)
+    else:
+        spatial_error(target, ee, perr)
+    j += t
+    for i in range(n):
+        obs64[j + i] = q[i]
+    j += n
+    for i in range(n):
+        obs64[j + i] = qd[i]
+    j += n
+    obs64[j] = m
+    obs64[j + 1] = gamma
+    for i in range(obs64.shape[0]):
+        obs32[i] = np.float32(obs64[i])
+
+
+def _floats(x: Any) -> np.ndarray:
+    """A fresh C-contiguous float64 copy (one compiled signature whatever the source array)."""
+    return np.array(x, dtype=np.float64)
+
+
+class FastPath:
+    """The compiled step of one environment (see the module docstring).
+
+    Built by the environment when :func:`fast_path_refusal` finds nothing; :meth:`bind` (after
+    every reset, and after a copy) fetches the arrays that live for an episode, :meth:`step` is the
+    environment's step.
+    """
+
+    def __init__(self, env: MMPhriEnv) -> None:
+        self.env = env
+        robot = env.robot
+        plant = env.plant
+        self._n, self._t, self._np = robot.n, robot.n_task, robot.n_platform
+        self._planar = robot.pose_layout == "planar"
+        self._ctrl_size = 5 * self._t + 4 * self._n + 3
+        L = 3 if self._planar else 7
+        self._L = L
+        self._obs_size = 2 * self._n + 2 * L + 2 * self._t + 5 + 4
+        self._empty = np.zeros(0)
+        self._ur10e = isinstance(plant, MobileUR10ePlant)
+        self._base_kind = FAST_BASES[type(plant.base_model)]
+        self._bound = False
+
+    # -- copies: the cached MuJoCo views belong to one MjData; a copy fetches its own ---------------
+    def __getstate__(self) -> dict[str, Any]:
+        state = {k: v for k, v in self.__dict__.items() if not k.startswith("_b_")}
+        state["_bound"] = False
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+
+    def bind(self) -> None:
+        """Fetch the arrays that live for an episode (MuJoCo's buffers, the task's path)."""
+        env = self.env
+        plant = env.plant
+        model, data = plant.model, plant.data
+        res = env.resolver
+        bm = plant.base_model
+        n, npf = self._n, self._np
+        empty_i = np.zeros(0, dtype=np.int64)
+        ur = self._ur10e
+        if ur:
+            ft_ids = np.array([plant._ft_site, plant._tool, plant._f_adr, plant._t_adr],
+                              dtype=np.int64)
+            weight = plant._weight
+            steer_act = plant._steer_act.astype(np.int64)
+            drive_act = plant._drive_act.astype(np.int64)
+            wheel_radius = plant._wheel_radius
+        else:
+            ft_ids = np.zeros(4, dtype=np.int64)
+            weight = np.zeros(3)
+            steer_act = drive_act = empty_i
+            wheel_radius = 1.0
+        kind = self._base_kind
+        lag_alpha, slip_std = 0.0, 0.0
+        sw_rows, sw_params = np.zeros((0, 8)), np.zeros(6)
+        if kind == 1:
+            if env.control_dt != bm._alpha_dt:  # LaggedBase's cached factor for the period
+                bm._alpha_dt, bm._alpha = env.control_dt, -np.expm1(-env.control_dt / bm.time_constant)
+            lag_alpha, slip_std = float(bm._alpha), float(bm.slip_std)
+        elif kind == 2:
+            bm.check_command_size(npf)
+            sw_rows = np.ascontiguousarray(bm._rows).copy()
+            sw_params = np.array([bm.steering_rate, bm.wheel_acceleration, bm.wheel_radius,
+                                  bm.wheel_speed_limit, bm.speed_deadband,
+                                  float(bm.slow_while_steering)])
+        coeffs = np.array(env.admittance.coefficients)
+        dh, prismatic, base, tool, n_p, task_rows, m_rows = res._static
+        self._b_pre = (
+            _floats(env.wrench_scale),
+            ur, data.site_xpos, data.xipos, data.site_xmat, data.sensordata, data.xfrc_applied,
+            ft_ids, _floats(weight),
+        )
+        self._b_sensor = (_floats(env.sensor.bias), float(env.sensor.alpha))
+        self._b_coeffs = coeffs
+        self._b_resolver = (dh, prismatic, base, tool, int(n_p), task_rows, m_rows)
+        self._b_resolver_tail = (res._params, res._opts, res._qdot_max, kind, lag_alpha, slip_std)
+        self._b_sw = (sw_rows, sw_params)
+        self._b_ctrl = (_floats(plant._ctrl_lower), _floats(plant._ctrl_upper), data.ctrl,
+                        np.asarray(plant._act_ids, dtype=np.int64), ur, steer_act, drive_act)
+        self._b_wheel_radius = float(wheel_radius)
+        task = env.task
+        self._b_post = (
+            data.qpos, data.qvel, np.asarray(plant._qpos_adr, dtype=np.int64),
+            np.asarray(plant._dof_adr, dtype=np.int64), data.site_xpos, data.site_xmat,
+            int(plant._ee_site), self._planar,
+        )
+        self._b_task = (_floats(task._pos), np.array(task._corner, dtype=np.int64),
+                        _floats(task.reference.pose),
+                        float(task._tol2), float(task.tolerance), float(task.lost_distance),
+                        task_base._LOOK_AHEAD)
+        w = env.weights
+        self._b_weights = np.array([w.progress, w.completion, w.platform, w.manipulability,
+                                    w.effort])
+        self._b_limits = (_floats(env.robot.q_lower), _floats(env.robot.q_upper))
+        self._b_model = model
+        self._b_data = data
+        self._b_xmat = data.site_xmat[plant._ee_site]
+        self._b_quat = np.zeros(4)
+        self._b_vel6 = np.zeros(6)
+        self._b_vel_rows = np.asarray(plant._vel_rows, dtype=np.int64)
+        self._b_site = int(plant._ee_site)
+        self._b_counters = np.zeros(2, dtype=np.int64)
+        self._bound = True
+
+    # -- the step --------------------------------------------------------------------------------
+    def step(self, action: Any):
+        """One environment step; the same results as :meth:`MMPhriEnv.step`'s general path."""
+        env = self.env
+        if not self._bound:
+            self.bind()
+        a = as_real_array("action", action)
+        if a.shape != (self._t,):
+            raise InvalidShapeError(
+                f"action must have shape {env.action_space.shape}, got {a.shape}")
+        sensor = env.sensor
+        plant = env.plant
+        bm = plant.base_model
+        kind = self._base_kind
+        if (sensor._noisy or (kind == 1 and bm.slip_std != 0.0)) and not np.isfinite(a).all():
+            # refused before anything is drawn, as the general path refuses it
+            raise NonFiniteInputError(f"action contains NaN or inf: {a!r}")
+        filt = sensor._state
+        if filt is None:  # at rest before contact the filter has settled on the bias
+            filt = sensor._state = sensor.bias.copy()
+        # the random draws, in the general path's order: sensor noise, then base slip
+        noise = sensor.draw_noise() if sensor._noisy else self._empty
+        lag_v = self._empty
+        slip = self._empty
+        steer = wheel = heading = self._empty
+        if kind == 1:
+            lag_v = bm._velocity
+            if lag_v is None:
+                lag_v = bm._velocity = np.zeros(self._np)
+            if bm.slip_std != 0.0:
+                slip = bm._rng.standard_normal(self._np)
+        elif kind == 2:
+            steer, wheel, heading = bm._steer, bm._wheel, bm._heading_cell
+        adm = env.admittance
+        tare = plant._tare if self._ur10e else self._empty
+        visual = plant._steer_visual if self._ur10e else self._empty
+        ctl = np.empty(self._ctrl_size)
+        code = control_step(
+            a, noise, slip, *self._b_pre, tare, *self._b_sensor, filt, self._b_coeffs,
+            adm.position, adm.velocity, *self._b_resolver, env._q, *self._b_resolver_tail, lag_v,
+            *self._b_sw, steer, wheel, heading, *self._b_ctrl, visual, self._b_wheel_radius,
+            env.control_dt, ctl)
+        if code != OK:
+            if code == NONFINITE_ACTION:
+                raise NonFiniteInputError(f"action contains NaN or inf: {a!r}")
+            if code == UNFIT:
+                raise NonFiniteInputError(UNFIT_MESSAGE)
+            raise NonFiniteInputError(
+                f"q or xdot contains NaN or inf (sample 0: q={env._q!r}, "
+                f"xdot={ctl[4 * self._t:5 * self._t]!r})")
+        model, data = self._b_model, self._b_data
+        mujoco.mj_step(model, data, env.frame_skip)
+        mujoco.mj_forward(model, data)
+        if not self._planar:
+            mujoco.mju_mat2Quat(self._b_quat, self._b_xmat)
+        mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_SITE, self._b_site, self._b_vel6, 0)
+        task = env.task
+        counters = self._b_counters
+        counters[0], counters[1] = task._reached, task._step
+        out = np.empty(self._obs_size)
+        flags = np.zeros(3, dtype=np.bool_)
+        obs64 = env._obs_buffer
+        obs = np.empty(obs64.shape[0], dtype=np.float32)
+        prev = env._progress
+        observe_step(*self._b_post, self._b_quat, self._b_vel6, self._b_vel_rows, *self._b_task,
+                     counters, self._b_weights, prev, ctl, self._np, env._m_scale, env.control_dt,
+                     *self._b_limits, obs64, obs, out, flags)
+        task._reached, task._step = int(counters[0]), int(counters[1])
+        # the state and info, laid out as the general path lays them out
+        n, t, L = self._n, self._t, self._L
+        env._steps += 1
+        env._q = out[0:n]
+        env._qd = out[n:2 * n]
+        env._ee = out[2 * n:2 * n + L]
+        env._ee_vel = out[2 * n + L:2 * n + L + t]
+        target = out[2 * n + L + t:2 * n + 2 * L + t]
+        k0 = 2 * n + 2 * L + t
+        c = out[k0:k0 + 5]
+        reward = float(out[k0 + 5])
+        progress = float(out[k0 + 6])
+        env._progress = progress
+        success, lost, inside = bool(flags[0]), bool(flags[1]), bool(flags[2])
+        last = task._pos.shape[0] - 1
+        env._status = TaskStatus(target=target, progress=task._reached / max(last, 1),
+                                 success=success, lost=lost, error=float(out[k0 + 7]),
+                                 path_error=float(out[k0 + 8]))
+        comps = {"progress": float(c[0]), "completion": float(c[1]), "platform": float(c[2]),
+                 "manipulability": float(c[3]), "effort": float(c[4])}
+        sol = ctl[5 * t:5 * t + 3 * n + 3]
+        m = float(sol[3 * n])
+        env._last = {"manipulability": m, "gamma": float(sol[3 * n + 1]), "qdot": sol[0:n],
+                     "xdot": ctl[4 * t:5 * t], "wrench": ctl[t:2 * t],
+                     "measured_wrench": ctl[2 * t:3 * t], "sensed_wrench": ctl[3 * t:4 * t],
+                     "scale": float(sol[3 * n + 2]), "primary": sol[n:2 * n],
+                     "secondary": sol[2 * n:3 * n]}
+        env._trace.append(env._ee_point())
+        info = env._info(reward_components=comps)
+        unrecoverable = lost or not inside
+        info["unrecoverable"] = unrecoverable
+        if env.render_mode == "human":
+            env.render()
+        return obs, reward, bool(success or unrecoverable), False, info
+
+
+__all__ = ["FAST_BASES", "FAST_PLANTS", "FastPath", "fast_path_refusal"]
