@@ -28,7 +28,7 @@ from mm_phri_env.exceptions import (
     UnknownNameError,
     check_positive,
 )
-from mm_phri_env.envs.fast_path import FastPath, fast_path_refusal
+from mm_phri_env.envs.fast_path import PLANAR_OVERLAY_HEIGHT, FastPath, fast_path_refusal
 from mm_phri_env.kinematics.poses import pose_error_unchecked
 from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.redundancy import Resolver, make_resolver
@@ -46,8 +46,6 @@ REWARD_NAMES = ("progress", "completion", "platform", "manipulability", "effort"
 #: Longest control period [s] and most physics steps per control step.
 MAX_CONTROL_DT = 1.0
 MAX_FRAME_SKIP = 1000
-#: Height at which planar paths and traces are drawn [m] (just above the floor).
-PLANAR_OVERLAY_HEIGHT = 0.01
 
 
 class ReferenceInfo(Mapping[str, np.ndarray]):

@@ -53,6 +53,10 @@ from mm_phri_env.tasks.base import TaskStatus
 if TYPE_CHECKING:
     from mm_phri_env.envs.base import MMPhriEnv
 
+#: Height at which planar paths and traces are drawn [m] (just above the floor; envs.base
+#: re-exports it).
+PLANAR_OVERLAY_HEIGHT = 0.01
+
 #: The plant classes whose transducer, drive and state the fast path reproduces.
 FAST_PLANTS = (MujocoPlant, PlanarPlant, MobileUR10ePlant)
 #: The base models it reproduces, by kind code (0 ideal, 1 lagged, 2 swerve).
@@ -205,15 +209,16 @@ def _distance(a, b, d):  # pragma: no cover - compiled
 @njit(cache=True, nogil=True)
 def observe_step(
     qpos, qvel, qpos_adr, dof_adr, site_xpos, site_xmat, ee_site, planar, quat, vel6, vel_rows,
-    t_pos, t_corner, t_pose, tol2, tolerance, lost_distance, look_ahead, counters,
-    weights, prev_progress, control, n_p, m_scale, dt, q_lower, q_upper, obs64, obs32, out,
-    flags,
+    t_pos, t_corner, t_pose, tol2, tolerance, lost_distance, look_ahead, reached, step,
+    weights, prev_progress, control, n_p, m_scale, dt, q_lower, q_upper, overlay, obs64, obs32,
+    out,
 ):  # pragma: no cover - compiled
-    """Everything of a step after MuJoCo's physics, into ``out``, ``flags`` and the observation.
+    """Everything of a step after MuJoCo's physics, into ``out`` and the observation.
 
-    ``control`` is control_step's ``out``. ``out`` = [q (n) | q̇ (n) | ee (L) | ee velocity (t) |
-    target (L) | reward terms (5) | reward | progress | tracking error | path error];
-    ``flags`` = [success, lost, inside]; ``counters`` = the task's [reached, step], in place.
+    ``control`` is control_step's ``out``; ``reached`` and ``step`` are the task's counters
+    (``step`` already advanced). ``out`` = [q (n) | q̇ (n) | ee (L) | ee velocity (t) | target (L) |
+    trace point (3) | reward terms (5) | reward | progress | tracking error | path error].
+    Returns ``8 · reached + 4 · success + 2 · lost + inside``.
     """
     n = qpos_adr.shape[0]
     t = vel_rows.shape[0]
@@ -224,8 +229,9 @@ def observe_step(
     ee = out[2 * n:2 * n + L]
     ee_vel = out[2 * n + L:2 * n + L + t]
     target = out[2 * n + L + t:2 * n + 2 * L + t]
-    comps = out[2 * n + 2 * L + t:2 * n + 2 * L + t + 5]
-    k0 = 2 * n + 2 * L + t + 5
+    point = out[2 * n + 2 * L + t:2 * n + 2 * L + t + 3]
+    comps = out[2 * n + 2 * L + t + 3:2 * n + 2 * L + t + 8]
+    k0 = 2 * n + 2 * L + t + 8
     # the plant's state (MujocoPlant.q, qdot, ee_pose, ee_velocity)
     for i in range(n):
         q[i] = qpos[qpos_adr[i]]
@@ -245,18 +251,19 @@ def observe_step(
             ee[3 + i] = -quat[i] if neg else quat[i]
     for i in range(t):
         ee_vel[i] = vel6[vel_rows[i]]
+    # the point of the drawn trace (MMPhriEnv._ee_point)
+    point[0] = ee[0]
+    point[1] = ee[1]
+    point[2] = overlay if planar else ee[2]
     # the task (Task.update, then Task.status)
-    counters[1] += 1
-    reached = counters[0]
     stop = reached + look_ahead
     if t_corner[reached] < stop:
         stop = t_corner[reached]
     k = last_within(t_pos, reached, stop + 1, ee, tol2)
     if k >= 0:
         reached = k
-        counters[0] = k
     last = t_pos.shape[0] - 1
-    kk = counters[1] if counters[1] < last else last
+    kk = step if step < last else last
     err = _distance(t_pos[kk], ee, d)
     final = _distance(t_pos[last], ee, d)
     success = reached >= last and final < tolerance
@@ -298,9 +305,6 @@ def observe_step(
     for i in range(n):
         if not (q[i] >= q_lower[i] and q[i] <= q_upper[i]):
             inside = False
-    flags[0] = success
-    flags[1] = lost
-    flags[2] = inside
     # the observation (envs.base.fill_observation, with the pose error to the target)
     if planar:
         obs64[0] = ee[0]
@@ -331,6 +335,7 @@ def observe_step(
     obs64[j + 1] = gamma
     for i in range(obs64.shape[0]):
         obs32[i] = np.float32(obs64[i])
+    return 8 * reached + (4 if success else 0) + (2 if lost else 0) + (1 if inside else 0)
 
 
 def _floats(x: Any) -> np.ndarray:
@@ -355,7 +360,7 @@ class FastPath:
         self._ctrl_size = 5 * self._t + 4 * self._n + 3
         L = 3 if self._planar else 7
         self._L = L
-        self._obs_size = 2 * self._n + 2 * L + 2 * self._t + 5 + 4
+        self._obs_size = 2 * self._n + 2 * L + self._t + 3 + 5 + 4
         self._empty = np.zeros(0)
         self._ur10e = isinstance(plant, MobileUR10ePlant)
         self._base_kind = FAST_BASES[type(plant.base_model)]
@@ -431,6 +436,8 @@ class FastPath:
                         float(task._tol2), float(task.tolerance), float(task.lost_distance),
                         task_base._LOOK_AHEAD)
         w = env.weights
+        self._b_last = max(task._pos.shape[0] - 1, 1)
+        self._obs_len = env._obs_buffer.shape[0]
         self._b_weights = np.array([w.progress, w.completion, w.platform, w.manipulability,
                                     w.effort])
         self._b_limits = (_floats(env.robot.q_lower), _floats(env.robot.q_upper))
@@ -441,7 +448,6 @@ class FastPath:
         self._b_vel6 = np.zeros(6)
         self._b_vel_rows = np.asarray(plant._vel_rows, dtype=np.int64)
         self._b_site = int(plant._ee_site)
-        self._b_counters = np.zeros(2, dtype=np.int64)
         self._bound = True
 
     # -- the step --------------------------------------------------------------------------------
@@ -501,51 +507,57 @@ class FastPath:
             mujoco.mju_mat2Quat(self._b_quat, self._b_xmat)
         mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_SITE, self._b_site, self._b_vel6, 0)
         task = env.task
-        counters = self._b_counters
-        counters[0], counters[1] = task._reached, task._step
         out = np.empty(self._obs_size)
-        flags = np.zeros(3, dtype=np.bool_)
-        obs64 = env._obs_buffer
-        obs = np.empty(obs64.shape[0], dtype=np.float32)
+        obs = np.empty(self._obs_len, dtype=np.float32)
         prev = env._progress
-        observe_step(*self._b_post, self._b_quat, self._b_vel6, self._b_vel_rows, *self._b_task,
-                     counters, self._b_weights, prev, ctl, self._np, env._m_scale, env.control_dt,
-                     *self._b_limits, obs64, obs, out, flags)
-        task._reached, task._step = int(counters[0]), int(counters[1])
-        # the state and info, laid out as the general path lays them out
+        step = task._step + 1
+        packed = observe_step(
+            *self._b_post, self._b_quat, self._b_vel6, self._b_vel_rows, *self._b_task,
+            task._reached, step, self._b_weights, prev, ctl, self._np, env._m_scale,
+            env.control_dt, *self._b_limits, PLANAR_OVERLAY_HEIGHT, env._obs_buffer, obs, out)
+        reached = packed >> 3
+        task._reached, task._step = reached, step
+        success, lost, inside = bool(packed & 4), bool(packed & 2), bool(packed & 1)
+        # the env's state and info, as the general path leaves and builds them
         n, t, L = self._n, self._t, self._L
-        env._steps += 1
+        steps = env._steps = env._steps + 1
         env._q = out[0:n]
         env._qd = out[n:2 * n]
         env._ee = out[2 * n:2 * n + L]
         env._ee_vel = out[2 * n + L:2 * n + L + t]
         target = out[2 * n + L + t:2 * n + 2 * L + t]
         k0 = 2 * n + 2 * L + t
-        c = out[k0:k0 + 5]
-        reward = float(out[k0 + 5])
-        progress = float(out[k0 + 6])
+        env._trace.append(out[k0:k0 + 3])
+        c = out[k0 + 3:k0 + 8].tolist()
+        reward, progress, error, path_error = out[k0 + 8:k0 + 12].tolist()
         env._progress = progress
-        success, lost, inside = bool(flags[0]), bool(flags[1]), bool(flags[2])
-        last = task._pos.shape[0] - 1
-        env._status = TaskStatus(target=target, progress=task._reached / max(last, 1),
-                                 success=success, lost=lost, error=float(out[k0 + 7]),
-                                 path_error=float(out[k0 + 8]))
-        comps = {"progress": float(c[0]), "completion": float(c[1]), "platform": float(c[2]),
-                 "manipulability": float(c[3]), "effort": float(c[4])}
+        env._status = TaskStatus(target, reached / self._b_last, success, lost, error, path_error)
         sol = ctl[5 * t:5 * t + 3 * n + 3]
-        m = float(sol[3 * n])
-        env._last = {"manipulability": m, "gamma": float(sol[3 * n + 1]), "qdot": sol[0:n],
-                     "xdot": ctl[4 * t:5 * t], "wrench": ctl[t:2 * t],
-                     "measured_wrench": ctl[2 * t:3 * t], "sensed_wrench": ctl[3 * t:4 * t],
-                     "scale": float(sol[3 * n + 2]), "primary": sol[n:2 * n],
-                     "secondary": sol[2 * n:3 * n]}
-        env._trace.append(env._ee_point())
-        info = env._info(reward_components=comps)
+        m, gamma, scale = sol[3 * n:3 * n + 3].tolist()
+        qdot = sol[0:n]
+        xdot, wrench = ctl[4 * t:5 * t], ctl[t:2 * t]
+        measured, sensed = ctl[2 * t:3 * t], ctl[3 * t:4 * t]
+        primary, secondary = sol[n:2 * n], sol[2 * n:3 * n]
+        env._last = {"manipulability": m, "gamma": gamma, "qdot": qdot, "xdot": xdot,
+                     "wrench": wrench, "measured_wrench": measured, "sensed_wrench": sensed,
+                     "scale": scale, "primary": primary, "secondary": secondary}
+        own = out[0:2 * n + L + t].copy()  # info's copies: the env keeps using its own arrays
         unrecoverable = lost or not inside
-        info["unrecoverable"] = unrecoverable
+        info = {
+            "manipulability": m, "gamma": gamma, "qdot": qdot, "q": own[0:n],
+            "q_velocity": own[n:2 * n], "ee_pose": own[2 * n:2 * n + L],
+            "ee_velocity": own[2 * n + L:2 * n + L + t], "target": target,
+            "tracking_error": error, "path_error": path_error, "progress": progress,
+            "is_success": success,
+            "reward_components": {"progress": c[0], "completion": c[1], "platform": c[2],
+                                  "manipulability": c[3], "effort": c[4]},
+            "step": steps, "xdot": xdot, "wrench": wrench, "measured_wrench": measured,
+            "sensed_wrench": sensed, "scale": scale, "primary": primary, "secondary": secondary,
+            "unrecoverable": unrecoverable,
+        }
         if env.render_mode == "human":
             env.render()
-        return obs, reward, bool(success or unrecoverable), False, info
+        return obs, reward, success or unrecoverable, False, info
 
 
-__all__ = ["FAST_BASES", "FAST_PLANTS", "FastPath", "fast_path_refusal"]
+__all__ = ["FAST_BASES", "FAST_PLANTS", "PLANAR_OVERLAY_HEIGHT", "FastPath", "fast_path_refusal"]

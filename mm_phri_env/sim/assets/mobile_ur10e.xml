@@ -57,11 +57,15 @@
   Nothing in the robot makes contacts: the visual geoms are in group 2, the collision proxies
   (capsules and boxes for distance queries) in group 3, both with contype = conaffinity = 0. Every
   body has an explicit <inertial>, so the geoms carry no mass.
+  Collision detection is switched off (flag contact="disable"): with no geom able to collide it
+  would find nothing, and its broad phase costs about a tenth of each physics step.
 -->
 <mujoco model="mobile_ur10e">
   <compiler angle="radian" autolimits="true"/>
 
-  <option timestep="0.002" integrator="implicitfast"/>
+  <option timestep="0.002" integrator="implicitfast">
+    <flag contact="disable"/>
+  </option>
 
   <default>
     <default class="mobile_ur10e">

@@ -11,6 +11,8 @@
   3 with contype = conaffinity = 0 (they serve distance queries such as mj_geomDistance). The joints
   have no limits; the position limits of planar_2p3r() are the controller's business. Gravity acts
   along -z and does no work on joints that all move in the x-y plane.
+  Collision detection is switched off (flag contact="disable"): with no geom able to collide it
+  would find nothing, and its broad phase costs about a tenth of each physics step.
 
   Velocity servos drive every joint. The implicitfast integrator treats their damping (kv) implicitly,
   so the stiff gains stay stable at large timesteps (tests run 0.002 s and 0.005 s).
@@ -18,7 +20,9 @@
 <mujoco model="planar_2p3r">
   <compiler angle="radian" autolimits="true"/>
 
-  <option timestep="0.002" integrator="implicitfast"/>
+  <option timestep="0.002" integrator="implicitfast">
+    <flag contact="disable"/>
+  </option>
 
   <default>
     <default class="planar_2p3r">

@@ -1,0 +1,202 @@
+"""The compiled fast path of one step: bitwise the general path's episodes, and taken only when it may."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import mm_phri_env  # noqa: F401
+from agents.trajectory import TrajectoryOperator
+from mm_phri_env.exceptions import InvalidParameterError, NonFiniteInputError
+from mm_phri_env.redundancy import make_resolver
+from mm_phri_env.redundancy.base import Resolver
+from mm_phri_env.sim.base_models import BaseModel
+from mm_phri_env.tasks import RandomReachTask
+
+PLANAR, UR10E = "mm_phri_env/PlanarMM-v0", "mm_phri_env/MobileUR10e-v0"
+NOISY = {"sensor_noise": 2.0, "sensor_bias": 0.5, "sensor_cutoff_hz": 15.0}
+CASES = [
+    (PLANAR, {"task": "random-reach", **NOISY, "base_model": {"kind": "lagged", "slip_std": 0.1}}),
+    (PLANAR, {"task": "random-reach", "resolver": "mpp", "base_model": "ideal"}),
+    (PLANAR, {"task": "paper-rectangle", **NOISY, "base_model": "swerve"}),
+    (UR10E, {"task": "random-reach-3d", **NOISY}),  # the swerve base
+    (UR10E, {"task": "random-reach-3d", **NOISY, "base_model": {"kind": "lagged", "slip_std": 0.1}}),
+    (UR10E, {"task": "random-reach-3d", "resolver": "mpp", "base_model": "ideal"}),
+]
+STEP_KEYS = ("manipulability", "gamma", "qdot", "q", "q_velocity", "ee_pose", "ee_velocity", "target",
+             "tracking_error", "path_error", "progress", "is_success", "step", "xdot", "wrench",
+             "measured_wrench", "sensed_wrench", "scale", "primary", "secondary", "unrecoverable")
+
+
+def _same(a, b):
+    if isinstance(a, dict):
+        assert a.keys() == b.keys()
+        for k in a:
+            _same(a[k], b[k])
+    else:
+        assert type(a) is type(b) or (isinstance(a, np.ndarray) and isinstance(b, np.ndarray))
+        np.testing.assert_array_equal(a, b)
+
+
+def _episodes(env_id, fast, kwargs, steps, actions=None, operator=False, horizon=60):
+    """The whole record of ``steps`` steps with resets, and the components' final states."""
+    env = gym.make(env_id, fast_path=fast, max_episode_steps=horizon, **kwargs)
+    u = env.unwrapped
+    assert u.fast_path is fast, u.fast_path_refusal
+    rng = np.random.default_rng(11)
+    record = []
+    obs, info = env.reset(seed=5)
+    op = TrajectoryOperator() if operator else None
+    if op is not None:
+        op.reset(info)
+    record.append(obs)
+    ends = 0
+    for k in range(steps):
+        if op is not None:
+            a = op.act(obs, info).astype(np.float32)
+        elif actions is not None:
+            a = actions[k]
+        else:
+            a = rng.uniform(-1.3, 1.3, env.action_space.shape).astype(np.float32)
+        obs, r, term, trunc, info = env.step(a)
+        assert set(STEP_KEYS) <= set(info) and "reward_components" in info
+        record.append((obs, r, term, trunc, {k: info[k] for k in (*STEP_KEYS, "reward_components")}))
+        if term or trunc:
+            ends += 1
+            obs, info = env.reset()
+            if op is not None:
+                op.reset(info)
+            record.append(obs)
+    bm = u.plant.base_model
+    state = {
+        "filter": u.sensor._state, "adm_x": u.admittance.position, "adm_v": u.admittance.velocity,
+        "task": np.array([u.task._reached, u.task._step]), "progress": u._progress,
+        "ctrl": u.plant.data.ctrl.copy(), "qpos": u.plant.data.qpos.copy(),
+        "xfrc": u.plant.data.xfrc_applied.copy(), "trace": np.array(u._trace),
+        "obs": u._get_obs(), "rng": np.array(list(str(u.np_random.bit_generator.state)), dtype="U1"),
+    }
+    for name in ("velocity", "steering_angles", "wheel_speeds"):
+        value = getattr(bm, name, None)
+        if value is not None:
+            state[name] = value
+    return record, state, ends
+
+
+@pytest.mark.parametrize(("env_id", "kwargs"), CASES)
+def test_the_fast_path_gives_the_general_paths_episodes_bitwise(env_id, kwargs):
+    fast, fast_state, ends = _episodes(env_id, True, kwargs, 200)
+    slow, slow_state, _ = _episodes(env_id, False, kwargs, 200)
+    assert ends >= 2  # several resets in the record
+    assert len(fast) == len(slow)
+    for a, b in zip(fast, slow, strict=True):
+        if isinstance(a, tuple):
+            _same(a[0], b[0])
+            assert a[1:4] == b[1:4] and type(a[1]) is type(b[1]) is float
+            _same(a[4], b[4])
+        else:
+            _same(a, b)
+    _same(fast_state, slow_state)
+
+
+@pytest.mark.parametrize("env_id", [PLANAR, UR10E])
+def test_episodes_that_end_in_success_agree_too(env_id):
+    kwargs = {"task": "random-reach" if env_id == PLANAR else "random-reach-3d", **NOISY}
+    steps = 700 if env_id == PLANAR else 950  # the operator completes the first reach by then
+    fast, _, _ = _episodes(env_id, True, kwargs, steps, operator=True, horizon=2000)
+    slow, _, _ = _episodes(env_id, False, kwargs, steps, operator=True, horizon=2000)
+    successes = [s for s in fast if isinstance(s, tuple) and s[4]["is_success"]]
+    assert successes, "the operator should complete a reach"
+    for a, b in zip(fast, slow, strict=True):
+        if isinstance(a, tuple):
+            assert a[1:4] == b[1:4]
+            _same(a[4], b[4])
+        else:
+            _same(a, b)
+
+
+@pytest.mark.parametrize("env_id", [PLANAR, UR10E])
+def test_task_velocities_beyond_the_kernels_range_take_the_same_safe_scale(env_id):
+    # on the UR10e such a wrench goes into MuJoCo too (which resets the diverged simulation);
+    # the planar robot's ideal transducer keeps it in the controller, where the safe scale acts
+    t = 3 if env_id == PLANAR else 6
+    kwargs = {"task": "random-reach" if env_id == PLANAR else "random-reach-3d",
+              "wrench_scale": np.full(t, 1e200)}
+    actions = np.random.default_rng(2).uniform(-1, 1, (20, t)).astype(np.float32)
+    fast, _, _ = _episodes(env_id, True, kwargs, 20, actions)
+    slow, _, _ = _episodes(env_id, False, kwargs, 20, actions)
+    for a, b in zip(fast, slow, strict=True):
+        if isinstance(a, tuple):
+            if env_id == PLANAR:
+                assert a[4]["scale"] < 1e-100  # the speed limit scaled the huge command down
+            _same(a[4], b[4])
+    # a state that is not finite (a diverged simulation) gets the resolver's refusal on both paths
+    errors = []
+    for fast_path in (True, False):
+        env = gym.make(env_id, fast_path=fast_path, task=kwargs["task"]).unwrapped
+        env.reset(seed=0)
+        env._q = np.full(env.robot.n, np.nan)
+        with pytest.raises(NonFiniteInputError, match="q or xdot contains NaN or inf") as err:
+            env.step(np.ones(t, dtype=np.float32))
+        errors.append(str(err.value))
+    assert errors[0] == errors[1]
+
+
+@pytest.mark.parametrize("env_id", [PLANAR, UR10E])
+def test_bad_actions_get_the_same_errors_and_draw_nothing(env_id):
+    kwargs = {"task": "random-reach" if env_id == PLANAR else "random-reach-3d", **NOISY,
+              "base_model": {"kind": "lagged", "slip_std": 0.1}}
+    t = 3 if env_id == PLANAR else 6
+    runs = []
+    for fast_path in (True, False):
+        env = gym.make(env_id, fast_path=fast_path, **kwargs).unwrapped
+        env.reset(seed=1)
+        messages = []
+        for bad in (np.full(t, np.nan), np.r_[np.inf, np.zeros(t - 1)], np.zeros(t + 1), "push"):
+            with pytest.raises((NonFiniteInputError, ValueError, TypeError)) as err:
+                env.step(bad)
+            messages.append(str(err.value))
+        obs = env.step(np.full(t, 0.3))[0]  # the refused actions drew no noise and no slip
+        runs.append((messages, obs))
+    assert runs[0][0] == runs[1][0]
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
+
+
+class _OwnResolver(Resolver):
+    name = "own"
+
+    def _configure(self, params, opts):
+        pass
+
+    def solve(self, q, xdot):
+        return make_resolver("mpp", self.robot).solve(q, xdot)
+
+
+class _OwnTask(RandomReachTask):
+    def update(self, ee_pose):
+        return super().update(ee_pose)
+
+
+class _OwnBase(BaseModel):
+    def execute_unchecked(self, command, control_dt):
+        return 0.5 * command
+
+
+def test_components_a_user_supplies_take_the_general_path():
+    from mm_phri_env.kinematics import planar_2p3r
+
+    made = {
+        "resolver": gym.make(PLANAR, resolver=_OwnResolver(planar_2p3r())),
+        "task": gym.make(PLANAR, task=_OwnTask()),
+        "base model": gym.make(PLANAR, base_model=_OwnBase()),
+        "plant": gym.make(PLANAR, plant="kinematic"),
+        "fast_path": gym.make(PLANAR, fast_path=False),
+    }
+    for what, env in made.items():
+        u = env.unwrapped
+        assert not u.fast_path and what.split()[0] in u.fast_path_refusal.lower()
+        env.reset(seed=0)
+        assert np.isfinite(env.step(env.action_space.sample())[0]).all()
+    # the built-in components with their settings changed still take it
+    assert gym.make(UR10E, resolver="pg-physical", task="edge-and-back",
+                    base_model={"kind": "swerve", "slow_while_steering": True}).unwrapped.fast_path
+    with pytest.raises(InvalidParameterError, match="fast_path must be True or False"):
+        gym.make(PLANAR, fast_path="yes")
