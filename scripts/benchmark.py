@@ -9,7 +9,8 @@ Sections:
            of the same maths that calls numpy.linalg.pinv per solve.
     env    environment steps per second (random actions, resets included) of PlanarMM-v0 with
            MPP and with PG against Gymnasium's Reacher-v5, and of MobileUR10e-v0 against
-           Gymnasium's Pusher-v5 (the 7-DoF arm of Gymnasium's MuJoCo suite), in the same run.
+           Gymnasium's Pusher-v5 (the 7-DoF arm of Gymnasium's MuJoCo suite), in the same run;
+           the compiled fast path (the default) and the general path (fast_path=False).
     vector the native vector env at N = 256 against the single env, and MuJoCo's physics for
            the N robots alone (the floor of a vector step).
 
@@ -131,6 +132,9 @@ def bench_env(min_time: float) -> list[tuple]:
                               "Reacher-v5"),
         "PlanarMM-v0 (pg-exp1)": (lambda: gym.make(planar, resolver="pg-exp1", task="random-reach"),
                                   "Reacher-v5"),
+        # the same env on the general path (what a user-supplied component runs)
+        "PlanarMM-v0 (pg-exp1, general path)": (lambda: gym.make(
+            planar, resolver="pg-exp1", task="random-reach", fast_path=False), "Reacher-v5"),
         # two MuJoCo steps per env step like Reacher-v5 (here 5 ms each, control still at 100 Hz)
         "PlanarMM-v0 (pg-exp1, sim_dt=0.005)": (lambda: gym.make(
             planar, resolver="pg-exp1", task="random-reach", sim_dt=0.005), "Reacher-v5"),
@@ -139,6 +143,8 @@ def bench_env(min_time: float) -> list[tuple]:
                                  "Pusher-v5"),
         "MobileUR10e-v0 (pg-physical)": (lambda: gym.make(ur10e, task="random-reach-3d"),
                                          "Pusher-v5"),
+        "MobileUR10e-v0 (pg-physical, general path)": (lambda: gym.make(
+            ur10e, task="random-reach-3d", fast_path=False), "Pusher-v5"),
         "MobileUR10e-v0 (pg-physical, ideal base)": (lambda: gym.make(
             ur10e, task="random-reach-3d", base_model="ideal"), "Pusher-v5"),
     }

@@ -20,6 +20,7 @@ import numpy as np
 from mm_phri_env import rewards as R
 from mm_phri_env._validation import as_real_array
 from mm_phri_env.control import AdmittanceController, AdmittanceParams, ForceTorqueSensor
+from mm_phri_env.envs.fast_path import PLANAR_OVERLAY_HEIGHT, FastPath, fast_path_refusal
 from mm_phri_env.exceptions import (
     InvalidParameterError,
     InvalidShapeError,
@@ -28,7 +29,6 @@ from mm_phri_env.exceptions import (
     UnknownNameError,
     check_positive,
 )
-from mm_phri_env.envs.fast_path import PLANAR_OVERLAY_HEIGHT, FastPath, fast_path_refusal
 from mm_phri_env.kinematics.poses import pose_error_unchecked
 from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.redundancy import Resolver, make_resolver

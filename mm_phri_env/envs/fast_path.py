@@ -378,11 +378,11 @@ class FastPath:
     def bind(self) -> None:
         """Fetch the arrays that live for an episode (MuJoCo's buffers, the task's path)."""
         env = self.env
-        plant = env.plant
+        plant: Any = env.plant  # one of FAST_PLANTS, whose internals this path reproduces
         model, data = plant.model, plant.data
         res = env.resolver
-        bm = plant.base_model
-        n, npf = self._n, self._np
+        bm: Any = plant.base_model
+        npf = self._np
         empty_i = np.zeros(0, dtype=np.int64)
         ur = self._ur10e
         if ur:
@@ -426,13 +426,15 @@ class FastPath:
                         np.asarray(plant._act_ids, dtype=np.int64), ur, steer_act, drive_act)
         self._b_wheel_radius = float(wheel_radius)
         task = env.task
+        ref = task.reference
+        assert ref is not None  # bound after a reset
         self._b_post = (
             data.qpos, data.qvel, np.asarray(plant._qpos_adr, dtype=np.int64),
             np.asarray(plant._dof_adr, dtype=np.int64), data.site_xpos, data.site_xmat,
             int(plant._ee_site), self._planar,
         )
         self._b_task = (_floats(task._pos), np.array(task._corner, dtype=np.int64),
-                        _floats(task.reference.pose),
+                        _floats(ref.pose),
                         float(task._tol2), float(task.tolerance), float(task.lost_distance),
                         task_base._LOOK_AHEAD)
         w = env.weights
@@ -461,8 +463,8 @@ class FastPath:
             raise InvalidShapeError(
                 f"action must have shape {env.action_space.shape}, got {a.shape}")
         sensor = env.sensor
-        plant = env.plant
-        bm = plant.base_model
+        plant: Any = env.plant
+        bm: Any = plant.base_model
         kind = self._base_kind
         if (sensor._noisy or (kind == 1 and bm.slip_std != 0.0)) and not np.isfinite(a).all():
             # refused before anything is drawn, as the general path refuses it

@@ -93,7 +93,7 @@ class PlanarMMEnv(MMPhriEnv, EzPickle):
     | width | ``640`` | rendered width [px] |
     | height | ``480`` | rendered height [px] |
     | camera | ``"top"`` | camera name in the scene |
-    | fast_path | ``True`` | the compiled step when every component is built in (``env.unwrapped.fast_path`` says if it runs); False: always the general path |
+    | fast_path | ``True`` | compiled step when every component is built in; False: the general path |
 
     ## Version history
     * v0: first release.

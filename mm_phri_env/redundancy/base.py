@@ -33,7 +33,6 @@ from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.redundancy import _kernels as K
 from mm_phri_env.redundancy import _soa_kernels as _soa
 
-
 #: The error for a task velocity whose joint velocities do not fit in a float.
 UNFIT_MESSAGE = "the joint velocities for this xdot do not fit in a float; enable limit_speed"
 
