@@ -34,16 +34,23 @@ from mm_phri_env.redundancy import make_resolver
 from mm_phri_env.redundancy.reference import reference_solve
 
 
-def rate(fn: Callable[[], object], items: int, min_time: float) -> float:
-    """Items per second of ``fn`` (called repeatedly for at least ``min_time`` seconds)."""
+def rate(fn: Callable[[], object], items: int, min_time: float, repeats: int = 5) -> float:
+    """Items per second of ``fn``: the best of ``repeats`` timings of at least ``min_time / repeats``.
+
+    The best repeat is the one least disturbed by the other work of a shared machine.
+    """
     fn()  # warm-up (compilation, caches)
-    calls, start = 0, time.perf_counter()
-    while True:
-        fn()
-        calls += 1
-        elapsed = time.perf_counter() - start
-        if elapsed >= min_time:
-            return calls * items / elapsed
+    best = 0.0
+    for _ in range(repeats):
+        calls, start = 0, time.perf_counter()
+        while True:
+            fn()
+            calls += 1
+            elapsed = time.perf_counter() - start
+            if elapsed >= min_time / repeats:
+                break
+        best = max(best, calls * items / elapsed)
+    return best
 
 
 def bench_solve(min_time: float, batches: tuple[int, ...]) -> list[tuple]:
@@ -97,23 +104,22 @@ def env_rate(make: Callable[[], object], min_time: float) -> float:
 
 
 def physics_floor_rate(env_id: str, min_time: float, **kwargs: object) -> float:
-    """Env steps per second that MuJoCo alone allows: ``frame_skip`` mj_step calls and one mj_forward.
+    """Env steps per second that MuJoCo alone allows: the plant's physics of one control period.
 
-    The floor of an env step: the physics of one control period with nothing else around it.
+    The floor of an env step: ``plant.step_unchecked(frame_skip)``, which makes MuJoCo's calls
+    only (the second half of one ``mj_step``, ``frame_skip − 1`` whole ones, then ``mj_step1``, or
+    ``mj_forward`` for a model with F/T sensors), with nothing of the data path around it.
     """
     import gymnasium as gym
-    import mujoco
 
     env = gym.make(env_id, **kwargs).unwrapped
     env.reset(seed=0)
-    model, data = env.plant.mujoco_scene()  # type: ignore[attr-defined]
+    plant = env.plant  # type: ignore[attr-defined]
     skip = env.frame_skip  # type: ignore[attr-defined]
 
     def run() -> None:
         for _ in range(1000):
-            for _ in range(skip):
-                mujoco.mj_step(model, data)
-            mujoco.mj_forward(model, data)
+            plant.step_unchecked(skip)
 
     return rate(run, 1000, min_time)
 
@@ -167,7 +173,6 @@ def bench_env(min_time: float) -> list[tuple]:
 def bench_vector(min_time: float, num_envs: int = 256) -> list[tuple]:
     """Rows (env, vector steps/s, single steps/s, physics-floor steps/s) at ``num_envs``."""
     import gymnasium as gym
-    import mujoco
 
     import mm_phri_env  # noqa: F401
 
@@ -188,13 +193,11 @@ def bench_vector(min_time: float, num_envs: int = 256) -> list[tuple]:
         single = env_rate(lambda env_id=env_id, task=task: gym.make(env_id, task=task), min_time)
         subs = vec.unwrapped.envs
         skip = subs[0].frame_skip
-        scenes = [e.plant.mujoco_scene() for e in subs]
+        plants = [e.plant for e in subs]
 
-        def physics(scenes=scenes, skip=skip) -> None:
-            for model, data in scenes:
-                for _ in range(skip):
-                    mujoco.mj_step(model, data)
-                mujoco.mj_forward(model, data)
+        def physics(plants=plants, skip=skip) -> None:
+            for plant in plants:  # each sub-env's physics of one control period, nothing else
+                plant.step_unchecked(skip)
 
         floor = rate(physics, num_envs, min_time)
         rows.append((env_id.split("/")[1], vector, single, floor))

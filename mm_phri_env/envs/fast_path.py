@@ -9,8 +9,8 @@ MuJoCo's physics instead of about forty small numpy calls:
    F/T sensor with the wrench put on the tool), the F/T signal model, the admittance, the resolver
    (the same compiled solve as :meth:`Resolver.solve`, the safe-scale solve included), the base
    model, the servo limits and the controls (and the UR10e's drawn wheels);
-2. ``mj_step`` × frame_skip and ``mj_forward`` (MuJoCo's own calls, as on the general path), and
-   the two MuJoCo helpers the plant's properties use (``mju_mat2Quat``, ``mj_objectVelocity``);
+2. the plant's physics step (MuJoCo's own calls, as on the general path), and the two MuJoCo
+   helpers the plant's properties use (``mju_mat2Quat``, ``mj_objectVelocity``);
 3. :func:`observe_step`: read the state, advance the task's progress and status, the reward terms
    and their sum, termination and the observation.
 
@@ -61,6 +61,10 @@ PLANAR_OVERLAY_HEIGHT = 0.01
 FAST_PLANTS = (MujocoPlant, PlanarPlant, MobileUR10ePlant)
 #: The base models it reproduces, by kind code (0 ideal, 1 lagged, 2 swerve).
 FAST_BASES = {IdealBase: 0, LaggedBase: 1, SwerveBase: 2}
+
+_F32, _F64 = np.dtype(np.float32), np.dtype(np.float64)
+_object_velocity = mujoco.mj_objectVelocity
+_SITE = mujoco.mjtObj.mjOBJ_SITE
 
 # return codes of control_step (≥ 0: the resolver's non-finite sample)
 OK, NONFINITE_ACTION, UNFIT = -1, -4, -3
@@ -458,7 +462,11 @@ class FastPath:
         env = self.env
         if not self._bound:
             self.bind()
-        a = as_real_array("action", action)
+        # a float array goes in as it is (float32 is widened exactly in the kernel)
+        if type(action) is np.ndarray and (action.dtype is _F64 or action.dtype is _F32):
+            a = action
+        else:
+            a = as_real_array("action", action)
         if a.shape != (self._t,):
             raise InvalidShapeError(
                 f"action must have shape {env.action_space.shape}, got {a.shape}")
@@ -468,6 +476,7 @@ class FastPath:
         kind = self._base_kind
         if (sensor._noisy or (kind == 1 and bm.slip_std != 0.0)) and not np.isfinite(a).all():
             # refused before anything is drawn, as the general path refuses it
+            a = as_real_array("action", action)
             raise NonFiniteInputError(f"action contains NaN or inf: {a!r}")
         filt = sensor._state
         if filt is None:  # at rest before contact the filter has settled on the bias
@@ -496,18 +505,18 @@ class FastPath:
             env.control_dt, ctl)
         if code != OK:
             if code == NONFINITE_ACTION:
+                a = as_real_array("action", action)
                 raise NonFiniteInputError(f"action contains NaN or inf: {a!r}")
             if code == UNFIT:
                 raise NonFiniteInputError(UNFIT_MESSAGE)
             raise NonFiniteInputError(
                 f"q or xdot contains NaN or inf (sample 0: q={env._q!r}, "
                 f"xdot={ctl[4 * self._t:5 * self._t]!r})")
+        plant.step_unchecked(env.frame_skip)  # MuJoCo's calls only
         model, data = self._b_model, self._b_data
-        mujoco.mj_step(model, data, env.frame_skip)
-        mujoco.mj_forward(model, data)
         if not self._planar:
             mujoco.mju_mat2Quat(self._b_quat, self._b_xmat)
-        mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_SITE, self._b_site, self._b_vel6, 0)
+        _object_velocity(model, data, _SITE, self._b_site, self._b_vel6, 0)
         task = env.task
         out = np.empty(self._obs_size)
         obs = np.empty(self._obs_len, dtype=np.float32)

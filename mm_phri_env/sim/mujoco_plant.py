@@ -54,9 +54,13 @@ class MujocoPlant(Plant):
     steering), the arm part goes through unchanged. :meth:`step` advances the physics. Every joint
     quantity is ordered like ``robot.joint_names``, whatever the qpos/dof layout of the model.
 
-    After :meth:`reset` and :meth:`step` the derived quantities in ``data`` (site poses, body
-    velocities, sensors) are refreshed with ``mj_forward``, so the properties always describe the
-    current ``q`` and ``qdot``.
+    After :meth:`reset` and :meth:`step` the position- and velocity-dependent quantities in ``data``
+    (site poses, body velocities, and sensors) describe the current ``q`` and ``qdot``, so the
+    properties always do. :meth:`step` relies on that: its first physics step reuses them
+    (``mj_step2``), and it ends with ``mj_step1``, or ``mj_forward`` when the model has
+    acceleration-stage sensors (the UR10e's F/T sensor); the sequence gives bitwise the states of
+    plain ``mj_step`` calls followed by ``mj_forward``. Edit ``data.qpos`` or ``data.qvel`` only
+    through :meth:`reset` (or call ``mujoco.mj_forward`` after editing them).
 
     Args:
         robot: The kinematic model the scene implements.
@@ -125,6 +129,8 @@ class MujocoPlant(Plant):
         self._qpos_idx = as_slice(self._qpos_adr)
         self._dof_idx = as_slice(self._dof_adr)
         self._act_idx = as_slice(self._act_ids)
+        # how a step ends: the acceleration stage too only where a sensor needs it
+        self._acc_stage = bool(np.any(m.sensor_needstage == mujoco.mjtStage.mjSTAGE_ACC))
         mujoco.mj_forward(m, self._data)
 
     @staticmethod
@@ -177,8 +183,15 @@ class MujocoPlant(Plant):
     def step_unchecked(self, n_substeps: int) -> None:
         """Like :meth:`step`, for a positive int (no checks)."""
         m, d = self._model, self._data
-        mujoco.mj_step(m, d, n_substeps)
-        mujoco.mj_forward(m, d)
+        # the state's position and velocity stages are current (see the class docstring), so
+        # the first physics step needs only its second half
+        mujoco.mj_step2(m, d)
+        if n_substeps > 1:
+            mujoco.mj_step(m, d, n_substeps - 1)
+        if self._acc_stage:
+            mujoco.mj_forward(m, d)
+        else:
+            mujoco.mj_step1(m, d)
 
     # -- state ----------------------------------------------------------------------------------
 
