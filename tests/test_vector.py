@@ -13,6 +13,11 @@ CASES = [
                                  "base_model": {"kind": "lagged", "slip_std": 0.05}}),
     ("mm_phri_env/MobileUR10e-v0", {"task": "random-reach-3d", "sensor_noise": 1.0,
                                     "sensor_cutoff_hz": 20.0}),
+    # sub-envs on the general path: the vector env steps them through their objects
+    ("mm_phri_env/PlanarMM-v0", {"task": "random-reach", "sensor_noise": 1.0, "fast_path": False,
+                                 "base_model": {"kind": "lagged", "slip_std": 0.05}}),
+    ("mm_phri_env/MobileUR10e-v0", {"task": "random-reach-3d", "sensor_noise": 1.0,
+                                    "base_model": "swerve", "fast_path": False}),
 ]
 
 
@@ -25,6 +30,7 @@ def test_each_sub_env_is_bit_identical_to_a_single_env_through_resets(env_id, kw
     n, horizon = 3, 40  # a short time limit, so every sub-env is reset several times
     vec = _vec(env_id, n, max_episode_steps=horizon, **kwargs)
     assert isinstance(vec, MMPhriVectorEnv)
+    assert (vec._fasts is None) == (kwargs.get("fast_path") is False)
     singles = [gym.make(env_id, max_episode_steps=horizon, **kwargs) for _ in range(n)]
     obs, _ = vec.reset(seed=[7, 8, 7])
     for i, env in enumerate(singles):

@@ -163,9 +163,24 @@ def control_step(
             return UNFIT
     elif bad >= 0:
         return bad
-    # the plant's drive: the base model on the platform part, then the servo limits
+    drive_stage(sol, n_p, base_kind, lag_alpha, slip_std, lag_v, slip, sw_rows, sw_params, steer,
+                wheel, heading, ctrl_lower, ctrl_upper, ctrl, act_ids, wheels, steer_act, drive_act,
+                visual, wheel_radius, control_dt, cmd)
+    return OK
+
+
+@njit(cache=True, nogil=True)
+def drive_stage(
+    qdot, n_p, base_kind, lag_alpha, slip_std, lag_v, slip, sw_rows, sw_params, steer, wheel,
+    heading, ctrl_lower, ctrl_upper, ctrl, act_ids, wheels, steer_act, drive_act, visual,
+    wheel_radius, control_dt, cmd,
+):  # pragma: no cover - compiled
+    """The plant's drive (MujocoPlant.drive_unchecked): the base model on the platform part of
+    ``qdot`` (its first n entries are used), the servo limits, the controls and the UR10e's drawn
+    wheels; the executed references go to ``cmd`` (n,)."""
+    n = cmd.shape[0]
     for i in range(n):
-        cmd[i] = sol[i]
+        cmd[i] = qdot[i]
     if base_kind == 1:  # LaggedBase.execute_unchecked
         for i in range(n_p):
             lag_v[i] += lag_alpha * (cmd[i] - lag_v[i])
@@ -197,7 +212,6 @@ def control_step(
                 ctrl[drive_act[i]] = wheel[i]
         else:
             draw_wheels(ctrl, steer_act, drive_act, cmd[0], cmd[1], visual, wheel_radius)
-    return OK
 
 
 @njit(cache=True, nogil=True)
@@ -211,18 +225,18 @@ def _distance(a, b, d):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def observe_step(
+def track_stage(
     qpos, qvel, qpos_adr, dof_adr, site_xpos, site_xmat, ee_site, planar, quat, vel6, vel_rows,
-    t_pos, t_corner, t_pose, tol2, tolerance, lost_distance, look_ahead, reached, step,
-    weights, prev_progress, control, n_p, m_scale, dt, q_lower, q_upper, overlay, obs64, obs32,
+    t_pos, t_corner, t_pose, tol2, tolerance, lost_distance, look_ahead, reached, step, overlay,
     out,
 ):  # pragma: no cover - compiled
-    """Everything of a step after MuJoCo's physics, into ``out`` and the observation.
+    """The state after the physics and the task's view of it, into ``out``.
 
-    ``control`` is control_step's ``out``; ``reached`` and ``step`` are the task's counters
-    (``step`` already advanced). ``out`` = [q (n) | q̇ (n) | ee (L) | ee velocity (t) | target (L) |
-    trace point (3) | reward terms (5) | reward | progress | tracking error | path error].
-    Returns ``8 · reached + 4 · success + 2 · lost + inside``.
+    The plant's q, qdot, ee_pose and ee_velocity (``quat`` from ``mju_mat2Quat`` and ``vel6``
+    from ``mj_objectVelocity`` for the end-effector site), the trace point, then Task.update and
+    Task.status with the task's counters ``reached`` and ``step`` (already advanced).
+    ``out`` = [q (n) | q̇ (n) | ee (L) | ee velocity (t) | target (L) | trace point (3) |
+    tracking error | path error]. Returns ``4 · reached + 2 · success + lost``.
     """
     n = qpos_adr.shape[0]
     t = vel_rows.shape[0]
@@ -234,8 +248,7 @@ def observe_step(
     ee_vel = out[2 * n + L:2 * n + L + t]
     target = out[2 * n + L + t:2 * n + 2 * L + t]
     point = out[2 * n + 2 * L + t:2 * n + 2 * L + t + 3]
-    comps = out[2 * n + 2 * L + t + 3:2 * n + 2 * L + t + 8]
-    k0 = 2 * n + 2 * L + t + 8
+    k0 = 2 * n + 2 * L + t + 3
     # the plant's state (MujocoPlant.q, qdot, ee_pose, ee_velocity)
     for i in range(n):
         q[i] = qpos[qpos_adr[i]]
@@ -268,22 +281,54 @@ def observe_step(
         reached = k
     last = t_pos.shape[0] - 1
     kk = step if step < last else last
-    err = _distance(t_pos[kk], ee, d)
+    out[k0] = _distance(t_pos[kk], ee, d)
     final = _distance(t_pos[last], ee, d)
     success = reached >= last and final < tolerance
     lo = reached - look_ahead if reached - look_ahead > 0 else 0
     hi = reached + look_ahead if reached + look_ahead < last else last
     off = math.sqrt(nearest_within(t_pos, lo, hi + 1, ee))
-    lost = off > lost_distance
+    out[k0 + 1] = off
     for i in range(L):
         target[i] = t_pose[kk, i]
+    return 4 * reached + (2 if success else 0) + (1 if off > lost_distance else 0)
+
+
+@njit(cache=True, nogil=True)
+def observe_step(
+    qpos, qvel, qpos_adr, dof_adr, site_xpos, site_xmat, ee_site, planar, quat, vel6, vel_rows,
+    t_pos, t_corner, t_pose, tol2, tolerance, lost_distance, look_ahead, reached, step,
+    weights, prev_progress, control, n_p, m_scale, dt, q_lower, q_upper, overlay, obs64, obs32,
+    out,
+):  # pragma: no cover - compiled
+    """Everything of a step after MuJoCo's physics, into ``out`` and the observation.
+
+    track_stage, then the reward terms (the rewards' unchecked twins) and their sum, the joint
+    limits and the observation (envs.base.fill_observation). ``control`` is control_step's
+    ``out``; ``out`` = track_stage's layout, then [reward terms (5) | reward | progress].
+    Returns ``8 · reached + 4 · success + 2 · lost + inside``.
+    """
+    packed = track_stage(qpos, qvel, qpos_adr, dof_adr, site_xpos, site_xmat, ee_site, planar,
+                         quat, vel6, vel_rows, t_pos, t_corner, t_pose, tol2, tolerance,
+                         lost_distance, look_ahead, reached, step, overlay, out)
+    reached = packed >> 2
+    success = (packed & 2) != 0
+    lost = (packed & 1) != 0
+    n = qpos_adr.shape[0]
+    t = vel_rows.shape[0]
+    L = 3 if planar else 7
+    q = out[0:n]
+    qd = out[n:2 * n]
+    ee = out[2 * n:2 * n + L]
+    ee_vel = out[2 * n + L:2 * n + L + t]
+    target = out[2 * n + L + t:2 * n + 2 * L + t]
+    k0 = 2 * n + 2 * L + t + 5
+    comps = out[k0:k0 + 5]
+    last = t_pos.shape[0] - 1
     task_progress = reached / (last if last > 1 else 1)
     progress = task_progress if task_progress > prev_progress else prev_progress
     # the reward terms (the rewards' unchecked twins) and their sum
-    tt = control.shape[0] - 4 * n - 3
-    tt //= 5
-    a = control[0:tt]
-    sol = control[5 * tt:5 * tt + 3 * n + 3]
+    a = control[0:t]
+    sol = control[5 * t:5 * t + 3 * n + 3]
     m = sol[3 * n]
     gamma = sol[3 * n + 1]
     comps[0] = weights[0] * (progress - prev_progress)
@@ -295,16 +340,14 @@ def observe_step(
     r = m / m_scale
     comps[3] = weights[3] * ((r if r <= 1.0 else 1.0) * dt)
     s = 0.0
-    for i in range(tt):
+    for i in range(t):
         s += a[i] * a[i]
     comps[4] = weights[4] * (-s * dt)
     total = 0.0
     for i in range(5):
         total += comps[i]
-    out[k0] = total
-    out[k0 + 1] = progress
-    out[k0 + 2] = err
-    out[k0 + 3] = off
+    out[k0 + 5] = total
+    out[k0 + 6] = progress
     inside = True
     for i in range(n):
         if not (q[i] >= q_lower[i] and q[i] <= q_upper[i]):
@@ -340,6 +383,39 @@ def observe_step(
     for i in range(obs64.shape[0]):
         obs32[i] = np.float32(obs64[i])
     return 8 * reached + (4 if success else 0) + (2 if lost else 0) + (1 if inside else 0)
+
+
+@njit(cache=True, nogil=True)
+def drive_rows(
+    idx, qdot, n_p, base_kind, lag_alpha, slip_std, lag_vs, slips, sw_rows, sw_params, steers,
+    wheels, headings, ctrl_lower, ctrl_upper, ctrls, act_ids, wheels_drawn, steer_act, drive_act,
+    visuals, wheel_radius, control_dt, cmd,
+):  # pragma: no cover - compiled
+    """drive_stage for the sub-envs ``idx`` of a vector env (row k of qdot, slips, cmd is
+    sub-env idx[k]; the typed lists hold every sub-env's state and controls)."""
+    for k in range(idx.shape[0]):
+        i = idx[k]
+        drive_stage(qdot[k], n_p, base_kind, lag_alpha, slip_std, lag_vs[i], slips[k], sw_rows,
+                    sw_params, steers[i], wheels[i], headings[i], ctrl_lower, ctrl_upper,
+                    ctrls[i], act_ids, wheels_drawn, steer_act, drive_act, visuals[i],
+                    wheel_radius, control_dt, cmd[k])
+
+
+@njit(cache=True, nogil=True)
+def track_rows(
+    idx, qposs, qvels, qpos_adr, dof_adr, site_xposs, site_xmats, ee_site, planar, quats, vel6s,
+    vel_rows, t_poss, t_corners, t_poses, tol2, tolerance, lost_distance, look_ahead, reached,
+    steps, overlay, block, packed,
+):  # pragma: no cover - compiled
+    """track_stage for the sub-envs ``idx`` of a vector env: row k of ``block`` and ``packed``
+    (and of ``reached``, ``steps``) is sub-env idx[k]; ``quats`` and ``vel6s`` have a row per
+    sub-env."""
+    for k in range(idx.shape[0]):
+        i = idx[k]
+        packed[k] = track_stage(qposs[i], qvels[i], qpos_adr, dof_adr, site_xposs[i], site_xmats[i],
+                                ee_site, planar, quats[i], vel6s[i], vel_rows, t_poss[i],
+                                t_corners[i], t_poses[i], tol2, tolerance, lost_distance,
+                                look_ahead, reached[k], steps[k], overlay, block[k])
 
 
 def _floats(x: Any) -> np.ndarray:
@@ -424,7 +500,8 @@ class FastPath:
         self._b_sensor = (_floats(env.sensor.bias), float(env.sensor.alpha))
         self._b_coeffs = coeffs
         self._b_resolver = (dh, prismatic, base, tool, int(n_p), task_rows, m_rows)
-        self._b_resolver_tail = (res._params, res._opts, res._qdot_max, kind, lag_alpha, slip_std)
+        self._b_resolver_tail = (res._params, res._opts, res._qdot_max)
+        self._b_lag = (lag_alpha, slip_std)
         self._b_sw = (sw_rows, sw_params)
         self._b_ctrl = (_floats(plant._ctrl_lower), _floats(plant._ctrl_upper), data.ctrl,
                         np.asarray(plant._act_ids, dtype=np.int64), ur, steer_act, drive_act)
@@ -456,6 +533,19 @@ class FastPath:
         self._b_site = int(plant._ee_site)
         self._bound = True
 
+    def _base_state(self, bm: Any) -> tuple[np.ndarray, ...]:
+        """The base model's state arrays (lag; swerve steering, wheels, heading) and its slip draw."""
+        e = self._empty
+        if self._base_kind == 1:
+            lag_v = bm._velocity
+            if lag_v is None:  # LaggedBase starts its lag state on the first command
+                lag_v = bm._velocity = np.zeros(self._np)
+            slip = bm._rng.standard_normal(self._np) if bm.slip_std != 0.0 else e
+            return lag_v, slip, e, e, e
+        if self._base_kind == 2:
+            return e, e, bm._steer, bm._wheel, bm._heading_cell
+        return e, e, e, e, e
+
     # -- the step --------------------------------------------------------------------------------
     def step(self, action: Any):
         """One environment step; the same results as :meth:`MMPhriEnv.step`'s general path."""
@@ -483,24 +573,15 @@ class FastPath:
             filt = sensor._state = sensor.bias.copy()
         # the random draws, in the general path's order: sensor noise, then base slip
         noise = sensor.draw_noise() if sensor._noisy else self._empty
-        lag_v = self._empty
-        slip = self._empty
-        steer = wheel = heading = self._empty
-        if kind == 1:
-            lag_v = bm._velocity
-            if lag_v is None:
-                lag_v = bm._velocity = np.zeros(self._np)
-            if bm.slip_std != 0.0:
-                slip = bm._rng.standard_normal(self._np)
-        elif kind == 2:
-            steer, wheel, heading = bm._steer, bm._wheel, bm._heading_cell
+        lag_v, slip, steer, wheel, heading = self._base_state(bm)
         adm = env.admittance
         tare = plant._tare if self._ur10e else self._empty
         visual = plant._steer_visual if self._ur10e else self._empty
         ctl = np.empty(self._ctrl_size)
         code = control_step(
             a, noise, slip, *self._b_pre, tare, *self._b_sensor, filt, self._b_coeffs,
-            adm.position, adm.velocity, *self._b_resolver, env._q, *self._b_resolver_tail, lag_v,
+            adm.position, adm.velocity, *self._b_resolver, env._q, *self._b_resolver_tail, kind,
+            *self._b_lag, lag_v,
             *self._b_sw, steer, wheel, heading, *self._b_ctrl, visual, self._b_wheel_radius,
             env.control_dt, ctl)
         if code != OK:
@@ -539,8 +620,7 @@ class FastPath:
         target = out[2 * n + L + t:2 * n + 2 * L + t]
         k0 = 2 * n + 2 * L + t
         env._trace.append(out[k0:k0 + 3])
-        c = out[k0 + 3:k0 + 8].tolist()
-        reward, progress, error, path_error = out[k0 + 8:k0 + 12].tolist()
+        error, path_error, *c, reward, progress = out[k0 + 3:k0 + 12].tolist()
         env._progress = progress
         env._status = TaskStatus(target, reached / self._b_last, success, lost, error, path_error)
         sol = ctl[5 * t:5 * t + 3 * n + 3]
@@ -571,4 +651,141 @@ class FastPath:
         return obs, reward, success or unrecoverable, False, info
 
 
-__all__ = ["FAST_BASES", "FAST_PLANTS", "PLANAR_OVERLAY_HEIGHT", "FastPath", "fast_path_refusal"]
+
+
+class FastRows:
+    """The compiled drive, physics and tracking of a vector env's sub-envs (all on the fast path).
+
+    The vector env batches the F/T model, the admittance and the resolver itself; this does the
+    rest of each sub-env's step in two compiled calls over the stepped sub-envs (drive_rows,
+    track_rows) around a Python loop of MuJoCo's calls. Every sub-env's plant, base model and
+    task advance exactly as their own fast path (and so their general path) advances them.
+    Call :meth:`rebind` after a sub-env's reset (its task has a new path).
+    """
+
+    def __init__(self, fasts: list[FastPath]) -> None:
+        from numba.typed import List
+
+        for f in fasts:
+            if not f._bound:
+                f.bind()
+        f0 = fasts[0]
+        self._fasts = fasts
+        self._envs = [f.env for f in fasts]
+        self._plants: list[Any] = [e.plant for e in self._envs]
+        self._bms: list[Any] = [p.base_model for p in self._plants]
+        self._tasks = [e.task for e in self._envs]
+        N = len(fasts)
+        self._np, self._n, self._kind = f0._np, f0._n, f0._base_kind
+        self._ur10e, self._planar = f0._ur10e, f0._planar
+        self._width = 2 * f0._n + 2 * f0._L + f0._t + 5
+        self._skip = f0.env.frame_skip
+        self._dt = f0.env.control_dt
+        self._site = f0._b_site
+        self._lag, self._sw = f0._b_lag, f0._b_sw
+        self._ctrl = f0._b_ctrl[:2], f0._b_ctrl[3:]  # limits; act ids, drawn, steer and drive ids
+        self._wheel_radius = f0._b_wheel_radius
+        post = f0._b_post  # qpos, qvel, qpos_adr, dof_adr, site_xpos, site_xmat, ee_site, planar
+        self._post_static = post[2:4], post[6:8]
+        self._task_static = f0._b_task[3:]  # tol2, tolerance, lost distance, look-ahead
+        self._vel_rows = f0._b_vel_rows
+
+        def typed(arrays: list[np.ndarray]) -> Any:
+            out = List()
+            for a in arrays:
+                out.append(a)
+            return out
+
+        e = np.zeros(0)
+        self._ctrls = typed([f._b_ctrl[2] for f in fasts])
+        self._qposs = typed([f._b_post[0] for f in fasts])
+        self._qvels = typed([f._b_post[1] for f in fasts])
+        self._xposs = typed([f._b_post[4] for f in fasts])
+        self._xmats = typed([f._b_post[5] for f in fasts])
+        self._visuals = typed([p._steer_visual if self._ur10e else e for p in self._plants])
+        swerve = self._kind == 2
+        self._steers = typed([b._steer if swerve else e for b in self._bms])
+        self._wheels = typed([b._wheel if swerve else e for b in self._bms])
+        self._headings = typed([b._heading_cell if swerve else e for b in self._bms])
+        self._lag_vs = typed([e] * N)
+        self._lag_seen: list[np.ndarray | None] = [None] * N  # what _lag_vs holds (a typed
+        # list's item access from Python is slow, so its identity is checked here)
+        self._t_poss = typed([f._b_task[0] for f in fasts])
+        self._t_corners = typed([f._b_task[1] for f in fasts])
+        self._t_poses = typed([f._b_task[2] for f in fasts])
+        self._lasts = np.array([f._b_last for f in fasts], dtype=np.float64)
+        self._quats = np.zeros((N, 4))
+        self._vel6s = np.zeros((N, 6))
+        self._quat_rows = list(self._quats)
+        self._vel6_rows = list(self._vel6s)
+        self._xmat_rows = [f._b_xmat for f in fasts]
+        self._scenes = [(f._b_model, f._b_data) for f in fasts]
+
+    def rebind(self, i: int) -> None:
+        """Fetch sub-env ``i``'s new path after its reset (its fast path is bound by the reset)."""
+        f = self._fasts[i]
+        self._t_poss[i], self._t_corners[i], self._t_poses[i] = f._b_task[:3]
+        self._lasts[i] = f._b_last
+
+    def advance(self, idx: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray,
+                                                                   np.ndarray]:
+        """Drive, step and read the sub-envs ``idx`` under their commands ``qdot`` (K, n).
+
+        Returns track_stage's rows (K, width), its codes (K,) and the progress (K,) of each
+        sub-env's task.
+        """
+        K = idx.shape[0]
+        bms, tasks = self._bms, self._tasks
+        n_p = self._np
+        if self._kind == 1:
+            lag_vs = self._lag_vs
+            draw = self._lag[1] != 0.0
+            slips = np.empty((K, n_p if draw else 0))
+            for k, i in enumerate(idx.tolist()):
+                bm = bms[i]
+                v = bm._velocity
+                if v is None:  # LaggedBase starts its lag state on the first command
+                    v = bm._velocity = np.zeros(n_p)
+                if self._lag_seen[i] is not v:
+                    self._lag_seen[i] = lag_vs[i] = v
+                if draw:  # each sub-env's own generator, after its sensor noise
+                    slips[k] = bm._rng.standard_normal(n_p)
+        else:
+            slips = np.empty((K, 0))
+        cmd = np.empty((K, self._n))
+        limits, acts = self._ctrl
+        drive_rows(idx, qdot, n_p, self._kind, *self._lag, self._lag_vs, slips, *self._sw,
+                   self._steers, self._wheels, self._headings, *limits, self._ctrls, *acts,
+                   self._visuals, self._wheel_radius, self._dt, cmd)
+        plants, scenes, skip, site = self._plants, self._scenes, self._skip, self._site
+        quat_rows, xmat_rows, vel6_rows = self._quat_rows, self._xmat_rows, self._vel6_rows
+        spatial = not self._planar
+        reached_l, steps_l = [], []
+        for i in idx.tolist():
+            plants[i].step_unchecked(skip)
+            model, data = scenes[i]
+            if spatial:
+                mujoco.mju_mat2Quat(quat_rows[i], xmat_rows[i])
+            _object_velocity(model, data, _SITE, site, vel6_rows[i], 0)
+            task = tasks[i]
+            reached_l.append(task._reached)
+            steps_l.append(task._step + 1)
+        reached = np.array(reached_l, dtype=np.int64)
+        steps = np.array(steps_l, dtype=np.int64)
+        block = np.empty((K, self._width))
+        packed = np.empty(K, dtype=np.int64)
+        (qpos_adr, dof_adr), (ee_site, planar) = self._post_static
+        track_rows(idx, self._qposs, self._qvels, qpos_adr, dof_adr, self._xposs, self._xmats,
+                   ee_site, planar, self._quats, self._vel6s, self._vel_rows, self._t_poss,
+                   self._t_corners, self._t_poses, *self._task_static, reached, steps,
+                   PLANAR_OVERLAY_HEIGHT, block, packed)
+        new_reached = packed >> 2
+        for i, r, st in zip(idx.tolist(), new_reached.tolist(), steps_l, strict=True):
+            task = tasks[i]
+            task._reached = r
+            task._step = st
+        return block, packed, new_reached / self._lasts[idx]
+
+
+__all__ = ["FAST_BASES", "FAST_PLANTS", "PLANAR_OVERLAY_HEIGHT", "FastPath", "FastRows",
+           "fast_path_refusal"]

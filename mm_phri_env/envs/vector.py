@@ -29,6 +29,7 @@ from mm_phri_env._validation import as_real_array, check_int
 from mm_phri_env.control.admittance import advance
 from mm_phri_env.control.ft_sensor import low_pass
 from mm_phri_env.envs.base import REWARD_NAMES, MMPhriEnv, fill_observation
+from mm_phri_env.envs.fast_path import FastPath, FastRows
 from mm_phri_env.exceptions import (
     InvalidParameterError,
     InvalidShapeError,
@@ -92,6 +93,13 @@ class MMPhriVectorEnv(VectorEnv):
         # the ideal transducer of the MuJoCo plant reads the wrench itself: no per-env call
         self._ideal_transducer = all(
             type(e.plant).apply_wrench_unchecked is MujocoPlant.apply_wrench_unchecked for e in self.envs)
+        # each sub-env's compiled drive, physics and tracking, when every sub-env has its fast path
+        fasts = [e._fast for e in self.envs]
+        self._fast_rows: FastRows | None = None
+        if all(f is not None for f in fasts):
+            self._fasts: list[FastPath] | None = fasts  # type: ignore[assignment]
+        else:
+            self._fasts = None
         s = e0.sensor
         self._bias, self._alpha, self._noisy = s.bias, s.alpha, s.noisy
         self._coefficients = e0.admittance.coefficients
@@ -146,12 +154,16 @@ class MMPhriVectorEnv(VectorEnv):
         infos: dict[str, Any] = {}
         for i in np.flatnonzero(mask):
             infos = self._add_info(infos, self._reset_one(int(i), seeds[i], options or None), int(i))
+        if self._fasts is not None and self._fast_rows is None:
+            self._fast_rows = FastRows(self._fasts)  # every sub-env is reset: their paths are bound
         self._ready = True
         return self._obs.copy(), infos
 
     def _reset_one(self, i: int, seed: int | None, options: dict[str, Any] | None) -> dict[str, Any]:
         env = self.envs[i]
         obs, info = env.reset(seed=seed, options=options)
+        if self._fast_rows is not None:
+            self._fast_rows.rebind(i)  # the task's new path
         self._obs[i] = obs
         self._sensor_fresh[i] = True
         self._adm_x[i] = env.admittance.position
@@ -199,7 +211,7 @@ class MMPhriVectorEnv(VectorEnv):
     def _step_rows(self, idx: np.ndarray, all_step: bool, A: np.ndarray, rewards: np.ndarray,
                    terminated: np.ndarray, truncated: np.ndarray) -> dict[str, Any]:
         """Step the sub-envs ``idx`` (A holds their actions) and fill their rows of the outputs."""
-        t, n, npf, dt = self._t, self._n, self._np, self._dt
+        npf, dt = self._np, self._dt
         envs = self.envs
         rows = slice(None) if all_step else idx
         a = np.minimum(np.maximum(A, -1.0), 1.0)
@@ -232,26 +244,12 @@ class MMPhriVectorEnv(VectorEnv):
         sol = envs[0].resolver.solve(self._q[rows], xdot)
         qdot = sol.qdot
         # the plants and the tasks, one sub-env after another
-        success = np.zeros(idx.size, dtype=bool)
-        lost = np.zeros(idx.size, dtype=bool)
-        task_prog = np.zeros(idx.size)
-        err = np.zeros(idx.size)
-        path_err = np.zeros(idx.size)
-        q, qd = np.empty((idx.size, n)), np.empty((idx.size, n))
-        ee, ee_vel = np.empty((idx.size, self._ee.shape[1])), np.empty((idx.size, t))
-        target = np.empty_like(ee)
-        for k, i in enumerate(idx):
-            env = envs[i]
-            plant = env.plant
-            plant.drive_unchecked(qdot[k], dt)
-            plant.step_unchecked(self._skip)
-            q[k], qd[k] = plant.q, plant.qdot
-            e = plant.ee_pose
-            ee[k], ee_vel[k] = e, plant.ee_velocity
-            st = env.task.update(e)
-            target[k] = st.target
-            task_prog[k], success[k], lost[k] = st.progress, st.success, st.lost
-            err[k], path_err[k] = st.error, st.path_error
+        if self._fasts is not None:
+            q, qd, ee, ee_vel, target, task_prog, success, lost, err, path_err = self._advance_fast(
+                idx, qdot)
+        else:
+            q, qd, ee, ee_vel, target, task_prog, success, lost, err, path_err = self._advance(
+                idx, qdot)
         self._q[rows], self._qd[rows], self._ee[rows], self._ee_vel[rows] = q, qd, ee, ee_vel
         self._target[rows] = target
         steps = self._steps[rows] + 1
@@ -291,14 +289,51 @@ class MMPhriVectorEnv(VectorEnv):
                   "primary": sol.primary, "secondary": sol.secondary, "unrecoverable": unrecoverable}
         return self._batched_info(idx, all_step, values, comps)
 
+    def _advance(self, idx: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Drive, step and read the sub-envs ``idx`` and advance their tasks, through their objects."""
+        t, n, dt = self._t, self._n, self._dt
+        envs = self.envs
+        success = np.zeros(idx.size, dtype=bool)
+        lost = np.zeros(idx.size, dtype=bool)
+        task_prog = np.zeros(idx.size)
+        err = np.zeros(idx.size)
+        path_err = np.zeros(idx.size)
+        q, qd = np.empty((idx.size, n)), np.empty((idx.size, n))
+        ee, ee_vel = np.empty((idx.size, self._ee.shape[1])), np.empty((idx.size, t))
+        target = np.empty_like(ee)
+        for k, i in enumerate(idx):
+            env = envs[i]
+            plant = env.plant
+            plant.drive_unchecked(qdot[k], dt)
+            plant.step_unchecked(self._skip)
+            q[k], qd[k] = plant.q, plant.qdot
+            e = plant.ee_pose
+            ee[k], ee_vel[k] = e, plant.ee_velocity
+            st = env.task.update(e)
+            target[k] = st.target
+            task_prog[k], success[k], lost[k] = st.progress, st.success, st.lost
+            err[k], path_err[k] = st.error, st.path_error
+        return q, qd, ee, ee_vel, target, task_prog, success, lost, err, path_err
+
+    def _advance_fast(self, idx: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Like :meth:`_advance`, with two compiled calls over the sub-envs (FastRows.advance)."""
+        rows = self._fast_rows
+        assert rows is not None  # made by the first reset
+        n, t, L = self._n, self._t, self._ee.shape[1]
+        block, packed, task_prog = rows.advance(idx, qdot)
+        success = (packed & 2) != 0
+        lost = (packed & 1) != 0
+        c = 2 * n + 2 * L + t + 3
+        return (block[:, :n], block[:, n:2 * n], block[:, 2 * n:2 * n + L],
+                block[:, 2 * n + L:2 * n + L + t], block[:, 2 * n + L + t:2 * n + 2 * L + t],
+                task_prog, success, lost, block[:, c], block[:, c + 1])
+
     def _write_obs(self, rows: slice | np.ndarray, count: int, ee: np.ndarray, ee_vel: np.ndarray,
                    target: np.ndarray, q: np.ndarray, qd: np.ndarray, m: np.ndarray,
                    gamma: np.ndarray) -> None:
         """The observations of the stepped rows (:func:`~mm_phri_env.envs.base.fill_observation`)."""
         perr = np.empty((count, self._t))
-        error = _pose_kernels.planar_error if self._planar else _pose_kernels.spatial_error
-        for k in range(count):
-            error(target[k], ee[k], perr[k])
+        _pose_kernels.pose_error_rows(np.ascontiguousarray(target), np.ascontiguousarray(ee), perr)
         obs = np.empty((count, self._obs.shape[1]))
         fill_observation(obs, self._planar, ee, ee_vel, perr, q, qd, m, gamma)
         self._obs[rows] = obs.astype(np.float32)

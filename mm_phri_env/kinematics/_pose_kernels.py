@@ -43,6 +43,17 @@ def spatial_error(t, c, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
+def pose_error_rows(targets, currents, out):  # pragma: no cover - compiled
+    """planar_error or spatial_error (by the pose length) row by row: (N, 3|7) poses into out (N, 3|6)."""
+    planar = targets.shape[1] == 3
+    for k in range(targets.shape[0]):
+        if planar:
+            planar_error(targets[k], currents[k], out[k])
+        else:
+            spatial_error(targets[k], currents[k], out[k])
+
+
+@njit(cache=True, nogil=True)
 def last_within(points, start, stop, p, tol2):  # pragma: no cover - compiled
     """The last index k in [start, stop) with ‖points[k] − p‖² < tol2, or −1."""
     d = points.shape[1]
