@@ -177,7 +177,8 @@ def drive_stage(
 ):  # pragma: no cover - compiled
     """The plant's drive (MujocoPlant.drive_unchecked): the base model on the platform part of
     ``qdot`` (its first n entries are used), the servo limits, the controls and the UR10e's drawn
-    wheels; the executed references go to ``cmd`` (n,)."""
+    wheels; the executed references go to ``cmd`` (n,).
+    """
     n = cmd.shape[0]
     for i in range(n):
         cmd[i] = qdot[i]
@@ -392,7 +393,8 @@ def drive_rows(
     visuals, wheel_radius, control_dt, cmd,
 ):  # pragma: no cover - compiled
     """drive_stage for the sub-envs ``idx`` of a vector env (row k of qdot, slips, cmd is
-    sub-env idx[k]; the typed lists hold every sub-env's state and controls)."""
+    sub-env idx[k]; the typed lists hold every sub-env's state and controls).
+    """
     for k in range(idx.shape[0]):
         i = idx[k]
         drive_stage(qdot[k], n_p, base_kind, lag_alpha, slip_std, lag_vs[i], slips[k], sw_rows,
@@ -409,7 +411,8 @@ def track_rows(
 ):  # pragma: no cover - compiled
     """track_stage for the sub-envs ``idx`` of a vector env: row k of ``block`` and ``packed``
     (and of ``reached``, ``steps``) is sub-env idx[k]; ``quats`` and ``vel6s`` have a row per
-    sub-env."""
+    sub-env.
+    """
     for k in range(idx.shape[0]):
         i = idx[k]
         packed[k] = track_stage(qposs[i], qvels[i], qpos_adr, dof_adr, site_xposs[i], site_xmats[i],
