@@ -93,24 +93,40 @@ def fast_path_refusal(env: MMPhriEnv) -> str | None:
 
 @njit(cache=True, nogil=True)
 def control_step(
-    action, noise, slip, wrench_scale,
-    ft, site_xpos, xipos, site_xmat, sensordata, xfrc_applied, ft_ids, weight, tare,
-    bias, alpha, filt, coefficients, adm_x, adm_v,
-    dh, prismatic, base, tool, n_p, task_rows, m_rows, q, params, opts, qdot_max,
-    base_kind, lag_alpha, slip_std, lag_v, sw_rows, sw_params, steer, wheel, heading,
-    ctrl_lower, ctrl_upper, ctrl, act_ids, wheels, steer_act, drive_act, visual, wheel_radius,
-    control_dt, out,
+    action, noise, slip, tare, filt, adm_x, adm_v, q, lag_v, steer, wheel, heading, visual, out,
+    fstat, istat, site_xpos, xipos, site_xmat, sensordata, xfrc_applied, ctrl,
+    dh, prismatic, base, tool, task_rows, m_rows, params, opts, qdot_max, sw_rows,
 ):  # pragma: no cover - compiled
     """Everything of a step before MuJoCo's physics, into ``out`` and the components' states.
 
-    ``out`` = [a (t) | wrench (t) | measured (t) | sensed (t) | ẋ (t) | solution (3n + 3) |
-    ctrl (n)]. Returns OK, NONFINITE_ACTION, UNFIT, or the resolver's code for a non-finite q.
+    The first fourteen arguments change every step (the action, the draws, the states and
+    ``out``); the rest live for an episode: the settings packed by :meth:`FastPath.bind`
+    (``fstat``: floats, ``istat``: integers, laid out in :func:`pack_settings`), MuJoCo's buffers
+    and the resolver's arrays. ``out`` = [a (t) | wrench (t) | measured (t) | sensed (t) | ẋ (t) |
+    solution (3n + 3) | ctrl (n)]. Returns OK, NONFINITE_ACTION, UNFIT, or the resolver's code
+    for a non-finite q.
     """
     t = action.shape[0]
     n = q.shape[0]
     for i in range(t):
         if not np.isfinite(action[i]):
             return NONFINITE_ACTION
+    # the settings (pack_settings' layout)
+    ft, n_p, base_kind, wheels, nw = istat[0] != 0, istat[1], istat[2], istat[3] != 0, istat[4]
+    ft_ids = istat[5:9]
+    act_ids = istat[9:9 + n]
+    steer_act = istat[9 + n:9 + n + nw]
+    drive_act = istat[9 + n + nw:9 + n + 2 * nw]
+    wrench_scale = fstat[0:t]
+    weight = fstat[t:t + 3]
+    bias = fstat[t + 3:2 * t + 3]
+    coefficients = fstat[2 * t + 3:8 * t + 3].reshape((6, t))
+    sw_params = fstat[8 * t + 3:8 * t + 9]
+    ctrl_lower = fstat[8 * t + 9:8 * t + 9 + n]
+    ctrl_upper = fstat[8 * t + 9 + n:8 * t + 9 + 2 * n]
+    k = 8 * t + 9 + 2 * n
+    alpha, lag_alpha, slip_std = fstat[k], fstat[k + 1], fstat[k + 2]
+    wheel_radius, control_dt = fstat[k + 3], fstat[k + 4]
     a = out[0:t]
     wrench = out[t:2 * t]
     measured = out[2 * t:3 * t]
@@ -175,9 +191,10 @@ def drive_stage(
     heading, ctrl_lower, ctrl_upper, ctrl, act_ids, wheels, steer_act, drive_act, visual,
     wheel_radius, control_dt, cmd,
 ):  # pragma: no cover - compiled
-    """The plant's drive (MujocoPlant.drive_unchecked): the base model on the platform part of
-    ``qdot`` (its first n entries are used), the servo limits, the controls and the UR10e's drawn
-    wheels; the executed references go to ``cmd`` (n,).
+    """The plant's drive (MujocoPlant.drive_unchecked), into ``cmd`` (n,) and the controls.
+
+    The base model on the platform part of ``qdot`` (its first n entries are used), the servo
+    limits, the controls and the UR10e's drawn wheels.
     """
     n = cmd.shape[0]
     for i in range(n):
@@ -392,8 +409,10 @@ def drive_rows(
     wheels, headings, ctrl_lower, ctrl_upper, ctrls, act_ids, wheels_drawn, steer_act, drive_act,
     visuals, wheel_radius, control_dt, cmd,
 ):  # pragma: no cover - compiled
-    """drive_stage for the sub-envs ``idx`` of a vector env (row k of qdot, slips, cmd is
-    sub-env idx[k]; the typed lists hold every sub-env's state and controls).
+    """drive_stage for the sub-envs ``idx`` of a vector env.
+
+    Row k of ``qdot``, ``slips`` and ``cmd`` is sub-env idx[k]; the typed lists hold every
+    sub-env's state and controls.
     """
     for k in range(idx.shape[0]):
         i = idx[k]
@@ -409,9 +428,10 @@ def track_rows(
     vel_rows, t_poss, t_corners, t_poses, tol2, tolerance, lost_distance, look_ahead, reached,
     steps, overlay, block, packed,
 ):  # pragma: no cover - compiled
-    """track_stage for the sub-envs ``idx`` of a vector env: row k of ``block`` and ``packed``
-    (and of ``reached``, ``steps``) is sub-env idx[k]; ``quats`` and ``vel6s`` have a row per
-    sub-env.
+    """track_stage for the sub-envs ``idx`` of a vector env.
+
+    Row k of ``block`` and ``packed`` (and of ``reached``, ``steps``) is sub-env idx[k];
+    ``quats`` and ``vel6s`` have a row per sub-env.
     """
     for k in range(idx.shape[0]):
         i = idx[k]
@@ -419,6 +439,25 @@ def track_rows(
                                 ee_site, planar, quats[i], vel6s[i], vel_rows, t_poss[i],
                                 t_corners[i], t_poses[i], tol2, tolerance, lost_distance,
                                 look_ahead, reached[k], steps[k], overlay, block[k])
+
+
+def pack_settings(wrench_scale: np.ndarray, weight: np.ndarray, bias: np.ndarray,
+                  coefficients: np.ndarray, sw_params: np.ndarray, ctrl_lower: np.ndarray,
+                  ctrl_upper: np.ndarray, scalars: tuple[float, ...], ints: tuple[int, ...],
+                  ft_ids: np.ndarray, act_ids: np.ndarray, steer_act: np.ndarray,
+                  drive_act: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """control_step's settings as one float and one integer array (fewer arguments to pass).
+
+    Floats: wrench scale (t), tool weight (3), F/T bias (t), admittance coefficients (6 × t),
+    swerve settings (6), servo limits (n, n), then the F/T filter's α, the lag factor, the slip,
+    the drawn wheels' radius and the control period. Integers: transducer, n_p, base kind, wheels
+    drawn, number of drawn wheels, the F/T ids (4), the servo ids (n), steer and drive ids.
+    """
+    fstat = np.concatenate([wrench_scale, weight, bias, np.ravel(coefficients), sw_params,
+                            ctrl_lower, ctrl_upper, np.array(scalars, dtype=np.float64)])
+    istat = np.concatenate([np.array(ints, dtype=np.int64), ft_ids, act_ids, steer_act,
+                            drive_act]).astype(np.int64)
+    return np.ascontiguousarray(fstat, dtype=np.float64), istat
 
 
 def _floats(x: Any) -> np.ndarray:
@@ -509,6 +548,14 @@ class FastPath:
         self._b_ctrl = (_floats(plant._ctrl_lower), _floats(plant._ctrl_upper), data.ctrl,
                         np.asarray(plant._act_ids, dtype=np.int64), ur, steer_act, drive_act)
         self._b_wheel_radius = float(wheel_radius)
+        fstat, istat = pack_settings(
+            self._b_pre[0], self._b_pre[8], self._b_sensor[0], coeffs, sw_params,
+            self._b_ctrl[0], self._b_ctrl[1],
+            (self._b_sensor[1], lag_alpha, slip_std, self._b_wheel_radius, float(env.control_dt)),
+            (int(ur), int(n_p), kind, int(ur), steer_act.shape[0]), ft_ids, self._b_ctrl[3],
+            steer_act, drive_act)
+        self._b_control = (fstat, istat, *self._b_pre[2:7], data.ctrl, dh, prismatic, base, tool,
+                           task_rows, m_rows, *self._b_resolver_tail, sw_rows)
         task = env.task
         ref = task.reference
         assert ref is not None  # bound after a reset
@@ -581,12 +628,8 @@ class FastPath:
         tare = plant._tare if self._ur10e else self._empty
         visual = plant._steer_visual if self._ur10e else self._empty
         ctl = np.empty(self._ctrl_size)
-        code = control_step(
-            a, noise, slip, *self._b_pre, tare, *self._b_sensor, filt, self._b_coeffs,
-            adm.position, adm.velocity, *self._b_resolver, env._q, *self._b_resolver_tail, kind,
-            *self._b_lag, lag_v,
-            *self._b_sw, steer, wheel, heading, *self._b_ctrl, visual, self._b_wheel_radius,
-            env.control_dt, ctl)
+        code = control_step(a, noise, slip, tare, filt, adm.position, adm.velocity, env._q, lag_v,
+                            steer, wheel, heading, visual, ctl, *self._b_control)
         if code != OK:
             if code == NONFINITE_ACTION:
                 a = as_real_array("action", action)
