@@ -112,3 +112,19 @@ def test_vector_sub_envs_from_one_set_of_instances_are_independent(mode):
         for i, env in enumerate(single):
             np.testing.assert_array_equal(env.step(a[i])[0], obs[i])
     vec.close()
+
+
+@pytest.mark.parametrize("fast_path", [True, False])
+@pytest.mark.parametrize("how", ["deepcopy", "pickle"])
+def test_a_copied_vector_env_continues_bitwise_on_its_own_robots(fast_path, how):
+    vec = gym.make_vec("mm_phri_env/PlanarMM-v0", num_envs=3, vectorization_mode="vector_entry_point",
+                       sensor_noise=1.0, fast_path=fast_path)
+    vec.reset(seed=2)
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        vec.step(rng.uniform(-1, 1, (3, 3)).astype(np.float32))
+    clone = copy.deepcopy(vec) if how == "deepcopy" else pickle.loads(pickle.dumps(vec))
+    assert clone.unwrapped.envs[0].plant.data is not vec.unwrapped.envs[0].plant.data
+    for _ in range(20):
+        a = rng.uniform(-1, 1, (3, 3)).astype(np.float32)
+        np.testing.assert_array_equal(clone.step(a)[0], vec.step(a)[0])

@@ -9,8 +9,11 @@ its own random generator); the vector env uses them for resets, and steps them a
     one batched admittance step → one batched resolver call → N plants (one loop over MuJoCo's
     step) → N task updates → one batched reward and observation pass
 
-The batched stages do the single env's arithmetic element for element, so a sub-env's trajectory
-is bit-identical to a single env's with the same seed and actions, through resets (tested).
+When the sub-envs have the compiled fast path (:mod:`mm_phri_env.envs.fast_path`), the plants'
+drive and the task updates are two compiled calls over all N (:class:`FastRows`), around a loop of
+MuJoCo's own calls. The batched stages do the single env's arithmetic element for element, so a
+sub-env's trajectory is bit-identical to a single env's with the same seed and actions, through
+resets (tested, on either path).
 Autoreset follows Gymnasium 1.x's default (``AutoresetMode.NEXT_STEP``): the step after a
 sub-env's episode ends resets it and returns its first observation with reward 0.
 """
@@ -154,8 +157,6 @@ class MMPhriVectorEnv(VectorEnv):
         infos: dict[str, Any] = {}
         for i in np.flatnonzero(mask):
             infos = self._add_info(infos, self._reset_one(int(i), seeds[i], options or None), int(i))
-        if self._fasts is not None and self._fast_rows is None:
-            self._fast_rows = FastRows(self._fasts)  # every sub-env is reset: their paths are bound
         self._ready = True
         return self._obs.copy(), infos
 
@@ -318,7 +319,9 @@ class MMPhriVectorEnv(VectorEnv):
     def _advance_fast(self, idx: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, ...]:
         """Like :meth:`_advance`, with two compiled calls over the sub-envs (FastRows.advance)."""
         rows = self._fast_rows
-        assert rows is not None  # made by the first reset
+        if rows is None:  # after the first reset, or after a copy (see __getstate__)
+            assert self._fasts is not None
+            rows = self._fast_rows = FastRows(self._fasts)
         n, t, L = self._n, self._t, self._ee.shape[1]
         block, packed, task_prog = rows.advance(idx, qdot)
         success = (packed & 2) != 0
@@ -362,6 +365,18 @@ class MMPhriVectorEnv(VectorEnv):
         infos["reward_components"] = rc
         infos["_reward_components"] = mask.copy()
         return infos
+
+    # -- copies -----------------------------------------------------------------------------------
+    def __getstate__(self) -> dict[str, Any]:
+        """The whole state but the compiled rows' typed lists of MuJoCo views, which a copy rebuilds
+        on its first step from its own sub-envs."""
+        state = self.__dict__.copy()
+        state["_fast_rows"] = None
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`__getstate__` kept."""
+        self.__dict__.update(state)
 
     # -- rendering and closing ----------------------------------------------------------------------
     def render(self) -> tuple[np.ndarray, ...] | None:
