@@ -368,8 +368,9 @@ class MMPhriVectorEnv(VectorEnv):
 
     # -- copies -----------------------------------------------------------------------------------
     def __getstate__(self) -> dict[str, Any]:
-        """The whole state but the compiled rows' typed lists of MuJoCo views, which a copy rebuilds
-        on its first step from its own sub-envs.
+        """The whole state but the compiled rows (typed lists of MuJoCo views).
+
+        A copy rebuilds them on its first step, from its own sub-envs.
         """
         state = self.__dict__.copy()
         state["_fast_rows"] = None
