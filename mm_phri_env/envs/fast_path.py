@@ -754,8 +754,9 @@ class FastRows:
         self._wheels = typed([b._wheel if swerve else e for b in self._bms])
         self._headings = typed([b._heading_cell if swerve else e for b in self._bms])
         self._lag_vs = typed([e] * N)
-        self._lag_seen: list[np.ndarray | None] = [None] * N  # what _lag_vs holds (a typed
-        # list's item access from Python is slow, so its identity is checked here)
+        # sub-envs whose lag state may be new (after a reset LaggedBase makes it on the first
+        # command; then it is updated in place)
+        self._lag_fresh = np.ones(N, dtype=bool)
         self._t_poss = typed([f._b_task[0] for f in fasts])
         self._t_corners = typed([f._b_task[1] for f in fasts])
         self._t_poses = typed([f._b_task[2] for f in fasts])
@@ -765,13 +766,17 @@ class FastRows:
         self._quat_rows = list(self._quats)
         self._vel6_rows = list(self._vel6s)
         self._xmat_rows = [f._b_xmat for f in fasts]
-        self._scenes = [(f._b_model, f._b_data) for f in fasts]
+        # what the loop of MuJoCo's calls needs per sub-env, in one tuple
+        self._calls = [(p.step_unchecked, f._b_model, f._b_data, self._vel6_rows[i],
+                        self._quat_rows[i], self._xmat_rows[i], self._tasks[i])
+                       for i, (p, f) in enumerate(zip(self._plants, fasts, strict=True))]
 
     def rebind(self, i: int) -> None:
         """Fetch sub-env ``i``'s new path after its reset (its fast path is bound by the reset)."""
         f = self._fasts[i]
         self._t_poss[i], self._t_corners[i], self._t_poses[i] = f._b_task[:3]
         self._lasts[i] = f._b_last
+        self._lag_fresh[i] = True
 
     def advance(self, idx: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray,
                                                                    np.ndarray]:
@@ -784,18 +789,18 @@ class FastRows:
         bms, tasks = self._bms, self._tasks
         n_p = self._np
         if self._kind == 1:
-            lag_vs = self._lag_vs
-            draw = self._lag[1] != 0.0
-            slips = np.empty((K, n_p if draw else 0))
-            for k, i in enumerate(idx.tolist()):
+            fresh = idx[self._lag_fresh[idx]]
+            for i in fresh.tolist():
                 bm = bms[i]
                 v = bm._velocity
                 if v is None:  # LaggedBase starts its lag state on the first command
                     v = bm._velocity = np.zeros(n_p)
-                if self._lag_seen[i] is not v:
-                    self._lag_seen[i] = lag_vs[i] = v
-                if draw:  # each sub-env's own generator, after its sensor noise
-                    slips[k] = bm._rng.standard_normal(n_p)
+                self._lag_vs[i] = v
+                self._lag_fresh[i] = False
+            if self._lag[1] != 0.0:  # each sub-env's own generator, after its sensor noise
+                slips = np.array([bms[i]._rng.standard_normal(n_p) for i in idx.tolist()])
+            else:
+                slips = np.empty((K, 0))
         else:
             slips = np.empty((K, 0))
         cmd = np.empty((K, self._n))
@@ -803,19 +808,19 @@ class FastRows:
         drive_rows(idx, qdot, n_p, self._kind, *self._lag, self._lag_vs, slips, *self._sw,
                    self._steers, self._wheels, self._headings, *limits, self._ctrls, *acts,
                    self._visuals, self._wheel_radius, self._dt, cmd)
-        plants, scenes, skip, site = self._plants, self._scenes, self._skip, self._site
-        quat_rows, xmat_rows, vel6_rows = self._quat_rows, self._xmat_rows, self._vel6_rows
+        calls, skip, site = self._calls, self._skip, self._site
         spatial = not self._planar
+        objvel, SITE, mat2quat = _object_velocity, _SITE, mujoco.mju_mat2Quat
         reached_l, steps_l = [], []
+        add_reached, add_step = reached_l.append, steps_l.append
         for i in idx.tolist():
-            plants[i].step_unchecked(skip)
-            model, data = scenes[i]
+            physics, model, data, vel6, quat, xmat, task = calls[i]
+            physics(skip)
             if spatial:
-                mujoco.mju_mat2Quat(quat_rows[i], xmat_rows[i])
-            _object_velocity(model, data, _SITE, site, vel6_rows[i], 0)
-            task = tasks[i]
-            reached_l.append(task._reached)
-            steps_l.append(task._step + 1)
+                mat2quat(quat, xmat)
+            objvel(model, data, SITE, site, vel6, 0)
+            add_reached(task._reached)
+            add_step(task._step + 1)
         reached = np.array(reached_l, dtype=np.int64)
         steps = np.array(steps_l, dtype=np.int64)
         block = np.empty((K, self._width))
