@@ -423,6 +423,19 @@ def drive_rows(
 
 
 @njit(cache=True, nogil=True)
+def exchange_rows(idx, site_xposs, xiposs, site_xmats, sensordatas, xfrcs, ft_ids, weight, tares,
+                  wrench, measured):  # pragma: no cover - compiled
+    """ft_exchange for the sub-envs ``idx`` of a vector env.
+
+    Row k of ``wrench`` and ``measured`` is sub-env idx[k].
+    """
+    for k in range(idx.shape[0]):
+        i = idx[k]
+        ft_exchange(site_xposs[i], xiposs[i], site_xmats[i], sensordatas[i], xfrcs[i], ft_ids[0],
+                    ft_ids[1], ft_ids[2], ft_ids[3], weight, tares[i], wrench[k], measured[k])
+
+
+@njit(cache=True, nogil=True)
 def track_rows(
     idx, qposs, qvels, qpos_adr, dof_adr, site_xposs, site_xmats, ee_site, planar, quats, vel6s,
     vel_rows, t_poss, t_corners, t_poses, tol2, tolerance, lost_distance, look_ahead, reached,
@@ -748,6 +761,12 @@ class FastRows:
         self._qvels = typed([f._b_post[1] for f in fasts])
         self._xposs = typed([f._b_post[4] for f in fasts])
         self._xmats = typed([f._b_post[5] for f in fasts])
+        if self._ur10e:  # the F/T exchange's buffers (the UR10e's transducer)
+            self._xiposs = typed([f._b_pre[3] for f in fasts])
+            self._sensordatas = typed([f._b_pre[5] for f in fasts])
+            self._xfrcs = typed([f._b_pre[6] for f in fasts])
+            self._tares = typed([p._tare for p in self._plants])
+            self._ft_ids, self._weight = f0._b_pre[7], f0._b_pre[8]
         self._visuals = typed([p._steer_visual if self._ur10e else e for p in self._plants])
         swerve = self._kind == 2
         self._steers = typed([b._steer if swerve else e for b in self._bms])
@@ -777,6 +796,21 @@ class FastRows:
         self._t_poss[i], self._t_corners[i], self._t_poses[i] = f._b_task[:3]
         self._lasts[i] = f._b_last
         self._lag_fresh[i] = True
+        if self._ur10e:
+            self._tares[i] = self._plants[i]._tare  # taken afresh by the reset
+
+    @property
+    def has_transducer(self) -> bool:
+        """Whether the plants read the wrench through an F/T sensor (else it is the wrench)."""
+        return self._ur10e
+
+    def exchange(self, idx: np.ndarray, wrench: np.ndarray) -> np.ndarray:
+        """The F/T readings (K, 6) of the sub-envs ``idx``, then their new wrenches (K, 6) applied."""
+        measured = np.empty_like(wrench)
+        exchange_rows(idx, self._xposs, self._xiposs, self._xmats, self._sensordatas, self._xfrcs,
+                      self._ft_ids, self._weight, self._tares, np.ascontiguousarray(wrench),
+                      measured)
+        return measured
 
     def advance(self, idx: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray,
                                                                    np.ndarray]:

@@ -217,8 +217,11 @@ class MMPhriVectorEnv(VectorEnv):
         rows = slice(None) if all_step else idx
         a = np.minimum(np.maximum(A, -1.0), 1.0)
         wrench = a * self._scale
+        fast_rows = self._rows()
         if self._ideal_transducer:
             measured = wrench.copy()
+        elif fast_rows is not None and fast_rows.has_transducer:
+            measured = fast_rows.exchange(idx, wrench)
         else:
             measured = np.empty_like(wrench)
             for k, i in enumerate(idx):
@@ -290,6 +293,15 @@ class MMPhriVectorEnv(VectorEnv):
                   "primary": sol.primary, "secondary": sol.secondary, "unrecoverable": unrecoverable}
         return self._batched_info(idx, all_step, values, comps)
 
+    def _rows(self) -> FastRows | None:
+        """The compiled rows when every sub-env has its fast path, else None.
+
+        Made on the first step after the first reset, or after a copy (see __getstate__).
+        """
+        if self._fast_rows is None and self._fasts is not None:
+            self._fast_rows = FastRows(self._fasts)
+        return self._fast_rows
+
     def _advance(self, idx: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, ...]:
         """Drive, step and read the sub-envs ``idx`` and advance their tasks, through their objects."""
         t, n, dt = self._t, self._n, self._dt
@@ -318,10 +330,8 @@ class MMPhriVectorEnv(VectorEnv):
 
     def _advance_fast(self, idx: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, ...]:
         """Like :meth:`_advance`, with two compiled calls over the sub-envs (FastRows.advance)."""
-        rows = self._fast_rows
-        if rows is None:  # after the first reset, or after a copy (see __getstate__)
-            assert self._fasts is not None
-            rows = self._fast_rows = FastRows(self._fasts)
+        rows = self._rows()
+        assert rows is not None
         n, t, L = self._n, self._t, self._ee.shape[1]
         block, packed, task_prog = rows.advance(idx, qdot)
         success = (packed & 2) != 0
