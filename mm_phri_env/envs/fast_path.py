@@ -845,7 +845,8 @@ class FastRows:
         calls, skip, site = self._calls, self._skip, self._site
         spatial = not self._planar
         objvel, SITE, mat2quat = _object_velocity, _SITE, mujoco.mju_mat2Quat
-        reached_l, steps_l = [], []
+        reached_l: list[int] = []
+        steps_l: list[int] = []
         add_reached, add_step = reached_l.append, steps_l.append
         for i in idx.tolist():
             physics, model, data, vel6, quat, xmat, task = calls[i]
