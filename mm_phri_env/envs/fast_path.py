@@ -313,16 +313,17 @@ def track_stage(
 
 @njit(cache=True, nogil=True)
 def observe_step(
+    reached, step, prev_progress, control, obs32, out,
     qpos, qvel, qpos_adr, dof_adr, site_xpos, site_xmat, ee_site, planar, quat, vel6, vel_rows,
-    t_pos, t_corner, t_pose, tol2, tolerance, lost_distance, look_ahead, reached, step,
-    weights, prev_progress, control, n_p, m_scale, dt, q_lower, q_upper, overlay, obs64, obs32,
-    out,
+    t_pos, t_corner, t_pose, tol2, tolerance, lost_distance, look_ahead,
+    weights, n_p, m_scale, dt, q_lower, q_upper, overlay, obs64,
 ):  # pragma: no cover - compiled
     """Everything of a step after MuJoCo's physics, into ``out`` and the observation.
 
     track_stage, then the reward terms (the rewards' unchecked twins) and their sum, the joint
-    limits and the observation (envs.base.fill_observation). ``control`` is control_step's
-    ``out``; ``out`` = track_stage's layout, then [reward terms (5) | reward | progress].
+    limits and the observation (envs.base.fill_observation). The first six arguments change every
+    step; ``control`` is control_step's ``out``; ``out`` = track_stage's layout, then
+    [reward terms (5) | reward | progress].
     Returns ``8 · reached + 4 · success + 2 · lost + inside``.
     """
     packed = track_stage(qpos, qvel, qpos_adr, dof_adr, site_xpos, site_xmat, ee_site, planar,
@@ -497,6 +498,16 @@ class FastPath:
         self._L = L
         self._obs_size = 2 * self._n + 2 * L + self._t + 3 + 5 + 4
         self._empty = np.zeros(0)
+        n, t = self._n, self._t
+        k0 = 2 * n + 2 * L + t
+        # where step() finds each quantity in the kernels' outputs
+        self._in_control = (slice(t, 2 * t), slice(2 * t, 3 * t), slice(3 * t, 4 * t),
+                            slice(4 * t, 5 * t), slice(5 * t, 5 * t + n),
+                            slice(5 * t + n, 5 * t + 2 * n), slice(5 * t + 2 * n, 5 * t + 3 * n),
+                            slice(5 * t + 3 * n, 5 * t + 3 * n + 3))
+        self._in_out = (slice(0, n), slice(n, 2 * n), slice(2 * n, 2 * n + L),
+                        slice(2 * n + L, k0 - L), slice(k0 - L, k0), slice(k0, k0 + 3),
+                        slice(k0 + 3, k0 + 12), slice(0, k0 - L))
         self._ur10e = isinstance(plant, MobileUR10ePlant)
         self._base_kind = FAST_BASES[type(plant.base_model)]
         self._bound = False
@@ -594,20 +605,19 @@ class FastPath:
         self._b_vel6 = np.zeros(6)
         self._b_vel_rows = np.asarray(plant._vel_rows, dtype=np.int64)
         self._b_site = int(plant._ee_site)
+        self._b_observe = (*self._b_post, self._b_quat, self._b_vel6, self._b_vel_rows,
+                           *self._b_task, self._b_weights, self._np, float(env._m_scale),
+                           float(env.control_dt), *self._b_limits, PLANAR_OVERLAY_HEIGHT,
+                           env._obs_buffer)
         self._bound = True
 
-    def _base_state(self, bm: Any) -> tuple[np.ndarray, ...]:
-        """The base model's state arrays (lag; swerve steering, wheels, heading) and its slip draw."""
-        e = self._empty
-        if self._base_kind == 1:
-            lag_v = bm._velocity
-            if lag_v is None:  # LaggedBase starts its lag state on the first command
-                lag_v = bm._velocity = np.zeros(self._np)
-            slip = bm._rng.standard_normal(self._np) if bm.slip_std != 0.0 else e
-            return lag_v, slip, e, e, e
-        if self._base_kind == 2:
-            return e, e, bm._steer, bm._wheel, bm._heading_cell
-        return e, e, e, e, e
+    def _lag_state(self, bm: Any) -> tuple[np.ndarray, np.ndarray]:
+        """LaggedBase's lag state (made on the first command after a reset) and its slip draw."""
+        lag_v = bm._velocity
+        if lag_v is None:
+            lag_v = bm._velocity = np.zeros(self._np)
+        slip = bm._rng.standard_normal(self._np) if bm.slip_std != 0.0 else self._empty
+        return lag_v, slip
 
     # -- the step --------------------------------------------------------------------------------
     def step(self, action: Any):
@@ -627,7 +637,9 @@ class FastPath:
         plant: Any = env.plant
         bm: Any = plant.base_model
         kind = self._base_kind
-        if (sensor._noisy or (kind == 1 and bm.slip_std != 0.0)) and not np.isfinite(a).all():
+        noisy = sensor._noisy
+        e = self._empty
+        if (noisy or (kind == 1 and bm.slip_std != 0.0)) and not np.isfinite(a).all():
             # refused before anything is drawn, as the general path refuses it
             a = as_real_array("action", action)
             raise NonFiniteInputError(f"action contains NaN or inf: {a!r}")
@@ -635,72 +647,65 @@ class FastPath:
         if filt is None:  # at rest before contact the filter has settled on the bias
             filt = sensor._state = sensor.bias.copy()
         # the random draws, in the general path's order: sensor noise, then base slip
-        noise = sensor.draw_noise() if sensor._noisy else self._empty
-        lag_v, slip, steer, wheel, heading = self._base_state(bm)
+        noise = sensor.draw_noise() if noisy else e
+        lag_v = slip = steer = wheel = heading = e
+        if kind == 1:
+            lag_v, slip = self._lag_state(bm)
+        elif kind == 2:
+            steer, wheel, heading = bm._steer, bm._wheel, bm._heading_cell
         adm = env.admittance
-        tare = plant._tare if self._ur10e else self._empty
-        visual = plant._steer_visual if self._ur10e else self._empty
+        if self._ur10e:
+            tare, visual = plant._tare, plant._steer_visual
+        else:
+            tare = visual = e
         ctl = np.empty(self._ctrl_size)
         code = control_step(a, noise, slip, tare, filt, adm.position, adm.velocity, env._q, lag_v,
                             steer, wheel, heading, visual, ctl, *self._b_control)
         if code != OK:
-            if code == NONFINITE_ACTION:
-                a = as_real_array("action", action)
-                raise NonFiniteInputError(f"action contains NaN or inf: {a!r}")
-            if code == UNFIT:
-                raise NonFiniteInputError(UNFIT_MESSAGE)
-            raise NonFiniteInputError(
-                f"q or xdot contains NaN or inf (sample 0: q={env._q!r}, "
-                f"xdot={ctl[4 * self._t:5 * self._t]!r})")
+            self._refuse(code, action, ctl)
         plant.step_unchecked(env.frame_skip)  # MuJoCo's calls only
-        model, data = self._b_model, self._b_data
         if not self._planar:
             mujoco.mju_mat2Quat(self._b_quat, self._b_xmat)
-        _object_velocity(model, data, _SITE, self._b_site, self._b_vel6, 0)
+        _object_velocity(self._b_model, self._b_data, _SITE, self._b_site, self._b_vel6, 0)
         task = env.task
         out = np.empty(self._obs_size)
         obs = np.empty(self._obs_len, dtype=np.float32)
-        prev = env._progress
         step = task._step + 1
-        packed = observe_step(
-            *self._b_post, self._b_quat, self._b_vel6, self._b_vel_rows, *self._b_task,
-            task._reached, step, self._b_weights, prev, ctl, self._np, env._m_scale,
-            env.control_dt, *self._b_limits, PLANAR_OVERLAY_HEIGHT, env._obs_buffer, obs, out)
+        packed = observe_step(task._reached, step, env._progress, ctl, obs, out, *self._b_observe)
         reached = packed >> 3
-        task._reached, task._step = reached, step
+        task._reached = reached
+        task._step = step
         success, lost, inside = bool(packed & 4), bool(packed & 2), bool(packed & 1)
         # the env's state and info, as the general path leaves and builds them
-        n, t, L = self._n, self._t, self._L
+        s_q, s_qd, s_ee, s_eev, s_target, s_point, s_scalars, s_state = self._in_out
         steps = env._steps = env._steps + 1
-        env._q = out[0:n]
-        env._qd = out[n:2 * n]
-        env._ee = out[2 * n:2 * n + L]
-        env._ee_vel = out[2 * n + L:2 * n + L + t]
-        target = out[2 * n + L + t:2 * n + 2 * L + t]
-        k0 = 2 * n + 2 * L + t
-        env._trace.append(out[k0:k0 + 3])
-        error, path_error, *c, reward, progress = out[k0 + 3:k0 + 12].tolist()
+        env._q = out[s_q]
+        env._qd = out[s_qd]
+        env._ee = out[s_ee]
+        env._ee_vel = out[s_eev]
+        target = out[s_target]
+        env._trace.append(out[s_point])
+        error, path_error, c0, c1, c2, c3, c4, reward, progress = out[s_scalars].tolist()
         env._progress = progress
         env._status = TaskStatus(target, reached / self._b_last, success, lost, error, path_error)
-        sol = ctl[5 * t:5 * t + 3 * n + 3]
-        m, gamma, scale = sol[3 * n:3 * n + 3].tolist()
-        qdot = sol[0:n]
-        xdot, wrench = ctl[4 * t:5 * t], ctl[t:2 * t]
-        measured, sensed = ctl[2 * t:3 * t], ctl[3 * t:4 * t]
-        primary, secondary = sol[n:2 * n], sol[2 * n:3 * n]
+        s_wrench, s_measured, s_sensed, s_xdot, s_qdot, s_primary, s_secondary, s_m = \
+            self._in_control
+        m, gamma, scale = ctl[s_m].tolist()
+        qdot, xdot, wrench = ctl[s_qdot], ctl[s_xdot], ctl[s_wrench]
+        measured, sensed = ctl[s_measured], ctl[s_sensed]
+        primary, secondary = ctl[s_primary], ctl[s_secondary]
         env._last = {"manipulability": m, "gamma": gamma, "qdot": qdot, "xdot": xdot,
                      "wrench": wrench, "measured_wrench": measured, "sensed_wrench": sensed,
                      "scale": scale, "primary": primary, "secondary": secondary}
-        own = out[0:2 * n + L + t].copy()  # info's copies: the env keeps using its own arrays
+        own = out[s_state].copy()  # info's copies: the env keeps using its own arrays
         unrecoverable = lost or not inside
         info = {
-            "manipulability": m, "gamma": gamma, "qdot": qdot, "q": own[0:n],
-            "q_velocity": own[n:2 * n], "ee_pose": own[2 * n:2 * n + L],
-            "ee_velocity": own[2 * n + L:2 * n + L + t], "target": target,
-            "tracking_error": error, "path_error": path_error, "progress": progress,
-            "is_success": success,
-            "reward_components": {"progress": c[0], "completion": c[1], "platform": c[2],
-                                  "manipulability": c[3], "effort": c[4]},
+            "manipulability": m, "gamma": gamma, "qdot": qdot, "q": own[s_q],
+            "q_velocity": own[s_qd], "ee_pose": own[s_ee], "ee_velocity": own[s_eev],
+            "target": target, "tracking_error": error, "path_error": path_error,
+            "progress": progress, "is_success": success,
+            "reward_components": {"progress": c0, "completion": c1, "platform": c2,
+                                  "manipulability": c3, "effort": c4},
             "step": steps, "xdot": xdot, "wrench": wrench, "measured_wrench": measured,
             "sensed_wrench": sensed, "scale": scale, "primary": primary, "secondary": secondary,
             "unrecoverable": unrecoverable,
@@ -709,7 +714,17 @@ class FastPath:
             env.render()
         return obs, reward, success or unrecoverable, False, info
 
-
+    def _refuse(self, code: int, action: Any, ctl: np.ndarray) -> None:
+        """Raise the general path's error for control_step's failure ``code``."""
+        env = self.env
+        if code == NONFINITE_ACTION:
+            a = as_real_array("action", action)
+            raise NonFiniteInputError(f"action contains NaN or inf: {a!r}")
+        if code == UNFIT:
+            raise NonFiniteInputError(UNFIT_MESSAGE)
+        raise NonFiniteInputError(
+            f"q or xdot contains NaN or inf (sample 0: q={env._q!r}, "
+            f"xdot={ctl[4 * self._t:5 * self._t]!r})")
 
 
 class FastRows:
