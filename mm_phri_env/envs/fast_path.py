@@ -242,6 +242,13 @@ def _distance(a, b, d):  # pragma: no cover - compiled
     return math.sqrt(s)
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _state_views(out, n, t, L):  # pragma: no cover - compiled
+    """The views of track_stage's layout: q, q̇, ee, ee velocity, target."""
+    return (out[0:n], out[n:2 * n], out[2 * n:2 * n + L], out[2 * n + L:2 * n + L + t],
+            out[2 * n + L + t:2 * n + 2 * L + t])
+
+
 @njit(cache=True, nogil=True)
 def track_stage(
     qpos, qvel, qpos_adr, dof_adr, site_xpos, site_xmat, ee_site, planar, quat, vel6, vel_rows,
@@ -260,11 +267,7 @@ def track_stage(
     t = vel_rows.shape[0]
     L = 3 if planar else 7
     d = 2 if planar else 3
-    q = out[0:n]
-    qd = out[n:2 * n]
-    ee = out[2 * n:2 * n + L]
-    ee_vel = out[2 * n + L:2 * n + L + t]
-    target = out[2 * n + L + t:2 * n + 2 * L + t]
+    q, qd, ee, ee_vel, target = _state_views(out, n, t, L)
     point = out[2 * n + 2 * L + t:2 * n + 2 * L + t + 3]
     k0 = 2 * n + 2 * L + t + 3
     # the plant's state (MujocoPlant.q, qdot, ee_pose, ee_velocity)
@@ -335,11 +338,7 @@ def observe_step(
     n = qpos_adr.shape[0]
     t = vel_rows.shape[0]
     L = 3 if planar else 7
-    q = out[0:n]
-    qd = out[n:2 * n]
-    ee = out[2 * n:2 * n + L]
-    ee_vel = out[2 * n + L:2 * n + L + t]
-    target = out[2 * n + L + t:2 * n + 2 * L + t]
+    q, qd, ee, ee_vel, target = _state_views(out, n, t, L)
     k0 = 2 * n + 2 * L + t + 5
     comps = out[k0:k0 + 5]
     last = t_pos.shape[0] - 1
