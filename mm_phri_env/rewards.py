@@ -42,6 +42,10 @@ def completion(success: bool) -> float:
     return 1.0 if success else 0.0
 
 
+#: Platform speeds above this [m/s] are measured at a safe scale (their squares could overflow).
+HUGE_SPEED = 1e150
+
+
 def platform_motion(platform_velocity: np.ndarray, control_dt: float) -> float:
     """Minus the distance the platform was commanded to travel this step, ``−‖v_p‖·control_dt`` [m] (≤ 0)."""
     check_positive("control_dt", control_dt)
@@ -76,9 +80,20 @@ def progress_unchecked(previous: Any, current: Any) -> Any:
 
 
 def platform_motion_unchecked(platform_velocity: np.ndarray, control_dt: float) -> Any:
-    """Like :func:`platform_motion` for finite velocities (..., n_p) (no checks)."""
+    """Like :func:`platform_motion` for finite velocities (..., n_p) (no checks).
+
+    A speed above :data:`HUGE_SPEED` (possible only without speed limiting), whose square could
+    overflow, is measured at a safe scale, ``max|v| · ‖v / max|v|‖``, so the term stays finite.
+    """
     v = platform_velocity
-    return -np.sqrt(np.sum(v * v, axis=-1)) * control_dt
+    top = np.max(np.abs(v), axis=-1)
+    if not (top > HUGE_SPEED).any():
+        return -np.sqrt(np.sum(v * v, axis=-1)) * control_dt
+    huge = top > HUGE_SPEED
+    unit = v / np.where(huge, top, 1.0)[..., None]
+    norm = np.where(huge, top * np.sqrt(np.sum(unit * unit, axis=-1)),
+                    np.sqrt(np.sum(np.where(huge[..., None], 0.0, v) ** 2, axis=-1)))
+    return -norm * control_dt
 
 
 def manipulability_term_unchecked(m: Any, m_max: float, control_dt: float) -> Any:

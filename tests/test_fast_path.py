@@ -128,6 +128,27 @@ def test_task_velocities_beyond_the_kernels_range_take_the_same_safe_scale(env_i
             if env_id == PLANAR:
                 assert a[4]["scale"] < 1e-100  # the speed limit scaled the huge command down
             _same(a[4], b[4])
+    if env_id == PLANAR:
+        # without speed limiting the joint speeds reach 1e198: the platform term stays finite
+        # (measured at a safe scale), and the same on both paths and in the vector env
+        free = {**kwargs, "resolver_kwargs": {"limit_speed": False}}
+        fast, _, _ = _episodes(env_id, True, free, 20, actions)
+        slow, _, _ = _episodes(env_id, False, free, 20, actions)
+        vec = gym.make_vec(env_id, num_envs=1, vectorization_mode="vector_entry_point", **free)
+        vec.reset(seed=5)
+        assert len(fast) == len(slow)
+        checked = 0
+        for k, (a, b) in enumerate(zip(fast[1:], slow[1:], strict=False)):
+            if not isinstance(a, tuple):
+                break  # the first episode ended: the vector env would reset on its next step
+            assert np.isfinite(a[1]) and np.abs(a[4]["qdot"]).max() > 1e150
+            assert a[1:4] == b[1:4]
+            _same(a[4], b[4])
+            _, rew, _, _, info = vec.step(actions[k][None])
+            assert rew[0] == a[1]
+            assert info["reward_components"]["platform"][0] == a[4]["reward_components"]["platform"]
+            checked = k + 1
+        assert checked >= 1
     # a state that is not finite (a diverged simulation) gets the resolver's refusal on both paths
     errors = []
     for fast_path in (True, False):

@@ -37,6 +37,7 @@ import numpy as np
 from numba import njit
 
 from mm_phri_env._validation import as_real_array
+from mm_phri_env.rewards import HUGE_SPEED
 from mm_phri_env.exceptions import InvalidShapeError, NonFiniteInputError
 from mm_phri_env.kinematics._pose_kernels import last_within, nearest_within, planar_error, spatial_error
 from mm_phri_env.redundancy import Resolver
@@ -351,10 +352,21 @@ def observe_step(
     gamma = sol[3 * n + 1]
     comps[0] = weights[0] * (progress - prev_progress)
     comps[1] = weights[1] * (1.0 if success else 0.0)
-    s = 0.0
+    top = 0.0
     for i in range(n_p):
-        s += sol[i] * sol[i]
-    comps[2] = weights[2] * (-math.sqrt(s) * dt)
+        if abs(sol[i]) > top:
+            top = abs(sol[i])
+    s = 0.0
+    if top > HUGE_SPEED:  # rewards.platform_motion_unchecked's safe scale
+        for i in range(n_p):
+            u = sol[i] / top
+            s += u * u
+        norm = top * math.sqrt(s)
+    else:
+        for i in range(n_p):
+            s += sol[i] * sol[i]
+        norm = math.sqrt(s)
+    comps[2] = weights[2] * (-norm * dt)
     r = m / m_scale
     comps[3] = weights[3] * ((r if r <= 1.0 else 1.0) * dt)
     s = 0.0
