@@ -86,7 +86,7 @@ def platform_motion_unchecked(platform_velocity: np.ndarray, control_dt: float) 
     overflow, is measured at a safe scale, ``max|v| · ‖v / max|v|‖``, so the term stays finite.
     """
     v = platform_velocity
-    top = np.max(np.abs(v), axis=-1)
+    top = np.max(np.abs(v), axis=-1, initial=0.0)
     if not (top > HUGE_SPEED).any():
         return -np.sqrt(np.sum(v * v, axis=-1)) * control_dt
     huge = top > HUGE_SPEED

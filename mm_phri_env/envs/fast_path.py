@@ -37,12 +37,12 @@ import numpy as np
 from numba import njit
 
 from mm_phri_env._validation import as_real_array
-from mm_phri_env.rewards import HUGE_SPEED
 from mm_phri_env.exceptions import InvalidShapeError, NonFiniteInputError
 from mm_phri_env.kinematics._pose_kernels import last_within, nearest_within, planar_error, spatial_error
 from mm_phri_env.redundancy import Resolver
 from mm_phri_env.redundancy import _kernels as K
 from mm_phri_env.redundancy.base import UNFIT_MESSAGE
+from mm_phri_env.rewards import HUGE_SPEED
 from mm_phri_env.sim.base_models import IdealBase, LaggedBase
 from mm_phri_env.sim.mobile_ur10e_plant import MobileUR10ePlant, draw_wheels, ft_exchange
 from mm_phri_env.sim.mujoco_plant import MujocoPlant, PlanarPlant
