@@ -327,7 +327,7 @@ def observe_step(
     track_stage, then the reward terms (the rewards' unchecked twins) and their sum, the joint
     limits and the observation (envs.base.fill_observation). The first six arguments change every
     step; ``control`` is control_step's ``out``; ``out`` = track_stage's layout, then
-    [reward terms (5) | reward | progress].
+    [reward terms (5) | reward | progress | the task's own progress].
     Returns ``8 · reached + 4 · success + 2 · lost + inside``.
     """
     packed = track_stage(qpos, qvel, qpos_adr, dof_adr, site_xpos, site_xmat, ee_site, planar,
@@ -378,6 +378,7 @@ def observe_step(
         total += comps[i]
     out[k0 + 5] = total
     out[k0 + 6] = progress
+    out[k0 + 7] = task_progress
     inside = True
     for i in range(n):
         if not (q[i] >= q_lower[i] and q[i] <= q_upper[i]):
@@ -507,7 +508,7 @@ class FastPath:
         self._ctrl_size = 5 * self._t + 4 * self._n + 3
         L = 3 if self._planar else 7
         self._L = L
-        self._obs_size = 2 * self._n + 2 * L + self._t + 3 + 5 + 4
+        self._obs_size = 2 * self._n + 2 * L + self._t + 3 + 2 + 5 + 3
         self._empty = np.zeros(0)
         n, t = self._n, self._t
         k0 = 2 * n + 2 * L + t
@@ -518,7 +519,7 @@ class FastPath:
                             slice(5 * t + 3 * n, 5 * t + 3 * n + 3))
         self._in_out = (slice(0, n), slice(n, 2 * n), slice(2 * n, 2 * n + L),
                         slice(2 * n + L, k0 - L), slice(k0 - L, k0), slice(k0, k0 + 3),
-                        slice(k0 + 3, k0 + 12), slice(0, k0 - L))
+                        slice(k0 + 3, k0 + 13), slice(0, k0 - L))
         self._ur10e = isinstance(plant, MobileUR10ePlant)
         self._base_kind = FAST_BASES[type(plant.base_model)]
         self._bound = False
@@ -696,9 +697,10 @@ class FastPath:
         env._ee_vel = out[s_eev]
         target = out[s_target]
         env._trace.append(out[s_point])
-        error, path_error, c0, c1, c2, c3, c4, reward, progress = out[s_scalars].tolist()
+        error, path_error, c0, c1, c2, c3, c4, reward, progress, task_progress = \
+            out[s_scalars].tolist()
         env._progress = progress
-        env._status = TaskStatus(target, reached / self._b_last, success, lost, error, path_error)
+        env._status = TaskStatus(target, task_progress, success, lost, error, path_error)
         s_wrench, s_measured, s_sensed, s_xdot, s_qdot, s_primary, s_secondary, s_m = \
             self._in_control
         m, gamma, scale = ctl[s_m].tolist()
