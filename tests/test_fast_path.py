@@ -221,3 +221,57 @@ def test_components_a_user_supplies_take_the_general_path():
                     base_model={"kind": "swerve", "slow_while_steering": True}).unwrapped.fast_path
     with pytest.raises(InvalidParameterError, match="fast_path must be True or False"):
         gym.make(PLANAR, fast_path="yes")
+
+
+def test_a_refused_step_draws_and_makes_what_the_general_path_does():
+    # the solve refuses (the joint speeds do not fit in a float): no slip is drawn on either path,
+    # so the next episode (reset without a seed) is the same
+    kwargs = {"task": "random-reach", "base_model": {"kind": "lagged", "slip_std": 0.1},
+              "resolver_kwargs": {"limit_speed": False}, "wrench_scale": np.full(3, 1e308),
+              "admittance": {"mass": [1e-3] * 3, "damping": [1.0] * 3}}
+    after = []
+    for fast_path in (True, False):
+        env = gym.make(PLANAR, fast_path=fast_path, **kwargs).unwrapped
+        env.reset(seed=1)
+        with pytest.raises(NonFiniteInputError, match="do not fit in a float"):
+            env.step(np.ones(3))
+        assert env.plant.base_model.velocity is None  # the lag starts on the first command
+        after.append(env.reset()[1]["reference"]["pose"])
+    np.testing.assert_array_equal(after[0], after[1])
+    # a refused action leaves the filter and the lag unstarted on both paths
+    for fast_path in (True, False):
+        env = gym.make(PLANAR, fast_path=fast_path).unwrapped
+        env.reset(seed=1)
+        with pytest.raises(NonFiniteInputError):
+            env.step(np.full(3, np.nan))
+        assert env.sensor._state is None and env.plant.base_model.velocity is None
+
+
+def test_settings_changed_mid_episode_take_effect_at_the_next_reset():
+    # the fast path reads the slip (like the other settings) when it binds at reset: switching
+    # it off mid-episode must not make the kernel read a draw it did not get
+    runs = []
+    for fast_path in (True, False):
+        env = gym.make(PLANAR, fast_path=fast_path,
+                       base_model={"kind": "lagged", "slip_std": 0.3}).unwrapped
+        env.reset(seed=3)
+        env.step(np.ones(3))
+        env.plant.base_model.slip_std = 0.0
+        assert np.isfinite(env.step(np.ones(3))[4]["qdot"]).all()
+        env.reset(seed=4)  # from here both paths use the new value
+        runs.append([env.step(np.full(3, 0.2))[0] for _ in range(5)])
+    np.testing.assert_array_equal(np.array(runs[0]), np.array(runs[1]))
+
+
+def test_a_component_swapped_between_episodes_is_seen_at_reset():
+    env = gym.make(PLANAR).unwrapped
+    env.reset(seed=0)
+    assert env.fast_path
+    env.plant.base_model = _OwnBase()
+    env.reset(seed=0)
+    assert not env.fast_path and "base model" in env.fast_path_refusal
+    env.step(np.zeros(3))
+    # and a swerve base whose module count differs from the UR10e's drawn wheels is refused
+    ur = gym.make(UR10E, base_model={"kind": "swerve",
+                                     "module_positions": [[0.4, 0.25], [-0.4, 0.25], [0, -0.3]]})
+    assert not ur.unwrapped.fast_path and "modules" in ur.unwrapped.fast_path_refusal

@@ -118,3 +118,21 @@ def test_ppo_trains_on_the_vector_env():
     obs = env.reset()
     action, _ = model.predict(obs, deterministic=True)
     assert action.shape == (8, 3) and np.isfinite(action).all()
+
+
+def test_one_sub_env_beyond_the_kernels_range_does_not_change_the_others():
+    # sub-env 1's task velocity exceeds the kernel's range and takes the safe scale; sub-env 0's
+    # ordinary one must still get exactly the single env's solve
+    kwargs = {"task": "random-reach", "wrench_scale": np.full(3, 1e160)}
+    vec = _vec("mm_phri_env/PlanarMM-v0", 2, **kwargs)
+    single = gym.make("mm_phri_env/PlanarMM-v0", **kwargs)
+    vec.reset(seed=[3, 4])
+    single.reset(seed=3)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        a = np.stack([rng.uniform(-1, 1, 3) * 1e-157, rng.uniform(-1, 1, 3)])
+        obs, rew, _, _, info = vec.step(a)
+        o, r, _, _, inf = single.step(a[0])
+        np.testing.assert_array_equal(info["qdot"][0], inf["qdot"])
+        np.testing.assert_array_equal(obs[0], o)
+        assert rew[0] == r

@@ -266,7 +266,9 @@ class MMPhriEnv(gym.Env):
         self._ready = False
         if not isinstance(fast_path, bool | np.bool_):
             raise InvalidParameterError(f"fast_path must be True or False, got {fast_path!r}")
-        #: Why a step takes the general path (None: the compiled fast path runs).
+        self._fast_wanted = bool(fast_path)
+        #: Why a step takes the general path (None: the compiled fast path runs); looked at again
+        #: at each reset, so a component swapped between episodes is seen.
         self.fast_path_refusal: str | None = (
             fast_path_refusal(self) if fast_path else "fast_path=False was given")
         self._fast = FastPath(self) if self.fast_path_refusal is None else None
@@ -345,6 +347,11 @@ class MMPhriEnv(gym.Env):
         info["admittance"] = self.admittance_params
         info["wrench_scale"] = self.wrench_scale.copy()
         info["control_dt"] = self.control_dt
+        if self._fast_wanted:
+            refusal = fast_path_refusal(self)
+            if (refusal is None) != (self._fast is not None):
+                self._fast = FastPath(self) if refusal is None else None
+            self.fast_path_refusal = refusal
         if self._fast is not None:
             self._fast.bind()
         if self.render_mode == "human":

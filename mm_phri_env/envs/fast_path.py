@@ -78,6 +78,11 @@ def fast_path_refusal(env: MMPhriEnv) -> str | None:
         return f"the plant is a {type(plant).__name__}, not one of this package's MuJoCo plants"
     if type(plant.base_model) not in FAST_BASES:
         return f"the base model is a {type(plant.base_model).__name__}, not a built-in one"
+    bm = plant.base_model
+    if (isinstance(plant, MobileUR10ePlant) and isinstance(bm, SwerveBase)
+            and bm.n_modules != len(plant._steer_act)):
+        return (f"the swerve base has {bm.n_modules} modules and the drawn robot "
+                f"{len(plant._steer_act)}")
     solve = type(env.resolver).solve
     if solve is not Resolver.solve:
         return f"the resolver {type(env.resolver).__name__} overrides solve()"
@@ -95,13 +100,14 @@ def fast_path_refusal(env: MMPhriEnv) -> str | None:
 @njit(cache=True, nogil=True)
 def control_step(
     action, noise, slip, tare, filt, adm_x, adm_v, q, lag_v, steer, wheel, heading, visual, out,
-    fstat, istat, site_xpos, xipos, site_xmat, sensordata, xfrc_applied, ctrl,
+    drive, fstat, istat, site_xpos, xipos, site_xmat, sensordata, xfrc_applied, ctrl,
     dh, prismatic, base, tool, task_rows, m_rows, params, opts, qdot_max, sw_rows,
 ):  # pragma: no cover - compiled
     """Everything of a step before MuJoCo's physics, into ``out`` and the components' states.
 
-    The first fourteen arguments change every step (the action, the draws, the states and
-    ``out``); the rest live for an episode: the settings packed by :meth:`FastPath.bind`
+    The first fifteen arguments change every step (the action, the draws, the states, ``out``
+    and ``drive``: False stops after the solve, for a caller that draws the slip next and then
+    runs drive_stage itself); the rest live for an episode: the settings packed by :meth:`FastPath.bind`
     (``fstat``: floats, ``istat``: integers, laid out in :func:`pack_settings`), MuJoCo's buffers
     and the resolver's arrays. ``out`` = [a (t) | wrench (t) | measured (t) | sensed (t) | ẋ (t) |
     solution (3n + 3) | ctrl (n)]. Returns OK, NONFINITE_ACTION, UNFIT, or the resolver's code
@@ -180,9 +186,10 @@ def control_step(
             return UNFIT
     elif bad >= 0:
         return bad
-    drive_stage(sol, n_p, base_kind, lag_alpha, slip_std, lag_v, slip, sw_rows, sw_params, steer,
-                wheel, heading, ctrl_lower, ctrl_upper, ctrl, act_ids, wheels, steer_act, drive_act,
-                visual, wheel_radius, control_dt, cmd)
+    if drive:
+        drive_stage(sol, n_p, base_kind, lag_alpha, slip_std, lag_v, slip, sw_rows, sw_params,
+                    steer, wheel, heading, ctrl_lower, ctrl_upper, ctrl, act_ids, wheels,
+                    steer_act, drive_act, visual, wheel_radius, control_dt, cmd)
     return OK
 
 
@@ -517,6 +524,7 @@ class FastPath:
                             slice(4 * t, 5 * t), slice(5 * t, 5 * t + n),
                             slice(5 * t + n, 5 * t + 2 * n), slice(5 * t + 2 * n, 5 * t + 3 * n),
                             slice(5 * t + 3 * n, 5 * t + 3 * n + 3))
+        self._in_cmd = slice(5 * t + 3 * n + 3, 5 * t + 4 * n + 3)
         self._in_out = (slice(0, n), slice(n, 2 * n), slice(2 * n, 2 * n + L),
                         slice(2 * n + L, k0 - L), slice(k0 - L, k0), slice(k0, k0 + 3),
                         slice(k0 + 3, k0 + 13), slice(0, k0 - L))
@@ -623,14 +631,6 @@ class FastPath:
                            env._obs_buffer)
         self._bound = True
 
-    def _lag_state(self, bm: Any) -> tuple[np.ndarray, np.ndarray]:
-        """LaggedBase's lag state (made on the first command after a reset) and its slip draw."""
-        lag_v = bm._velocity
-        if lag_v is None:
-            lag_v = bm._velocity = np.zeros(self._np)
-        slip = bm._rng.standard_normal(self._np) if bm.slip_std != 0.0 else self._empty
-        return lag_v, slip
-
     # -- the step --------------------------------------------------------------------------------
     def step(self, action: Any):
         """One environment step; the same results as :meth:`MMPhriEnv.step`'s general path."""
@@ -651,18 +651,25 @@ class FastPath:
         kind = self._base_kind
         noisy = sensor._noisy
         e = self._empty
-        if (noisy or (kind == 1 and bm.slip_std != 0.0)) and not np.isfinite(a).all():
-            # refused before anything is drawn, as the general path refuses it
+        if noisy and not np.isfinite(a).all():
+            # refused before the noise is drawn, as the general path refuses it
             a = as_real_array("action", action)
             raise NonFiniteInputError(f"action contains NaN or inf: {a!r}")
         filt = sensor._state
-        if filt is None:  # at rest before contact the filter has settled on the bias
+        made_filter = filt is None
+        if made_filter:  # at rest before contact the filter has settled on the bias
             filt = sensor._state = sensor.bias.copy()
-        # the random draws, in the general path's order: sensor noise, then base slip
-        noise = sensor.draw_noise() if noisy else e
-        lag_v = slip = steer = wheel = heading = e
+        noise = sensor.draw_noise() if noisy else e  # the general path's first draw
+        lag_v = steer = wheel = heading = e
+        made_lag = False
+        # the slip (the general path's second draw) comes after the solve: a refused solve
+        # draws nothing, so the drive then runs as its own compiled call (slip_std as bound)
+        slip_on = kind == 1 and self._b_lag[1] != 0.0
         if kind == 1:
-            lag_v, slip = self._lag_state(bm)
+            lag_v = bm._velocity
+            made_lag = lag_v is None
+            if made_lag:  # LaggedBase starts its lag state on the first command
+                lag_v = bm._velocity = np.zeros(self._np)
         elif kind == 2:
             steer, wheel, heading = bm._steer, bm._wheel, bm._heading_cell
         adm = env.admittance
@@ -671,10 +678,20 @@ class FastPath:
         else:
             tare = visual = e
         ctl = np.empty(self._ctrl_size)
-        code = control_step(a, noise, slip, tare, filt, adm.position, adm.velocity, env._q, lag_v,
-                            steer, wheel, heading, visual, ctl, *self._b_control)
+        code = control_step(a, noise, e, tare, filt, adm.position, adm.velocity, env._q, lag_v,
+                            steer, wheel, heading, visual, ctl, not slip_on, *self._b_control)
         if code != OK:
+            # undo what the general path would not have made before refusing
+            if made_lag:
+                bm._velocity = None
+            if made_filter and code == NONFINITE_ACTION:
+                sensor._state = None
             self._refuse(code, action, ctl)
+        if slip_on:
+            slip = bm._rng.standard_normal(self._np)
+            drive_stage(ctl[self._in_control[4]], self._np, kind, *self._b_lag, lag_v, slip,
+                        *self._b_sw, steer, wheel, heading, *self._b_ctrl, visual,
+                        self._b_wheel_radius, env.control_dt, ctl[self._in_cmd])
         plant.step_unchecked(env.frame_skip)  # MuJoCo's calls only
         if not self._planar:
             mujoco.mju_mat2Quat(self._b_quat, self._b_xmat)

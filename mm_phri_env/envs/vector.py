@@ -163,7 +163,12 @@ class MMPhriVectorEnv(VectorEnv):
     def _reset_one(self, i: int, seed: int | None, options: dict[str, Any] | None) -> dict[str, Any]:
         env = self.envs[i]
         obs, info = env.reset(seed=seed, options=options)
-        if self._fast_rows is not None:
+        fasts = self._fasts
+        if fasts is not None and env._fast is not fasts[i]:  # a component swapped: rebuild
+            self._fast_rows = None
+            new = [e._fast for e in self.envs]
+            self._fasts = None if any(f is None for f in new) else new  # type: ignore[assignment]
+        elif self._fast_rows is not None:
             self._fast_rows.rebind(i)  # the task's new path
         self._obs[i] = obs
         self._sensor_fresh[i] = True

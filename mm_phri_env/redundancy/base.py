@@ -148,10 +148,8 @@ class Resolver(ABC):
         out = np.empty((Qf.shape[0], 3 * n + 3))
         kernel = _soa.solve_batch_soa if self._soa and Qf.shape[0] >= _soa.CHUNK else K.solve_batch
         bad = kernel(*self._static, Qf, Xf, self._params, self._opts, self._qdot_max, out)
-        if bad == -2:  # rare: solve at a safe scale, then scale back without overflow
-            if K.solve_scaled_batch(*self._static, Qf, Xf, self._params, self._opts,
-                                    self._qdot_max, out) == K.UNFIT:
-                raise NonFiniteInputError(UNFIT_MESSAGE)
+        if bad == -2:  # rare: some |ẋ| beyond the kernel's range
+            self._solve_huge(Qf, Xf, out)
         elif bad >= 0:
             raise NonFiniteInputError(
                 f"q or xdot contains NaN or inf (sample {bad}: q={Qf[bad]!r}, xdot={Xf[bad]!r})"
@@ -165,6 +163,29 @@ class Resolver(ABC):
             out[..., :n], out[..., n : 2 * n], out[..., 2 * n : 3 * n],
             out[..., 3 * n], out[..., 3 * n + 1], out[..., 3 * n + 2],
         )
+
+    def _solve_huge(self, Qf: np.ndarray, Xf: np.ndarray, out: np.ndarray) -> None:
+        """Solve a batch in which some |ẋ| exceed the kernel's range (HUGE_XDOT).
+
+        Those samples are solved at a safe scale (solve_scaled_batch), the others as usual, so
+        every sample gets the result it would get alone.
+
+        Raises:
+            NonFiniteInputError: if a huge sample's joint velocities do not fit in a float.
+        """
+        huge = np.abs(Xf).max(axis=1) > K.HUGE_XDOT
+        ok = ~huge
+        if ok.any():
+            part = np.empty((int(ok.sum()), out.shape[1]))
+            count = part.shape[0]
+            kernel = _soa.solve_batch_soa if self._soa and count >= _soa.CHUNK else K.solve_batch
+            kernel(*self._static, Qf[ok], Xf[ok], self._params, self._opts, self._qdot_max, part)
+            out[ok] = part
+        part = np.empty((int(huge.sum()), out.shape[1]))
+        if K.solve_scaled_batch(*self._static, Qf[huge], Xf[huge], self._params, self._opts,
+                                self._qdot_max, part) == K.UNFIT:
+            raise NonFiniteInputError(UNFIT_MESSAGE)
+        out[huge] = part
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(robot={self.robot.name!r}, limit_speed={self.limit_speed})"
