@@ -185,7 +185,7 @@ class _OwnResolver(Resolver):
     name = "own"
 
     def _configure(self, params, opts):
-        pass
+        """No kernel parameters: this resolver overrides solve()."""
 
     def solve(self, q, xdot):
         return make_resolver("mpp", self.robot).solve(q, xdot)

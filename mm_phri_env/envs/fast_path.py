@@ -578,27 +578,24 @@ class FastPath:
                                   float(bm.slow_while_steering)])
         coeffs = np.array(env.admittance.coefficients)
         dh, prismatic, base, tool, n_p, task_rows, m_rows = res._static
-        self._b_pre = (
-            _floats(env.wrench_scale),
-            ur, data.site_xpos, data.xipos, data.site_xmat, data.sensordata, data.xfrc_applied,
-            ft_ids, _floats(weight),
-        )
-        self._b_sensor = (_floats(env.sensor.bias), float(env.sensor.alpha))
-        self._b_coeffs = coeffs
-        self._b_resolver = (dh, prismatic, base, tool, int(n_p), task_rows, m_rows)
+        weight = _floats(weight)
+        #: the UR10e's F/T exchange: MuJoCo's buffers it reads and writes, the ids, the tool weight
+        self._b_ft = (data.xipos, data.sensordata, data.xfrc_applied, ft_ids, weight)
         self._b_resolver_tail = (res._params, res._opts, res._qdot_max)
         self._b_lag = (lag_alpha, slip_std)
         self._b_sw = (sw_rows, sw_params)
         self._b_ctrl = (_floats(plant._ctrl_lower), _floats(plant._ctrl_upper), data.ctrl,
                         np.asarray(plant._act_ids, dtype=np.int64), ur, steer_act, drive_act)
         self._b_wheel_radius = float(wheel_radius)
+        sensor = env.sensor
         fstat, istat = pack_settings(
-            self._b_pre[0], self._b_pre[8], self._b_sensor[0], coeffs, sw_params,
+            _floats(env.wrench_scale), weight, _floats(sensor.bias), coeffs, sw_params,
             self._b_ctrl[0], self._b_ctrl[1],
-            (self._b_sensor[1], lag_alpha, slip_std, self._b_wheel_radius, float(env.control_dt)),
+            (float(sensor.alpha), lag_alpha, slip_std, self._b_wheel_radius, float(env.control_dt)),
             (int(ur), int(n_p), kind, int(ur), steer_act.shape[0]), ft_ids, self._b_ctrl[3],
             steer_act, drive_act)
-        self._b_control = (fstat, istat, *self._b_pre[2:7], data.ctrl, dh, prismatic, base, tool,
+        self._b_control = (fstat, istat, data.site_xpos, data.xipos, data.site_xmat,
+                           data.sensordata, data.xfrc_applied, data.ctrl, dh, prismatic, base, tool,
                            task_rows, m_rows, *self._b_resolver_tail, sw_rows)
         task = env.task
         ref = task.reference
@@ -807,11 +804,11 @@ class FastRows:
         self._xposs = typed([f._b_post[4] for f in fasts])
         self._xmats = typed([f._b_post[5] for f in fasts])
         if self._ur10e:  # the F/T exchange's buffers (the UR10e's transducer)
-            self._xiposs = typed([f._b_pre[3] for f in fasts])
-            self._sensordatas = typed([f._b_pre[5] for f in fasts])
-            self._xfrcs = typed([f._b_pre[6] for f in fasts])
+            self._xiposs = typed([f._b_ft[0] for f in fasts])
+            self._sensordatas = typed([f._b_ft[1] for f in fasts])
+            self._xfrcs = typed([f._b_ft[2] for f in fasts])
             self._tares = typed([p._tare for p in self._plants])
-            self._ft_ids, self._weight = f0._b_pre[7], f0._b_pre[8]
+            self._ft_ids, self._weight = f0._b_ft[3], f0._b_ft[4]
         self._visuals = typed([p._steer_visual if self._ur10e else e for p in self._plants])
         swerve = self._kind == 2
         self._steers = typed([b._steer if swerve else e for b in self._bms])
