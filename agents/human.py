@@ -1,39 +1,52 @@
-"""A scripted simulated person: intention, a spring-damper hand, delay, muscles, noise, tremor, fatigue.
+"""A scripted simulated person, over rows of people: pacing, a spring-damper hand, delay, muscles, tremor.
 
-:class:`HumanModel` holds every parameter of the person, each with its unit, default and where its
-typical value comes from; :class:`ScriptedOperator` pushes the end effector the way that person
-would. Each step it
+:class:`HumanModel` holds every parameter of one person, each with its unit, default and where its
+typical value comes from; :class:`ScriptedOperator` pushes the end effector the way one person
+(or N people, one per row of a native vector env) would. Each control step, for every row, it
 
 1. perceives the end effector's pose and velocity as they were ``reaction_delay`` seconds ago;
-2. updates its intention (:class:`~agents.intention.IntendedPath`: minimum-jerk reaches between
-   the corners of the task's path at its preferred speed, re-planned when the end effector strays);
-3. pushes with a spring-damper hand between the intended point and the perceived end effector,
-   ``F = K · e + D · (v_intended − v)``, plus physiological tremor;
-4. limits the force to what it can comfortably sustain, and to what its muscles still deliver
-   (three-compartment fatigue);
-5. passes the command through the muscles (:class:`~agents.limb.MotorSystem`: signal-dependent
-   noise, then first-order activation dynamics).
+2. updates its intention (:class:`~agents.intention.ReachPlanner`: smooth reaches between the
+   corners of the task's path; feature ``intention``), each timed by effort (feature ``pacing``:
+   the planned peak force against the admittance it expects, at most ``comfortable_force``,
+   with the preferred speed as an upper bound), re-planned smoothly from the intended motion's
+   current state when the end effector falls behind;
+3. pushes with a spring-damper hand, ``F = K · e + D · ė``, plus (feature ``pacing``) the
+   feed-forward force of the intended motion through the admittance it expects,
+   ``M ẍ_int + C ẋ_int``; with pacing the error e compares what it sees with what it intended
+   when that happened (an internal forward model), so a robot that follows the plan needs no
+   correction;
+4. limits the voluntary force to what it can give (feature ``force_limit``), less a margin for
+   its tremor and noise, and to what its muscles still deliver (feature ``fatigue``: the 3CC-r
+   model, which also lowers the force it plans with, so a tired person slows down);
+5. passes the command through the muscles (signal-dependent noise, feature ``noise``; the
+   activation low-pass, feature ``activation``);
+6. adds its tremor (feature ``tremor``): the hand's mass times the acceleration of a narrow-band
+   oscillation whose frequency and amplitude wander, riding on the voluntary force;
+7. clips the result to ``max_force``/``max_torque``: a ceiling is a ceiling, noise and tremor
+   included.
 
-Every feature has a switch; with all of them off the operator is a plain spring-damper follower
-of the task's own reference, ``F = K (x_ref − x) + D (v_ref − ẋ)``.
+Every episode each person draws its own trial-to-trial variation (feature ``variability``: its
+pace, its reaction delay, where each reach ends) from its own random stream, seeded by the
+person's ``seed`` and the episode. With every feature off the operator is a plain spring-damper
+follower of the task's own reference, ``F = K (x_ref − x) + D (v_ref − ẋ)``.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 
 from agents.fatigue import ThreeCompartmentFatigue
-from agents.intention import IntendedPath, path_corners
-from agents.limb import MotorSystem
-from mm_phri_env._validation import check_mapping, check_rng
-from mm_phri_env.exceptions import InvalidParameterError
-from mm_phri_env.kinematics.poses import pose_error
+from agents.intention import ReachPlanner, path_corners
+from agents.limb import motor_step
+from mm_phri_env._validation import check_mapping
+from mm_phri_env.exceptions import InvalidParameterError, InvalidShapeError, InvalidTypeError
+from mm_phri_env.kinematics._pose_kernels import pose_error_rows
 
 #: Every HumanModel parameter: (unit, valid range as (low, high, low inclusive), typical-value source).
 PARAMETERS: dict[str, tuple[str, tuple[float, float, bool], str]] = {
@@ -65,8 +78,9 @@ PARAMETERS: dict[str, tuple[str, tuple[float, float, bool], str]] = {
                          "physiological tremor 8–12 Hz in young adults, lower with age; "
                          "pathological (e.g. parkinsonian) tremor 4–6 Hz"),
     "tremor_amplitude": ("m", (0.0, 0.02, True),
-                         "displacement of the intended point: physiological tens of micrometres, "
-                         "pathological about a millimetre"),
+                         "displacement of the hand: physiological tens of micrometres (about 0.01 g "
+                         "at 8–12 Hz, Elble 2003), pathological about a millimetre at a moderate "
+                         "rating (Elble 2016)"),
     "max_voluntary_force": ("N", (0.0, 3000.0, False),
                             "assumed: a two-handed maximal push of a few hundred newtons"),
     "fatigue_rate": ("1/s", (0.0, 1.0, False),
@@ -74,9 +88,43 @@ PARAMETERS: dict[str, tuple[str, tuple[float, float, bool], str]] = {
                      "Frey-Law, Looft and Heitsman (2012)"),
     "recovery_rate": ("1/s", (0.0, 1.0, True), "R of the same fit"),
     "recruitment_gain": ("1/s", (0.0, 100.0, False), "L_D = L_R = 10 (Xia and Frey-Law 2008)"),
+    "comfortable_force": ("N", (0.0, 1000.0, False),
+                          "the planned peak force of a reach: guiding forces between human partners "
+                          "are 10–30 N (Sawers et al. 2017)"),
+    "hand_mass": ("kg", (0.0, 10.0, False),
+                  "mass of the hand and forearm that the tremor moves: about 2.2 % of body mass "
+                  "(de Leva 1996), 1.5–1.8 kg"),
+    "tremor_bandwidth": ("Hz", (0.0, 5.0, True),
+                         "SD of the tremor frequency's wander: it varies by about 2.5 Hz within a "
+                         "person (Elble 2003)"),
+    "endpoint_sd": ("m", (0.0, 0.05, True),
+                    "scatter of where a reach ends, a few millimetres for reaches of tens of "
+                    "centimetres (van Beers, Haggard and Wolpert 2004)"),
+    "pace_cv": ("-", (0.0, 0.5, True),
+                "trial-to-trial coefficient of variation of the pace: assumed, a few per cent as "
+                "for repeated self-paced reaches"),
+    "delay_cv": ("-", (0.0, 0.5, True),
+                 "trial-to-trial coefficient of variation of the reaction delay: assumed, about 10 %"),
+    "rest_recovery": ("-", (1.0, 100.0, True),
+                      "the 3CC-r rest multiplier r: 15 for ankle, knee and elbow (Looft, Herkert and "
+                      "Frey-Law 2018), best for the shoulder too (Looft and Frey-Law 2020)"),
 }
 #: The switches: each turns one feature of the person on or off.
-FEATURES = ("intention", "delay", "activation", "noise", "tremor", "fatigue", "force_limit")
+FEATURES = ("intention", "delay", "activation", "noise", "tremor", "fatigue", "force_limit", "pacing",
+            "variability")
+
+
+#: Steps of random numbers a person draws at once (its stream is the same however it is consumed).
+_BLOCK = 256
+#: Bounds of the per-episode factors (pace, delay) and of the per-reach pace factor.
+_EPISODE_FACTOR = (0.7, 1.4)
+_REACH_FACTOR = (0.85, 1.2)
+#: Correlation times of the tremor's frequency and amplitude wander [s] (assumed: the tremor's
+#: frequency drifts over fractions of a second; its amplitude waxes and wanes over about a second).
+TREMOR_FREQUENCY_TIME = 0.5
+TREMOR_AMPLITUDE_TIME = 1.0
+#: SD of the tremor's relative amplitude modulation (assumed).
+TREMOR_AMPLITUDE_SD = 0.3
 
 
 @dataclass(frozen=True)
@@ -84,29 +132,39 @@ class HumanModel:
     """A simulated person: every parameter with its unit and typical value (see :data:`PARAMETERS`).
 
     Attributes:
-        preferred_speed: Mean speed of a reach [m/s] (peak 1.875× this). Default 0.4, assumed.
+        preferred_speed: Mean speed of a reach [m/s] (peak 1.875× this): an upper bound once the
+            person paces by effort. Default 0.4, assumed.
         settle_distance: Distance to a corner at which the next reach starts [m]. Default 0.03.
-        replan_distance: Distance from the intended point that makes the person re-plan [m].
-            Default 0.15, assumed.
+        replan_distance: Distance between the end effector and the intended point that makes the
+            person re-plan [m]. Default 0.15, assumed.
         stiffness: Hand stiffness on linear axes [N/m]. Default 300.
         damping: Hand damping on linear axes [N·s/m]. Default 30.
         rotational_stiffness: Hand stiffness on angular axes [N·m/rad]. Default 5, assumed.
         rotational_damping: Hand damping on angular axes [N·m·s/rad]. Default 0.5, assumed.
-        max_force: Largest force the person comfortably sustains [N]. Default 80, assumed.
-        max_torque: Largest torque [N·m]. Default 8, assumed.
+        max_force: The person's force ceiling [N]: the applied force never exceeds it. Default 80.
+        max_torque: The torque ceiling [N·m]. Default 8, assumed.
         reaction_delay: Feedback delay on what the person perceives [s]. Default 0.15.
         activation_time_constant: Muscle activation low-pass time constant [s]. Default 0.04.
         noise_slope: Motor noise SD per unit of force [-]. Default 0.02.
         noise_floor: Motor noise SD at zero force [N] (and N·m on torque axes, scaled by
             max_torque / max_force). Default 0.2.
-        tremor_frequency: Tremor frequency [Hz]. Default 10 (physiological).
-        tremor_amplitude: Tremor amplitude of the intended point [m]. Default 5e-5.
+        tremor_frequency: Centre frequency of the tremor [Hz]. Default 10 (physiological).
+        tremor_amplitude: Displacement amplitude of the hand's tremor [m]. Default 5e-5.
         max_voluntary_force: Maximal voluntary force, the fatigue model's 100 % [N]. Default 250.
-        fatigue_rate: F [1/s]. Default 0.0182.
-        recovery_rate: R [1/s]. Default 0.00168.
+        fatigue_rate: F [1/s]. Default 0.0182 (shoulder).
+        recovery_rate: R [1/s]. Default 0.00168 (shoulder).
         recruitment_gain: L_D = L_R [1/s]. Default 10.
-        intention, delay, activation, noise, tremor, fatigue, force_limit: The feature switches,
-            all True by default.
+        comfortable_force: Planned peak force of a reach [N]. Default 30 (the top of the band).
+        hand_mass: Mass the tremor accelerates [kg]. Default 1.5.
+        tremor_bandwidth: SD of the tremor frequency's wander [Hz]. Default 0.6.
+        endpoint_sd: SD of where a reach ends, per axis [m]. Default 0.004.
+        pace_cv: Trial-to-trial CV of the pace [-]. Default 0.04.
+        delay_cv: Trial-to-trial CV of the reaction delay [-]. Default 0.1.
+        rest_recovery: The 3CC-r rest multiplier r [-]. Default 15.
+        seed: The person's own random seed (an integer ≥ 0; :func:`~agents.sample_population`
+            draws one per person). Default 0.
+        intention, delay, activation, noise, tremor, fatigue, force_limit, pacing, variability:
+            The feature switches, all True by default.
 
     Raises:
         InvalidParameterError: on a value outside its range (the message gives the range and the
@@ -132,6 +190,14 @@ class HumanModel:
     fatigue_rate: float = 0.0182
     recovery_rate: float = 0.00168
     recruitment_gain: float = 10.0
+    comfortable_force: float = 30.0
+    hand_mass: float = 1.5
+    tremor_bandwidth: float = 0.6
+    endpoint_sd: float = 0.004
+    pace_cv: float = 0.04
+    delay_cv: float = 0.1
+    rest_recovery: float = 15.0
+    seed: int = 0
     intention: bool = True
     delay: bool = True
     activation: bool = True
@@ -139,6 +205,8 @@ class HumanModel:
     tremor: bool = True
     fatigue: bool = True
     force_limit: bool = True
+    pacing: bool = True
+    variability: bool = True
     profile: str = "default"
 
     def __post_init__(self) -> None:
@@ -156,6 +224,10 @@ class HumanModel:
         for name in FEATURES:
             if not isinstance(getattr(self, name), bool):
                 raise InvalidParameterError(f"{name} must be True or False, got {getattr(self, name)!r}")
+        if (isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer)
+                or not 0 <= int(self.seed) < 2**63):
+            raise InvalidParameterError(f"seed must be an integer in [0, 2**63), got {self.seed!r}")
+        object.__setattr__(self, "seed", int(self.seed))
         if self.max_force > self.max_voluntary_force:
             raise InvalidParameterError(
                 f"max_force ({self.max_force} N) cannot exceed max_voluntary_force "
@@ -182,7 +254,7 @@ class HumanModel:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> HumanModel:
-        """Rebuild a model from :meth:`to_dict` output.
+        """Rebuild a model from :meth:`to_dict` output (missing fields take their defaults).
 
         Raises:
             InvalidParameterError: on unknown keys or bad values.
@@ -194,112 +266,410 @@ class HumanModel:
                 f"unknown HumanModel field(s) {', '.join(bad)}; valid: {', '.join(sorted(valid))}")
         return cls(**data)
 
+    def tremor_force(self) -> float:
+        """Amplitude of the tremor's force at the handle [N]: hand mass × (2π f)² × amplitude."""
+        return self.hand_mass * (2.0 * math.pi * self.tremor_frequency) ** 2 * self.tremor_amplitude
+
 
 class ScriptedOperator:
-    """A simulated person described by a :class:`HumanModel`, behind the ``Operator`` protocol.
+    """One simulated person, or N of them acting for a native vector env, behind the ``Operator`` protocol.
+
+    With one :class:`HumanModel` the operator acts for a single env: ``reset(info, rng)`` with
+    the env's reset info, ``act(obs, info)`` → an (n_task,) action. With a sequence of N models
+    it acts for a vector env of N sub-envs: ``reset(infos, rngs)`` with the vector env's reset
+    infos, ``act(obs, infos)`` → (N, n_task) actions; rows whose sub-env was reset by the vector
+    env's autoreset (their infos carry a new ``reference``) start a new episode on their own. The
+    single person is N = 1 of the same code, and row i of N behaves bit for bit as a single
+    operator of model i would.
 
     Args:
-        model: The person (default: :class:`HumanModel` defaults).
+        models: The person (default: :class:`HumanModel` defaults) or a sequence of people.
 
     Raises:
-        InvalidParameterError: if ``model`` is not a HumanModel.
+        InvalidParameterError: if a model is not a HumanModel, or the sequence is empty.
     """
 
-    def __init__(self, model: HumanModel | None = None) -> None:
-        model = HumanModel() if model is None else model
-        if not isinstance(model, HumanModel):
-            raise InvalidParameterError(f"model must be a HumanModel, got {type(model).__name__}")
-        self.model = model
+    def __init__(self, models: HumanModel | Sequence[HumanModel] | None = None) -> None:
+        if models is None:
+            models = HumanModel()
+        self._single = isinstance(models, HumanModel)
+        people = [models] if isinstance(models, HumanModel) else list(models) \
+            if isinstance(models, Sequence) and not isinstance(models, str) else None
+        if not people or not all(isinstance(m, HumanModel) for m in people):
+            raise InvalidParameterError(
+                f"models must be a HumanModel or a non-empty sequence of them, got {models!r:.80}")
+        self.models: tuple[HumanModel, ...] = tuple(people)
+        self.n = len(people)
         self._ready = False
+        self._episodes = np.zeros(self.n, dtype=np.int64)
+        col = {f: np.array([getattr(m, f) for m in people], dtype=np.float64) for f in PARAMETERS}
+        self._p = col
+        self._on = {f: np.array([getattr(m, f) for m in people], dtype=bool) for f in FEATURES}
+        self._seeds = [m.seed for m in people]
 
-    def reset(self, info: dict[str, Any], rng: np.random.Generator | None = None) -> None:
-        """Read the path, wrench scale and control period from the reset ``info``; draw the tremor phase.
+    @property
+    def model(self) -> HumanModel:
+        """The person (of a single operator; the first row's of a batched one)."""
+        return self.models[0]
+
+    # -- reset ------------------------------------------------------------------------------------
+    def reset(self, info: dict[str, Any],
+              rng: np.random.Generator | Sequence[np.random.Generator] | None = None) -> None:
+        """Start an episode for every row from the env's reset ``info``.
+
+        Args:
+            info: A single env's reset info (one person), or a vector env's batched reset info.
+            rng: A generator (one person), a sequence of N generators, or None. Each person's
+                stream is seeded by its ``seed`` and an episode key drawn from its generator;
+                without one the key is the person's episode count, so an operator reset without
+                a generator is deterministic and its episodes still differ.
 
         Raises:
             InvalidParameterError: if ``info`` lacks what the person needs.
         """
-        check_mapping("info", info, ("reference", "wrench_scale", "control_dt", "ee_pose"),
-                      "pass the info returned by env.reset()")
-        m = self.model
-        rng = check_rng("rng", rng)
-        self._rng = rng
-        ref = info["reference"]
-        self._ref_pose = np.asarray(ref["pose"], dtype=np.float64)
-        self._ref_vel = np.asarray(ref["velocity"], dtype=np.float64)
-        self._dt = float(info["control_dt"])
-        self._scale = np.asarray(info["wrench_scale"], dtype=np.float64)
-        n = self._scale.shape[0]
-        self._n = n
-        self._planar = n == 3
-        self._lin = np.array([True, True, False]) if self._planar else np.array([True] * 3 + [False] * 3)
-        self._K = np.where(self._lin, m.stiffness, m.rotational_stiffness)
-        self._D = np.where(self._lin, m.damping, m.rotational_damping)
-        self._path = IntendedPath(path_corners(self._ref_pose, ref["segment"]), m.preferred_speed,
-                                  settle_distance=m.settle_distance,
-                                  replan_distance=m.replan_distance) if m.intention else None
-        steps = round(m.reaction_delay / self._dt) if m.delay else 0
-        self._seen: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=steps + 1)
-        self._fatigue = ThreeCompartmentFatigue(m.fatigue_rate, m.recovery_rate,
-                                                m.recruitment_gain) if m.fatigue else None
-        self._motor = MotorSystem(m, self._lin, self._dt, rng)
-        self._tremor_phase = rng.uniform(0.0, 2 * np.pi, size=int(self._lin.sum()))
-        self._k = 0
-        self.last_force = np.zeros(n)
-        self.last_intended = self._ref_pose[0].copy()
+        self.reset_rows(np.arange(self.n), info, rng)
+
+    def reset_rows(self, rows: Sequence[int] | np.ndarray, info: dict[str, Any],
+                   rng: np.random.Generator | Sequence[np.random.Generator] | None = None) -> None:
+        """Start new episodes for ``rows`` only (see :meth:`reset`); ``info`` is the env's (batched) info."""
+        rows = np.asarray(rows, dtype=np.int64).reshape(-1)
+        if rows.size and (rows.min() < 0 or rows.max() >= self.n):
+            raise InvalidParameterError(f"rows must lie in [0, {self.n}), got {rows!r}")
+        gens = self._generators(rows, rng)
+        per_row = [self._row_info(info, int(r)) for r in rows]
+        for ri in per_row:
+            check_mapping("info", ri, ("reference", "wrench_scale", "control_dt", "ee_pose"),
+                          "pass the info returned by env.reset()")
+        first = per_row[0] if per_row else None
+        if first is not None and not self._ready:
+            self._allocate(first)
+        self._reset_rows(rows, per_row, gens)
         self._ready = True
 
+    def _generators(self, rows: np.ndarray, rng: Any) -> list[np.random.Generator]:
+        if rng is None:
+            keys = [int(self._episodes[r]) for r in rows]
+        elif isinstance(rng, np.random.Generator):
+            if rows.size > 1:
+                raise InvalidTypeError(
+                    f"rng must be a sequence of {rows.size} Generators (one per person) or None, got one")
+            keys = [int(rng.integers(2**63))]
+        elif isinstance(rng, Sequence) and len(rng) == rows.size and all(
+                isinstance(g, np.random.Generator) for g in rng):
+            keys = [int(g.integers(2**63)) for g in rng]
+        else:
+            raise InvalidTypeError(
+                f"rng must be a numpy Generator, a sequence of {rows.size} of them, or None, "
+                f"got {rng!r:.80}")
+        self._episodes[rows] += 1
+        return [np.random.default_rng([self._seeds[r], k]) for r, k in zip(rows, keys, strict=True)]
+
+    def _row_info(self, info: dict[str, Any], r: int) -> dict[str, Any]:
+        """Row ``r``'s view of a single env's info (one person) or a vector env's batched info."""
+        if not isinstance(info, dict):
+            raise InvalidParameterError(f"info must be the dict env.reset() returns, got {info!r:.80}")
+        if self._single:
+            return info
+        out = {}
+        for key, value in info.items():
+            if key.startswith("_"):
+                continue
+            try:
+                out[key] = value[r]
+            except (TypeError, IndexError, KeyError):
+                out[key] = value
+        return out
+
+    def _allocate(self, info: dict[str, Any]) -> None:
+        """The row arrays, sized from the first reset info (task width, control period)."""
+        N = self.n
+        scale = np.asarray(info["wrench_scale"], dtype=np.float64).reshape(-1)
+        k = scale.shape[0]
+        if k not in (3, 6):
+            raise InvalidShapeError(f"wrench_scale must have 3 or 6 entries, got {k}")
+        self._k = k
+        self._planar = k == 3
+        self._L = 3 if self._planar else 7
+        self._d = 2 if self._planar else 3
+        self._dt = float(info["control_dt"])
+        self._lin = np.array([True, True, False]) if self._planar else np.array([True] * 3 + [False] * 3)
+        self._dl = int(self._lin.sum())
+        p, on = self._p, self._on
+        lin = self._lin
+        self._K = np.where(lin, p["stiffness"][:, None], p["rotational_stiffness"][:, None])
+        self._D = np.where(lin, p["damping"][:, None], p["rotational_damping"][:, None])
+        self._floor = np.where(lin, p["noise_floor"][:, None],
+                               (p["noise_floor"] * p["max_torque"] / p["max_force"])[:, None])
+        self._slope = p["noise_slope"][:, None]
+        alpha = -np.expm1(-self._dt / p["activation_time_constant"])
+        self._alpha = np.where(on["activation"], alpha, 1.0)[:, None]
+        # the largest delay a person can draw (its delay × the largest episode factor) fits the rings
+        self._ring = math.ceil(float(p["reaction_delay"].max()) * _EPISODE_FACTOR[1] / self._dt) + 2
+        S, L = self._ring, self._L
+        self._seen_pose = np.zeros((N, S, L))
+        self._seen_vel = np.zeros((N, S, k))
+        self._int_pose = np.zeros((N, S, L))
+        self._int_vel = np.zeros((N, S, k))
+        self._w = np.zeros(N, dtype=np.int64)
+        self._lag = np.zeros(N, dtype=np.int64)
+        self._scale = np.ones((N, k))
+        self._M = np.zeros((N, k))
+        self._C = np.zeros((N, k))
+        self._step = np.zeros(N, dtype=np.int64)
+        self._state = np.zeros((N, k))
+        self._phase = np.zeros((N, self._dl))
+        self._dfreq = np.zeros((N, self._dl))
+        self._amod = np.zeros((N, self._dl))
+        self._width = k + 2 * self._dl
+        self._block = np.zeros((N, _BLOCK, self._width))
+        self._ptr = np.full(N, _BLOCK, dtype=np.int64)
+        self._gens: list[np.random.Generator | None] = [None] * N
+        self._force_plan = np.full(N, np.inf)
+        self._orient = np.zeros((N, L))
+        self._refs: list[tuple[np.ndarray, np.ndarray] | None] = [None] * N
+        self.planner = ReachPlanner(N, "planar" if self._planar else "spatial")
+        self.fatigue = ThreeCompartmentFatigue(p["fatigue_rate"], p["recovery_rate"],
+                                               p["recruitment_gain"], p["rest_recovery"], size=N)
+        tremor_amp = p["hand_mass"] * (2.0 * np.pi * p["tremor_frequency"]) ** 2 * p["tremor_amplitude"]
+        self._tremor_amp = np.where(on["tremor"], tremor_amp, 0.0)
+        # the voluntary force keeps a margin below the ceiling for the tremor riding on it and the
+        # muscles' noise (three SDs of the low-passed noise at the ceiling), so a person at its
+        # ceiling still trembles; the ceiling itself clips whatever gets past
+        noise_sd = np.where(on["noise"], p["noise_floor"] + p["noise_slope"] * p["max_force"], 0.0)
+        alpha1 = self._alpha[:, 0]
+        filtered = noise_sd * np.sqrt(alpha1 / (2.0 - alpha1))
+        margin = self._tremor_amp * (1.0 + 2.0 * TREMOR_AMPLITUDE_SD) + 3.0 * filtered
+        self._vcap_force = np.maximum(p["max_force"] - margin, 0.5 * p["max_force"])
+        self._vcap_torque = np.maximum(p["max_torque"] * (1.0 - margin / p["max_force"]),
+                                       0.5 * p["max_torque"])
+        self.last_force = np.zeros((N, k))
+        self.last_intended = np.zeros((N, L))
+
+    def _reset_rows(self, rows: np.ndarray, infos: list[dict[str, Any]],
+                    gens: list[np.random.Generator]) -> None:
+        p, on = self._p, self._on
+        d, dl, k = self._d, self._dl, self._k
+        corners, offsets, paces = [], [], []
+        vigour = np.ones(rows.size)
+        for j, (r, info) in enumerate(zip(rows, infos, strict=True)):
+            if float(info["control_dt"]) != self._dt:
+                raise InvalidParameterError(
+                    f"every row needs the same control_dt ({self._dt} s), got {info['control_dt']}")
+            scale = np.asarray(info["wrench_scale"], dtype=np.float64).reshape(-1)
+            if scale.shape != (k,):
+                raise InvalidShapeError(f"wrench_scale must have {k} entries, got {scale.shape}")
+            self._scale[r] = scale
+            adm = info.get("admittance")
+            if adm is not None:
+                self._M[r] = np.asarray(adm.mass, dtype=np.float64)
+                self._C[r] = np.asarray(adm.damping, dtype=np.float64)
+            ref = info["reference"]
+            pose = np.asarray(ref["pose"], dtype=np.float64)
+            c = path_corners(pose, ref["segment"])
+            self._refs[r] = (pose, np.asarray(ref["velocity"], dtype=np.float64))
+            g = gens[j]
+            self._gens[r] = g
+            # the episode's own variation, drawn first from the person's stream
+            z = g.standard_normal(2)
+            phase = g.uniform(0.0, 2.0 * np.pi, dl)
+            tz = g.standard_normal((2, dl))
+            ends = g.standard_normal((c.shape[0], d))
+            reach = g.standard_normal(c.shape[0])
+            var = on["variability"][r]
+            lo, hi = _EPISODE_FACTOR
+            vigour[j] = np.clip(np.exp(p["pace_cv"][r] * z[0]), lo, hi) if var else 1.0
+            jitter = np.clip(np.exp(p["delay_cv"][r] * z[1]), lo, hi) if var else 1.0
+            delay = p["reaction_delay"][r] * jitter
+            self._lag[r] = round(delay / self._dt) if on["delay"][r] else 0
+            off = p["endpoint_sd"][r] * ends if var else np.zeros_like(ends)
+            norm = np.sqrt(np.sum(off**2, axis=1, keepdims=True))
+            cap = 0.5 * p["settle_distance"][r]
+            off = np.where(norm > cap, off * cap / np.where(norm > 0, norm, 1.0), off)
+            off[0] = 0.0
+            pace = (np.clip(np.exp(0.5 * p["pace_cv"][r] * reach), *_REACH_FACTOR) if var
+                    else np.ones(c.shape[0]))
+            corners.append(c)
+            offsets.append(off)
+            paces.append(pace)
+            self._phase[r] = phase
+            self._dfreq[r] = p["tremor_bandwidth"][r] * tz[0]
+            self._amod[r] = TREMOR_AMPLITUDE_SD * tz[1]
+            ee = np.asarray(info["ee_pose"], dtype=np.float64).reshape(-1)
+            if ee.shape != (self._L,):
+                raise InvalidShapeError(f"info['ee_pose'] must have {self._L} entries, got {ee.shape}")
+            self._seen_pose[r] = ee
+            self._seen_vel[r] = 0.0
+            self._int_pose[r] = pose[0]
+            self._int_vel[r] = 0.0
+            self._orient[r] = c[1]
+            self.last_intended[r] = pose[0]
+        self._w[rows] = 0
+        self._step[rows] = 0
+        self._state[rows] = 0.0
+        self._ptr[rows] = _BLOCK
+        self.last_force[rows] = 0.0
+        self.fatigue.reset(rows)
+        pacing = on["pacing"][rows]
+        # a person plans within what it can give: at most three quarters of its voluntary ceiling,
+        # leaving the rest for the corrections of its feedback
+        plan = np.minimum(p["comfortable_force"][rows], 0.75 * self._vcap_force[rows]) * vigour
+        self._force_plan[rows] = np.where(pacing, plan, np.inf)
+        lin = self._lin
+        mass = np.array([self._M[r][lin][0] if self._M[r][lin][0] > 0 else 1.0 for r in rows])
+        damp = np.array([self._C[r][lin][0] if self._C[r][lin][0] > 0 else 1.0 for r in rows])
+        self.planner.reset_rows(rows, corners, offsets, paces, p["preferred_speed"][rows] * vigour,
+                                self._force_plan[rows], mass, damp, p["settle_distance"][rows],
+                                p["replan_distance"][rows])
+
+    # -- act --------------------------------------------------------------------------------------
     def act(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
-        """The normalised wrench for this step (see the module docstring for the steps).
+        """The normalised wrench for this step: (n_task,) for one person, (N, n_task) for N.
 
         Raises:
-            InvalidParameterError: if called before :meth:`reset`.
+            InvalidParameterError: if called before :meth:`reset`, or ``info`` lacks the pose.
         """
         if not self._ready:
             raise InvalidParameterError("call reset(info) before act()")
         del obs
-        m = self.model
-        t = self._k * self._dt
         check_mapping("info", info, ("ee_pose",), "pass the info returned by env.step()")
-        ee = np.asarray(info["ee_pose"], dtype=np.float64)
-        vel = np.asarray(info.get("ee_velocity", np.zeros(self._n)), dtype=np.float64)
-        self._seen.append((ee, vel))
-        seen_pose, seen_vel = self._seen[0]  # the oldest kept: reaction_delay ago
-        if self._path is not None:
-            d = 2 if self._planar else 3
-            self._path.update(t, seen_pose, float(np.linalg.norm(seen_vel[:d])))
-            target, target_vel = self._path.intended(t)
-        else:
-            k = min(self._k + 1, self._ref_pose.shape[0] - 1)
-            target, target_vel = self._ref_pose[k], self._ref_vel[k]
-        force = self._K * pose_error(target, seen_pose) + self._D * (target_vel - seen_vel)
-        if m.tremor and m.tremor_amplitude > 0.0:
-            wave = np.sin(2 * np.pi * m.tremor_frequency * t + self._tremor_phase)
-            force[self._lin] += m.stiffness * m.tremor_amplitude * wave
-        if m.force_limit:
-            force = _limit(force, self._lin, m.max_force, m.max_torque)
-        if self._fatigue is not None:
-            load = float(np.linalg.norm(force[self._lin])) / m.max_voluntary_force
-            force = force * self._fatigue.step(load, self._dt)
-        out = self._motor.step(force)
+        if not self._single and "reference" in info:
+            # the vector env reset these rows (autoreset): they start a new episode
+            mask = np.asarray(info.get("_reference", np.ones(self.n, dtype=bool)), dtype=bool)
+            self.reset_rows(np.flatnonzero(mask), info)
+        N, k, L, d = self.n, self._k, self._L, self._d
+        p, on = self._p, self._on
+        ar = np.arange(N)
+        ee = np.asarray(info["ee_pose"], dtype=np.float64).reshape(N, L)
+        vel = info.get("ee_velocity")
+        vel = np.zeros((N, k)) if vel is None else np.asarray(vel, dtype=np.float64).reshape(N, k)
+        # 1. perception: write this step into the rings, read the one reaction_delay ago
+        S = self._ring
+        w = (self._w + 1) % S
+        self._w = w
+        self._seen_pose[ar, w] = ee
+        self._seen_vel[ar, w] = vel
+        back = (w - self._lag) % S
+        seen_pose, seen_vel = self._seen_pose[ar, back], self._seen_vel[ar, back]
+        # 2. intention
+        t = self._step * self._dt
+        self.planner.force = self._force_plan * np.maximum(self.fatigue_capacity_rows(), 0.05)
+        self.planner.update(t, seen_pose, np.sqrt(np.sum(seen_vel[:, :d] ** 2, axis=1)),
+                            rows=np.flatnonzero(on["intention"]))
+        self._orient_update()
+        x, v, a = self.planner.intended(t)
+        target = self._orient.copy()
+        target[:, :d] = x
+        target_vel = np.zeros((N, k))
+        target_vel[:, :d] = v
+        target_acc = np.zeros((N, k))
+        target_acc[:, :d] = a
+        for r in np.flatnonzero(~on["intention"]):
+            ref_pose, ref_vel = self._refs[r]
+            i = min(int(self._step[r]) + 1, ref_pose.shape[0] - 1)
+            target[r], target_vel[r], target_acc[r] = ref_pose[i], ref_vel[i], 0.0
+        self._int_pose[ar, w] = target
+        self._int_vel[ar, w] = target_vel
+        # 3. the hand: feedback on the error (with pacing, of what it intended when it saw), and
+        # the feed-forward of the intended motion through the admittance it expects
+        pacing = on["pacing"][:, None]
+        cmp_pose = np.where(pacing, self._int_pose[ar, back], target)
+        cmp_vel = np.where(pacing, self._int_vel[ar, back], target_vel)
+        err = np.empty((N, k))
+        pose_error_rows(np.ascontiguousarray(cmp_pose), np.ascontiguousarray(seen_pose), err)
+        force = self._K * err + self._D * (cmp_vel - seen_vel)
+        force = force + np.where(pacing, self._M * target_acc + self._C * target_vel, 0.0)
+        # 4. the voluntary ceiling, then fatigue
+        limit = on["force_limit"]
+        force = _limit_rows(force, self._lin, np.where(limit, self._vcap_force, np.inf),
+                            np.where(limit, self._vcap_torque, np.inf))
+        load = np.sqrt(np.sum(force[:, self._lin] ** 2, axis=1)) / p["max_voluntary_force"]
+        delivered = self.fatigue.step(load, self._dt)
+        force = force * np.where(on["fatigue"], delivered, 1.0)[:, None]
+        # 5. the muscles, 6. the tremor, 7. the ceiling
+        z = self._draw()
+        noise = np.where(on["noise"][:, None], z[:, :k], 0.0)
+        self._state = motor_step(self._state, force, noise, self._alpha, self._floor, self._slope)
+        out = self._state + self._tremor(z[:, k:])
+        out = _limit_rows(out, self._lin, np.where(limit, p["max_force"], np.inf),
+                          np.where(limit, p["max_torque"], np.inf))
         self.last_force = out
         self.last_intended = target
-        self._k += 1
-        return np.clip(out / self._scale, -1.0, 1.0).astype(np.float32)
+        self._step += 1
+        action = np.clip(out / self._scale, -1.0, 1.0).astype(np.float32)
+        return action[0] if self._single else action
+
+    def _orient_update(self) -> None:
+        """The orientation each row holds: the one of the corner its reach heads for."""
+        pl = self.planner
+        self._orient = pl.corners[np.arange(self.n), pl.k].copy()
+
+    def _draw(self) -> np.ndarray:
+        """This step's standard normals (N, width): each row from its own stream, a block at a time."""
+        empty = np.flatnonzero(self._ptr >= _BLOCK)
+        for r in empty:
+            g = self._gens[r]
+            assert g is not None
+            self._block[r] = g.standard_normal((_BLOCK, self._width))
+        self._ptr[empty] = 0
+        z = self._block[np.arange(self.n), self._ptr]
+        self._ptr += 1
+        return z
+
+    def _tremor(self, z: np.ndarray) -> np.ndarray:
+        """The tremor's force on the linear axes (N, n_task): a narrow-band oscillation per axis."""
+        dl, dt = self._dl, self._dt
+        p = self._p
+        rf = math.exp(-dt / TREMOR_FREQUENCY_TIME)
+        ra = math.exp(-dt / TREMOR_AMPLITUDE_TIME)
+        bw = p["tremor_bandwidth"][:, None]
+        self._dfreq = rf * self._dfreq + bw * math.sqrt(1.0 - rf * rf) * z[:, :dl]
+        self._amod = ra * self._amod + TREMOR_AMPLITUDE_SD * math.sqrt(1.0 - ra * ra) * z[:, dl:]
+        f0 = p["tremor_frequency"][:, None]
+        freq = np.maximum(f0 + self._dfreq, 0.25 * f0)
+        self._phase = (self._phase + 2.0 * np.pi * freq * dt) % (2.0 * np.pi)
+        # a(t) = (2π f)² A: the hand's acceleration at the tremor's frequency, times its mass
+        amp = self._tremor_amp[:, None] * (freq / f0) ** 2 * np.maximum(1.0 + self._amod, 0.0)
+        out = np.zeros((self.n, self._k))
+        out[:, self._lin] = amp * np.sin(self._phase)
+        return out
+
+    def fatigue_capacity_rows(self) -> np.ndarray:
+        """The fatigue model's residual capacity M_A + M_R per row (1 where fatigue is off)."""
+        cap = np.asarray(self.fatigue.capacity)
+        return np.where(self._on["fatigue"], cap, 1.0)
 
     @property
-    def fatigue_capacity(self) -> float:
-        """The fatigue model's residual capacity M_A + M_R (1 when fatigue is off)."""
-        return 1.0 if self._fatigue is None else self._fatigue.capacity
+    def fatigue_capacity(self) -> float | np.ndarray:
+        """Residual capacity M_A + M_R (1 when fatigue is off): a float for one person, else (N,)."""
+        cap = self.fatigue_capacity_rows()
+        return float(cap[0]) if self._single else cap
+
+    @property
+    def replans(self) -> int | np.ndarray:
+        """How many times each person re-planned in this episode."""
+        r = self.planner.replans
+        return int(r[0]) if self._single else r.copy()
+
+    @property
+    def corner_errors(self) -> list[float] | list[list[float]]:
+        """Distances from the end effector to each corner when the person moved on [m]."""
+        e = self.planner.corner_errors
+        return e[0] if self._single else e
 
     def __repr__(self) -> str:
-        return f"ScriptedOperator(profile={self.model.profile!r})"
+        if self._single:
+            return f"ScriptedOperator(profile={self.model.profile!r})"
+        return f"ScriptedOperator({self.n} people)"
 
 
-def _limit(force: np.ndarray, linear: np.ndarray, max_force: float, max_torque: float) -> np.ndarray:
-    """Scale the force part to at most ``max_force`` and the torque part to ``max_torque``."""
+def _limit_rows(force: np.ndarray, linear: np.ndarray, max_force: np.ndarray,
+                max_torque: np.ndarray) -> np.ndarray:
+    """Scale each row's force part to at most ``max_force`` and its torque part to ``max_torque``."""
     out = force.copy()
     for mask, cap in ((linear, max_force), (~linear, max_torque)):
-        norm = float(np.linalg.norm(out[mask]))
-        if norm > cap:
-            out[mask] *= cap / norm
+        norm = np.sqrt(np.sum(out[:, mask] ** 2, axis=1))
+        over = norm > cap
+        if over.any():
+            factor = np.where(over, cap / np.where(over, norm, 1.0), 1.0)
+            out[:, mask] *= factor[:, None]
     return out

@@ -68,11 +68,21 @@ class MotorSystem:
     def step(self, command: np.ndarray) -> np.ndarray:
         """One control period: noise on the command, then the activation low-pass; returns the force."""
         u = np.asarray(command, dtype=np.float64)
-        if self.model.noise:
-            sd = self._floor + self.model.noise_slope * np.abs(u)
-            u = u + sd * self._rng.standard_normal(u.shape[0])
-        self._state = self._state + self._alpha * (u - self._state)
+        z = self._rng.standard_normal(u.shape[0]) if self.model.noise else np.zeros(u.shape[0])
+        self._state = motor_step(self._state, u, z, self._alpha, self._floor, self.model.noise_slope)
         return self._state.copy()
+
+
+def motor_step(state: np.ndarray, command: np.ndarray, z: np.ndarray, alpha: np.ndarray | float,
+               floor: np.ndarray, slope: np.ndarray | float) -> np.ndarray:
+    """The muscles over one control period, for one person (n,) or rows of people (N, n).
+
+    Signal-dependent noise, SD = ``floor + slope·|command|``, scaled by the standard normals
+    ``z`` (zeros: no noise), then the first-order activation low-pass with coefficient ``alpha``
+    (1: none). Returns the new state (the force the arm pushes with).
+    """
+    u = command + (floor + slope * np.abs(command)) * z
+    return state + alpha * (u - state)
 
 
 class LimbState:

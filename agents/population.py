@@ -46,6 +46,7 @@ PROFILES: dict[str, dict[str, tuple[float, float, float, float]]] = {
         "noise_slope": (0.015, 0.003, 0.005, 0.025),
         "tremor_frequency": (10.0, 0.8, 8.0, 12.0),
         "tremor_amplitude": (3e-5, 1e-5, 1e-5, 6e-5),
+        "comfortable_force": (32.0, 4.0, 24.0, 40.0),
     },
     "novice": {
         "settle_distance": (0.03, 0.005, 0.02, 0.04),
@@ -59,6 +60,7 @@ PROFILES: dict[str, dict[str, tuple[float, float, float, float]]] = {
         "noise_slope": (0.03, 0.008, 0.01, 0.05),
         "tremor_frequency": (9.5, 1.0, 8.0, 12.0),
         "tremor_amplitude": (5e-5, 1.5e-5, 2e-5, 1e-4),
+        "comfortable_force": (28.0, 4.0, 20.0, 36.0),
     },
     "elderly": {
         "settle_distance": (0.035, 0.005, 0.025, 0.045),
@@ -74,6 +76,7 @@ PROFILES: dict[str, dict[str, tuple[float, float, float, float]]] = {
         "noise_slope": (0.04, 0.01, 0.02, 0.07),
         "tremor_frequency": (7.5, 0.8, 6.0, 9.0),
         "tremor_amplitude": (1e-4, 3e-5, 5e-5, 2e-4),
+        "comfortable_force": (24.0, 4.0, 16.0, 32.0),
     },
     "impaired": {
         "settle_distance": (0.042, 0.004, 0.034, 0.048),
@@ -88,6 +91,7 @@ PROFILES: dict[str, dict[str, tuple[float, float, float, float]]] = {
         "noise_slope": (0.06, 0.015, 0.03, 0.1),
         "tremor_frequency": (5.0, 0.5, 4.0, 6.0),
         "tremor_amplitude": (1.5e-3, 5e-4, 5e-4, 3e-3),
+        "comfortable_force": (20.0, 4.0, 12.0, 28.0),
     },
 }
 
@@ -124,6 +128,8 @@ def sample_population(n: int, seed: int, profile: str) -> list[HumanModel]:
     for _ in range(int(n)):
         values: dict[str, Any] = {name: float(np.clip(rng.normal(mean, sd), lo, hi))
                                   for name, (mean, sd, lo, hi) in spec.items()}
+        # the person's own random stream (drawn after its parameters, so they keep their values)
+        values["seed"] = int(rng.integers(2**63))
         people.append(HumanModel(**values, profile=profile))
     return people
 
@@ -159,4 +165,5 @@ def load_population(path: str | PathLike[str]) -> list[HumanModel]:
     users = payload.get("users")
     if not isinstance(users, list) or not all(isinstance(u, dict) for u in users):
         raise InvalidParameterError(f"{str(p)!r} must hold a list of users (objects of HumanModel fields)")
-    return [HumanModel.from_dict(u) for u in users]
+    # files written before people had their own seed: each person's position in the file is its seed
+    return [HumanModel.from_dict({"seed": i, **u}) for i, u in enumerate(users)]
