@@ -9,17 +9,14 @@ __version__ = "0.1.0"
 
 import gymnasium as _gym
 
-#: Steps before TimeLimit truncates an episode of PlanarMM-v0 (50 s at the default 100 Hz).
-PLANAR_MAX_EPISODE_STEPS = 5000
-#: Steps before TimeLimit truncates an episode of MobileUR10e-v0 (30 s at the default 100 Hz).
-UR10E_MAX_EPISODE_STEPS = 3000
+# No TimeLimit wrapper: each env truncates its own episodes at the task's time limit
+# (Task.time_limit: the path at a slow person's pace, with a margin), which depends on the path.
 
 if "mm_phri_env/PlanarMM-v0" not in _gym.registry:
     _gym.register(
         id="mm_phri_env/PlanarMM-v0",
         entry_point="mm_phri_env.envs.planar:PlanarMMEnv",
         vector_entry_point="mm_phri_env.envs.vector:make_planar_vector",
-        max_episode_steps=PLANAR_MAX_EPISODE_STEPS,
         # the env refuses a step before reset itself, with the same error wrapped or not
         order_enforce=False,
     )
@@ -28,13 +25,10 @@ if "mm_phri_env/MobileUR10e-v0" not in _gym.registry:
         id="mm_phri_env/MobileUR10e-v0",
         entry_point="mm_phri_env.envs.mobile_ur10e:MobileUR10eEnv",
         vector_entry_point="mm_phri_env.envs.vector:make_mobile_ur10e_vector",
-        max_episode_steps=UR10E_MAX_EPISODE_STEPS,
         order_enforce=False,
     )
 
 __all__ = [
-    "PLANAR_MAX_EPISODE_STEPS",
-    "UR10E_MAX_EPISODE_STEPS",
     "AdmittanceController",
     "AdmittanceParams",
     "ForceTorqueSensor",

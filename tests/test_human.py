@@ -93,16 +93,52 @@ def test_free_reach_speed_profile_is_bell_shaped():
     assert np.all(np.diff(speed[: k + 1]) >= -1e-12) and np.all(np.diff(speed[k:]) <= 1e-12)
 
 
-def test_the_plan_waits_at_corners_and_replans_when_it_strays():
+def test_the_plan_waits_at_corners_and_replans_smoothly_when_it_falls_behind():
     corners = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]])
     path = IntendedPath(corners, preferred_speed=0.5, replan_distance=0.1)
     path.update(3.0, np.array([0.5, 0.0]), 0.0)  # reach over, but the end effector is not there
     assert path.segment == 1
     path.update(3.0, np.array([0.99, 0.0]), 0.01)
     assert path.segment == 2 and path.corner_errors == [pytest.approx(0.01)]
-    path.update(3.1, np.array([1.3, 0.2]), 0.1)  # 0.3 m off the second reach's line
+    before = [path.intended(3.6 - DT), path.intended(3.6)]
+    path.update(3.6, np.array([1.0, 0.05]), 0.1)  # the end effector lags 0.3 m behind the intention
     assert path.replans == 1
-    np.testing.assert_allclose(path.intended(3.1)[0][:2], [1.3, 0.2])  # re-planned from there
+    after = path.intended(3.6)
+    # a re-plan starts from the intended motion's current state: no jump in position or velocity
+    np.testing.assert_allclose(after[0], before[1][0], atol=1e-12)
+    np.testing.assert_allclose(after[1], before[1][1], atol=1e-12)
+    # and it slows the intention: the reach is re-timed for the distance left to the end effector
+    assert path.intended(4.6)[0][1] < before[1][0][1] + 0.5 * 1.0 * before[1][1][1]
+
+
+def test_quintic_replan_is_continuous_to_the_acceleration():
+    from agents.intention import evaluate_quintic, quintic
+
+    rng = np.random.default_rng(0)
+    p0, v0, a0, p1 = (rng.normal(size=(5, 2)) for _ in range(4))
+    T = rng.uniform(0.5, 3.0, 5)
+    c = quintic(p0, v0, a0, p1, T)
+    x, v, a = evaluate_quintic(c, np.zeros(5))
+    np.testing.assert_allclose(np.stack([x, v, a]), np.stack([p0, v0, a0]), atol=1e-12)
+    x, v, a = evaluate_quintic(c, T)
+    np.testing.assert_allclose(x, p1, atol=1e-9)
+    np.testing.assert_allclose(np.stack([v, a]), 0.0, atol=1e-8)
+
+
+def test_reach_duration_spends_the_planned_force():
+    from agents.intention import reach_duration
+
+    D, F, M, C = 0.8, 25.0, 20.0, 120.0
+    T = float(reach_duration(np.array([D]), np.array([10.0]), np.array([F]), np.array([M]),
+                             np.array([C]), 0.3)[0])
+    t = np.linspace(0, T, 20001)
+    s, ds = minimum_jerk(t / T)
+    v = D * ds / T
+    a = np.gradient(v, t)
+    peak = np.max(C * np.abs(v) + M * np.abs(a))  # the plan's bound: the magnitudes' sum
+    assert peak == pytest.approx(F, rel=2e-3)
+    assert float(reach_duration(np.array([D]), np.array([0.1]), np.array([F]), np.array([M]),
+                                np.array([C]), 0.3)[0]) == pytest.approx(D / 0.1)  # speed bound
 
 
 def test_path_corners_are_the_segment_ends():
@@ -158,16 +194,38 @@ def test_the_delay_shifts_the_force_response_by_the_delay():
     assert int(lags[np.argmax(corr)]) == 15 and max(corr) > 0.999
 
 
-@pytest.mark.parametrize(("freq", "amp"), [(10.0, 5e-5), (5.0, 1.5e-3)])  # physiological, pathological
-def test_tremor_puts_power_in_its_band_and_nowhere_else(freq, amp):
-    T = 2048
-    ee = np.zeros((T, 3))
-    f = _forces(_only("tremor", tremor_frequency=freq, tremor_amplitude=amp), ee)[:, 0]
+@pytest.mark.parametrize(("freq", "amp", "lo", "hi"), [(10.0, 5e-5, 0.05, 0.5), (5.0, 1.5e-3, 0.5, 5.0)])
+def test_tremor_is_a_narrow_band_force_of_the_hand(freq, amp, lo, hi):
+    T = 8192
+    model = _only("tremor", tremor_frequency=freq, tremor_amplitude=amp)
+    f = _forces(model, np.zeros((T, 3)))[:, 0]
     spec = np.abs(np.fft.rfft(f - f.mean())) ** 2
     hz = np.fft.rfftfreq(T, DT)
     band = np.abs(hz - freq) <= 1.0
-    assert spec[band].sum() / spec.sum() > 0.99
-    assert np.ptp(f) == pytest.approx(2 * 300.0 * amp, rel=0.01)
+    near = (np.abs(hz - freq) > 1.0) & (np.abs(hz - freq) <= 3.0)
+    # most power inside ±1 Hz, and the band stands far above its neighbours per hertz
+    assert spec[band].sum() / spec.sum() > 0.7
+    assert spec[band].mean() > 10.0 * spec[near].mean()
+    # not one sine line: the power spreads over many bins
+    assert np.count_nonzero(spec[band] > 0.1 * spec[band].max()) > 5
+    # its size: the hand's mass times the tremor's acceleration, inside the sources' order
+    amplitude = np.sqrt(2.0) * f.std()
+    assert amplitude == pytest.approx(model.tremor_force(), rel=0.35)
+    assert lo <= amplitude <= hi
+
+
+def test_a_ceiling_is_a_ceiling_noise_and_tremor_included():
+    ref = np.tile([1.0, 1.0, 0.0], (3000, 1))  # far away: the person pushes at its limit
+    m = HumanModel(max_force=40.0, tremor_amplitude=2e-3, tremor_frequency=5.0, noise_floor=2.0,
+                   noise_slope=0.08).without("intention", "fatigue", "pacing")
+    f = _forces(m, np.zeros((3000, 3)), ref=ref)
+    norm = np.linalg.norm(f[:, :2], axis=1)
+    assert norm.max() <= 40.0 + 1e-9
+    # the voluntary force keeps a margin below the ceiling: at the ceiling it still trembles
+    spec = np.abs(np.fft.rfft(norm[500:] - norm[500:].mean())) ** 2
+    hz = np.fft.rfftfreq(norm[500:].size, DT)
+    assert spec[np.abs(hz - 5.0) <= 1.0].mean() > 10.0 * spec[(hz > 8.0) & (hz < 12.0)].mean()
+    assert np.mean(norm > 0.98 * 40.0) < 0.01
 
 
 def test_motor_noise_grows_with_force():

@@ -10,6 +10,7 @@ Subclasses only choose the robot, the plant and their defaults.
 from __future__ import annotations
 
 import copy
+import math
 from collections import deque
 from collections.abc import Iterator, Mapping
 from typing import Any
@@ -347,6 +348,11 @@ class MMPhriEnv(gym.Env):
         info["admittance"] = self.admittance_params
         info["wrench_scale"] = self.wrench_scale.copy()
         info["control_dt"] = self.control_dt
+        damping = self.admittance_params.damping[self._linear_axes()]
+        #: The episode's time limit [s] and in steps (the task's: its path at a slow pace).
+        self.time_limit = float(self.task.time_limit(float(np.max(damping))))
+        self.time_limit_steps = max(1, math.ceil(self.time_limit / self.control_dt - 1e-9))
+        info["time_limit"] = self.time_limit
         if self._fast_wanted:
             refusal = fast_path_refusal(self)
             if (refusal is None) != (self._fast is not None):
@@ -369,7 +375,15 @@ class MMPhriEnv(gym.Env):
         if not self._ready:
             raise MMPhriError("call reset() before step()")
         if self._fast is not None:
-            return self._fast.step(action)
+            obs, reward, terminated, _, info = self._fast.step(action)
+        else:
+            obs, reward, terminated, _, info = self._step_general(action)
+        # the env's own time limit (the task's, set at reset): no TimeLimit wrapper needed
+        truncated = not terminated and self._steps >= self.time_limit_steps
+        return obs, reward, terminated, truncated, info
+
+    def _step_general(self, action: Any):
+        """One step through the components' Python methods (see :meth:`step`)."""
         a = as_real_array("action", action)
         if a.shape != self.action_space.shape:
             raise InvalidShapeError(
@@ -387,7 +401,7 @@ class MMPhriEnv(gym.Env):
         self.plant.step_unchecked(self.frame_skip)
         self._steps += 1
         self._read_plant()
-        status = self.task.update(self._ee)
+        status = self.task.update(self._ee, self._ee_vel)
         prev = self._progress
         self._progress = max(prev, status.progress)
         dt = self.control_dt
@@ -422,6 +436,11 @@ class MMPhriEnv(gym.Env):
         if self.render_mode == "human":
             self.render()
         return self._get_obs(), reward, terminated, False, info
+
+    def _linear_axes(self) -> np.ndarray:
+        """Which task rows are linear (force) axes."""
+        n = self.robot.n_task
+        return np.array([True, True, False]) if n == 3 else np.array([True] * 3 + [False] * (n - 3))
 
     def _read_plant(self) -> None:
         """Read the plant's state once per step (every consumer below shares these copies)."""

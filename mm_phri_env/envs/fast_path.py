@@ -260,7 +260,7 @@ def _state_views(out, n, t, L):  # pragma: no cover - compiled
 @njit(cache=True, nogil=True)
 def track_stage(
     qpos, qvel, qpos_adr, dof_adr, site_xpos, site_xmat, ee_site, planar, quat, vel6, vel_rows,
-    t_pos, t_corner, t_pose, tol2, tolerance, lost_distance, look_ahead, reached, step, overlay,
+    t_pos, t_corner, t_pose, tol2, settle, lost_distance, look_ahead, reached, step, overlay,
     out,
 ):  # pragma: no cover - compiled
     """The state after the physics and the task's view of it, into ``out``.
@@ -312,7 +312,11 @@ def track_stage(
     kk = step if step < last else last
     out[k0] = _distance(t_pos[kk], ee, d)
     final = _distance(t_pos[last], ee, d)
-    success = reached >= last and final < tolerance
+    # settled at the last target: inside the tolerance (settle[0]) and slower than settle[1]
+    speed2 = 0.0
+    for i in range(d):
+        speed2 += ee_vel[i] * ee_vel[i]
+    success = reached >= last and final < settle[0] and speed2 < settle[1] * settle[1]
     lo = reached - look_ahead if reached - look_ahead > 0 else 0
     hi = reached + look_ahead if reached + look_ahead < last else last
     off = math.sqrt(nearest_within(t_pos, lo, hi + 1, ee))
@@ -326,7 +330,7 @@ def track_stage(
 def observe_step(
     reached, step, prev_progress, control, obs32, out,
     qpos, qvel, qpos_adr, dof_adr, site_xpos, site_xmat, ee_site, planar, quat, vel6, vel_rows,
-    t_pos, t_corner, t_pose, tol2, tolerance, lost_distance, look_ahead,
+    t_pos, t_corner, t_pose, tol2, settle, lost_distance, look_ahead,
     weights, n_p, m_scale, dt, q_lower, q_upper, overlay, obs64,
 ):  # pragma: no cover - compiled
     """Everything of a step after MuJoCo's physics, into ``out`` and the observation.
@@ -338,7 +342,7 @@ def observe_step(
     Returns ``8 · reached + 4 · success + 2 · lost + inside``.
     """
     packed = track_stage(qpos, qvel, qpos_adr, dof_adr, site_xpos, site_xmat, ee_site, planar,
-                         quat, vel6, vel_rows, t_pos, t_corner, t_pose, tol2, tolerance,
+                         quat, vel6, vel_rows, t_pos, t_corner, t_pose, tol2, settle,
                          lost_distance, look_ahead, reached, step, overlay, out)
     reached = packed >> 2
     success = (packed & 2) != 0
@@ -458,7 +462,7 @@ def exchange_rows(idx, site_xposs, xiposs, site_xmats, sensordatas, xfrcs, ft_id
 @njit(cache=True, nogil=True)
 def track_rows(
     idx, qposs, qvels, qpos_adr, dof_adr, site_xposs, site_xmats, ee_site, planar, quats, vel6s,
-    vel_rows, t_poss, t_corners, t_poses, tol2, tolerance, lost_distance, look_ahead, reached,
+    vel_rows, t_poss, t_corners, t_poses, tol2, settle, lost_distance, look_ahead, reached,
     steps, overlay, block, packed,
 ):  # pragma: no cover - compiled
     """track_stage for the sub-envs ``idx`` of a vector env.
@@ -470,7 +474,7 @@ def track_rows(
         i = idx[k]
         packed[k] = track_stage(qposs[i], qvels[i], qpos_adr, dof_adr, site_xposs[i], site_xmats[i],
                                 ee_site, planar, quats[i], vel6s[i], vel_rows, t_poss[i],
-                                t_corners[i], t_poses[i], tol2, tolerance, lost_distance,
+                                t_corners[i], t_poses[i], tol2, settle, lost_distance,
                                 look_ahead, reached[k], steps[k], overlay, block[k])
 
 
@@ -607,7 +611,8 @@ class FastPath:
         )
         self._b_task = (_floats(task._pos), np.array(task._corner, dtype=np.int64),
                         _floats(ref.pose),
-                        float(task._tol2), float(task.tolerance), float(task.lost_distance),
+                        float(task._tol2), np.array([task.tolerance, task.settle_speed], dtype=np.float64),
+                        float(task.lost_distance),
                         task_base._LOOK_AHEAD)
         w = env.weights
         self._b_last = max(task._pos.shape[0] - 1, 1)
@@ -709,6 +714,8 @@ class FastPath:
         env._qd = out[s_qd]
         env._ee = out[s_ee]
         env._ee_vel = out[s_eev]
+        v = env._ee_vel
+        task._speed = math.sqrt(sum(float(v[i]) ** 2 for i in range(task._dim)))
         target = out[s_target]
         env._trace.append(out[s_point])
         error, path_error, c0, c1, c2, c3, c4, reward, progress, task_progress = \
@@ -788,7 +795,7 @@ class FastRows:
         self._wheel_radius = f0._b_wheel_radius
         post = f0._b_post  # qpos, qvel, qpos_adr, dof_adr, site_xpos, site_xmat, ee_site, planar
         self._post_static = post[2:4], post[6:8]
-        self._task_static = f0._b_task[3:]  # tol2, tolerance, lost distance, look-ahead
+        self._task_static = f0._b_task[3:]  # tol2, (tolerance, settle speed), lost distance, look-ahead
         self._vel_rows = f0._b_vel_rows
 
         def typed(arrays: list[np.ndarray]) -> Any:

@@ -121,6 +121,7 @@ class MMPhriVectorEnv(VectorEnv):
         self._progress = np.zeros(N)
         self._steps = np.zeros(N, dtype=np.int64)
         self._elapsed = np.zeros(N, dtype=np.int64)
+        self._limits = np.zeros(N, dtype=np.int64)
         self._autoreset = np.zeros(N, dtype=bool)
         obs_size = e0.observation_space.shape[0]  # type: ignore[index]
         self._obs = np.zeros((N, obs_size), dtype=np.float32)
@@ -180,6 +181,7 @@ class MMPhriVectorEnv(VectorEnv):
         self._progress[i] = 0.0
         self._steps[i] = 0
         self._elapsed[i] = 0
+        self._limits[i] = env.time_limit_steps
         self._autoreset[i] = False
         return info
 
@@ -285,8 +287,9 @@ class MMPhriVectorEnv(VectorEnv):
         unrecoverable = lost | ~inside
         terminated[idx] = success | unrecoverable
         self._elapsed[rows] += 1
-        if self.max_episode_steps is not None:
-            truncated[idx] = self._elapsed[rows] >= self.max_episode_steps
+        # each sub-env's own time limit (its task's), or the vector env's max_episode_steps
+        limit = self._limits[rows] if self.max_episode_steps is None else self.max_episode_steps
+        truncated[idx] = (self._elapsed[rows] >= limit) & ~terminated[idx]
         gamma = np.asarray(sol.gamma, dtype=np.float64)
         self._m[rows], self._gamma[rows] = m, gamma
         self._write_obs(rows, idx.size, ee, ee_vel, target, q, qd, m, gamma)
@@ -327,7 +330,7 @@ class MMPhriVectorEnv(VectorEnv):
             q[k], qd[k] = plant.q, plant.qdot
             e = plant.ee_pose
             ee[k], ee_vel[k] = e, plant.ee_velocity
-            st = env.task.update(e)
+            st = env.task.update(e, ee_vel[k])
             target[k] = st.target
             task_prog[k], success[k], lost[k] = st.progress, st.success, st.lost
             err[k], path_err[k] = st.error, st.path_error

@@ -161,7 +161,8 @@ def record_episode(env: Any, operator: Any, seed: int, meta: dict[str, Any] | No
         max_steps: Stop after this many steps even if the env does not (None: run to the end).
         frames: If given, rendered RGB frames are put here (step → image) for each step key it
             already holds (the env needs ``render_mode="rgb_array"``).
-        stop_at_path_end: Also stop when the intended path's last sample is due (the paper's runs).
+        stop_at_path_end: Also stop one second after the intended path's last sample is due (the
+            paper's runs; the second lets the end effector settle at the last target).
 
     Returns:
         The :class:`EpisodeLog`.
@@ -194,10 +195,12 @@ def record_episode(env: Any, operator: Any, seed: int, meta: dict[str, Any] | No
     k = 0
     wanted = set(frames) if frames is not None else set()
     path_end = segments.shape[0] - 1
+    # a task ends when the end effector has settled at the last target: give it a second for that
+    settle_steps = round(1.0 / dt)
     while max_steps is None or k < max_steps:
         if k in wanted:
             frames[k] = np.asarray(env.render())  # type: ignore[index]
-        if stop_at_path_end and k == path_end:
+        if stop_at_path_end and k >= path_end + settle_steps:
             break
         start = info
         obs, reward, terminated, truncated, info = env.step(operator.act(obs, start))

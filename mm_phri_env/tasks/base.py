@@ -16,6 +16,16 @@ from mm_phri_env.tasks.trajectories import PAPER_ACCEL, PAPER_SPEED, Reference, 
 
 #: How many reference samples ahead of the furthest one reached the progress search looks.
 _LOOK_AHEAD = 100
+#: A reach has ended when the end effector is slower than this inside the tolerance [m/s].
+SETTLE_SPEED = 0.05
+#: The time limit's slow person: the floor of the guiding-force band between human partners
+#: (10 N, Sawers et al. 2017) as the peak force of minimum-jerk reaches against the admittance's
+#: damping gives its mean speed, 10 N / (C · 1.875); each corner costs it CORNER_TIME, and the
+#: limit is LIMIT_MARGIN times that plus LIMIT_SLACK.
+SLOW_FORCE = 10.0
+CORNER_TIME = 3.0
+LIMIT_MARGIN = 2.0
+LIMIT_SLACK = 10.0
 
 __all__ = ["Task", "TaskStatus", "wrap_angle"]
 
@@ -67,6 +77,9 @@ class Task(ABC):
             episode unrecoverable [m], > tolerance.
         speed: Peak speed of the intended path's segments [m/s], > 0.
         accel: Their acceleration [m/s²], > 0.
+        settle_speed: The task succeeds only once the end effector is inside the tolerance of
+            the last target and slower than this [m/s], > 0: a reach ends when the hand has
+            stopped.
 
     Raises:
         InvalidParameterError: on a value outside its range.
@@ -76,8 +89,11 @@ class Task(ABC):
     layouts: tuple[str, ...] = ("planar", "spatial")
 
     def __init__(self, tolerance: float = 0.05, lost_distance: float = 1.5,
-                 speed: float = PAPER_SPEED, accel: float = PAPER_ACCEL) -> None:
+                 speed: float = PAPER_SPEED, accel: float = PAPER_ACCEL,
+                 settle_speed: float = SETTLE_SPEED) -> None:
         self.tolerance = check_positive("tolerance", tolerance)
+        self.settle_speed = check_positive("settle_speed", settle_speed)
+        self._speed = 0.0
         self.lost_distance = check_positive("lost_distance", lost_distance)
         if self.lost_distance <= self.tolerance:
             raise InvalidParameterError(
@@ -164,9 +180,25 @@ class Task(ABC):
                                 n - 1) if starts.size else np.full(n, n - 1)
         self._reached = 0
         self._step = 0
+        self._speed = 0.0
+
+    def time_limit(self, damping: float) -> float:
+        """The episode's time limit [s]: the path at a slow person's pace, with a margin.
+
+        Args:
+            damping: The admittance's damping on the linear axes [N·s/m] (the heavier the robot
+                feels, the slower people move it).
+        """
+        ref = self.reference
+        assert ref is not None, "reset() first"
+        steps = np.diff(self._pos, axis=0)
+        length = float(np.sqrt((steps**2).sum(axis=1)).sum())
+        corners = int(np.count_nonzero(np.diff(np.asarray(ref.segment)) != 0)) + 1
+        slow = SLOW_FORCE / (float(damping) * 1.875)
+        return LIMIT_MARGIN * (length / slow + corners * CORNER_TIME) + LIMIT_SLACK
 
     def status(self, ee_pose: np.ndarray) -> TaskStatus:
-        """The task's view of the current step, without advancing it."""
+        """The task's view of the current step, without advancing it (the speed of the last update)."""
         ref = self.reference
         assert ref is not None, "reset() first"
         last = ref.pose.shape[0] - 1
@@ -174,7 +206,7 @@ class Task(ABC):
         p = ee_pose[: self._dim]
         err = _distance(self._pos[k], p)
         final = _distance(self._pos[last], p)
-        success = self._reached >= last and final < self.tolerance
+        success = self._reached >= last and final < self.tolerance and self._speed < self.settle_speed
         off = math.sqrt(nearest_within(self._pos, max(self._reached - _LOOK_AHEAD, 0),
                                        min(self._reached + _LOOK_AHEAD, last) + 1, p))
         return TaskStatus(
@@ -186,10 +218,20 @@ class Task(ABC):
             path_error=off,
         )
 
-    def update(self, ee_pose: np.ndarray) -> TaskStatus:
-        """Advance one control step with the end effector at ``ee_pose`` (the robot's layout)."""
+    def update(self, ee_pose: np.ndarray, ee_velocity: np.ndarray | None = None) -> TaskStatus:
+        """Advance one control step with the end effector at ``ee_pose`` (the robot's layout).
+
+        ``ee_velocity`` (task rows; None: at rest) decides whether the end effector has settled.
+        """
         assert self.reference is not None, "reset() first"
         self._step += 1
+        if ee_velocity is None:
+            self._speed = 0.0
+        else:
+            s = 0.0
+            for i in range(self._dim):
+                s += float(ee_velocity[i]) ** 2
+            self._speed = math.sqrt(s)
         a = self._reached
         b = min(a + _LOOK_AHEAD, int(self._corner[a])) + 1
         k = last_within(self._pos, a, b, ee_pose, self._tol2)
