@@ -301,6 +301,7 @@ class ScriptedOperator:
         self.models: tuple[HumanModel, ...] = tuple(people)
         self.n = len(people)
         self._ready = False
+        self._reset_info: dict[str, Any] | None = None
         self._episodes = np.zeros(self.n, dtype=np.int64)
         col = {f: np.array([getattr(m, f) for m in people], dtype=np.float64) for f in PARAMETERS}
         self._p = col
@@ -344,6 +345,7 @@ class ScriptedOperator:
         if first is not None and not self._ready:
             self._allocate(first)
         self._reset_rows(rows, per_row, gens)
+        self._reset_info = info  # the first act after a reset reads it again: not a new episode
         self._ready = True
 
     def _generators(self, rows: np.ndarray, rng: Any) -> list[np.random.Generator]:
@@ -442,8 +444,8 @@ class ScriptedOperator:
         self._vcap_force = np.maximum(p["max_force"] - margin, 0.5 * p["max_force"])
         self._vcap_torque = np.maximum(p["max_torque"] * (1.0 - margin / p["max_force"]),
                                        0.5 * p["max_torque"])
-        self.last_force = np.zeros((N, k))
-        self.last_intended = np.zeros((N, L))
+        self._last_force = np.zeros((N, k))
+        self._last_intended = np.zeros((N, L))
 
     def _reset_rows(self, rows: np.ndarray, infos: list[dict[str, Any]],
                     gens: list[np.random.Generator]) -> None:
@@ -502,12 +504,12 @@ class ScriptedOperator:
             self._int_pose[r] = pose[0]
             self._int_vel[r] = 0.0
             self._orient[r] = c[1]
-            self.last_intended[r] = pose[0]
+            self._last_intended[r] = pose[0]
         self._w[rows] = 0
         self._step[rows] = 0
         self._state[rows] = 0.0
         self._ptr[rows] = _BLOCK
-        self.last_force[rows] = 0.0
+        self._last_force[rows] = 0.0
         self.fatigue.reset(rows)
         pacing = on["pacing"][rows]
         # a person plans within what it can give: at most three quarters of its voluntary ceiling,
@@ -532,7 +534,7 @@ class ScriptedOperator:
             raise InvalidParameterError("call reset(info) before act()")
         del obs
         check_mapping("info", info, ("ee_pose",), "pass the info returned by env.step()")
-        if not self._single and "reference" in info:
+        if not self._single and "reference" in info and info is not self._reset_info:
             # the vector env reset these rows (autoreset): they start a new episode
             mask = np.asarray(info.get("_reference", np.ones(self.n, dtype=bool)), dtype=bool)
             self.reset_rows(np.flatnonzero(mask), info)
@@ -592,8 +594,8 @@ class ScriptedOperator:
         out = self._state + self._tremor(z[:, k:])
         out = _limit_rows(out, self._lin, np.where(limit, p["max_force"], np.inf),
                           np.where(limit, p["max_torque"], np.inf))
-        self.last_force = out
-        self.last_intended = target
+        self._last_force = out
+        self._last_intended = target
         self._step += 1
         action = np.clip(out / self._scale, -1.0, 1.0).astype(np.float32)
         return action[0] if self._single else action
@@ -632,6 +634,16 @@ class ScriptedOperator:
         out = np.zeros((self.n, self._k))
         out[:, self._lin] = amp * np.sin(self._phase)
         return out
+
+    @property
+    def last_force(self) -> np.ndarray:
+        """The force the person applied in the last step [N, N·m]: (n_task,), or (N, n_task)."""
+        return self._last_force[0].copy() if self._single else self._last_force.copy()
+
+    @property
+    def last_intended(self) -> np.ndarray:
+        """The pose the person intended in the last step: (layout,), or (N, layout)."""
+        return self._last_intended[0].copy() if self._single else self._last_intended.copy()
 
     def fatigue_capacity_rows(self) -> np.ndarray:
         """The fatigue model's residual capacity M_A + M_R per row (1 where fatigue is off)."""

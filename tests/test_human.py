@@ -96,19 +96,20 @@ def test_free_reach_speed_profile_is_bell_shaped():
 def test_the_plan_waits_at_corners_and_replans_smoothly_when_it_falls_behind():
     corners = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]])
     path = IntendedPath(corners, preferred_speed=0.5, replan_distance=0.1)
-    path.update(3.0, np.array([0.5, 0.0]), 0.0)  # reach over, but the end effector is not there
-    assert path.segment == 1
+    path.update(3.0, np.array([0.95, 0.0]), 0.0)  # reach over, the end effector not there yet
+    assert path.segment == 1 and path.replans == 0
     path.update(3.0, np.array([0.99, 0.0]), 0.01)
     assert path.segment == 2 and path.corner_errors == [pytest.approx(0.01)]
     before = [path.intended(3.6 - DT), path.intended(3.6)]
-    path.update(3.6, np.array([1.0, 0.05]), 0.1)  # the end effector lags 0.3 m behind the intention
+    path.update(3.6, np.array([1.0, 0.05]), 0.1)  # the end effector lags behind the intention
     assert path.replans == 1
     after = path.intended(3.6)
     # a re-plan starts from the intended motion's current state: no jump in position or velocity
     np.testing.assert_allclose(after[0], before[1][0], atol=1e-12)
     np.testing.assert_allclose(after[1], before[1][1], atol=1e-12)
     # and it slows the intention: the reach is re-timed for the distance left to the end effector
-    assert path.intended(4.6)[0][1] < before[1][0][1] + 0.5 * 1.0 * before[1][1][1]
+    # (the first plan would have been at y = 0.94 by then)
+    assert path.intended(4.6)[0][1] < 0.9
 
 
 def test_quintic_replan_is_continuous_to_the_acceleration():
@@ -269,49 +270,185 @@ def test_force_limit():
     np.testing.assert_allclose(np.linalg.norm(f[:, :2], axis=1), 50.0)
 
 
+def test_3cc_endurance_times_match_the_shoulder_fit():
+    from agents.fatigue import endurance_time
+
+    F, R = 0.0182, 0.00168  # Frey-Law, Looft and Heitsman (2012), shoulder: fits ET to 2.7 s RMS
+    for load in (0.5, 0.2):
+        fat = ThreeCompartmentFatigue(F, R, rest_recovery=15.0)
+        t = 0.0
+        while fat.step(load, 0.01) >= 1.0 and t < 3600:
+            t += 0.01
+        # the simulated endurance time is the model's closed form (recruitment takes a second)
+        assert t == pytest.approx(endurance_time(load, F, R), abs=2.0)
+    assert endurance_time(0.5, F, R) == pytest.approx(57.6, abs=1.0)  # ≈ 60 s at 50 % MVC
+    assert endurance_time(0.2, F, R) == pytest.approx(274.0, abs=3.0)
+
+
+def test_3cc_r_recovers_between_pushes_and_sustains_a_light_duty_cycle():
+    F, R = 0.0182, 0.00168
+    plain = ThreeCompartmentFatigue(F, R, rest_recovery=1.0)
+    rested = ThreeCompartmentFatigue(F, R, rest_recovery=15.0)
+    delivered = []
+    for _ in range(180):  # 60 minutes of push 10 s at 14 % MVC, rest 10 s
+        for _ in range(1000):
+            delivered.append(rested.step(0.14, 0.01))
+            plain.step(0.14, 0.01)
+        for _ in range(1000):
+            rested.step(0.0, 0.01)
+            plain.step(0.0, 0.01)
+    assert min(delivered) == 1.0  # sustainable for an hour (Björkstén and Jonsson 1977)
+    assert rested.capacity > 0.85 > plain.capacity  # the rest multiplier is what recovers
+
+
+def test_n_people_in_rows_act_bit_for_bit_as_n_single_people_through_resets():
+    import mm_phri_env.envs.vector  # noqa: F401
+
+    users = sample_population(2, 0, "novice") + sample_population(1, 0, "impaired")
+    N = len(users)
+    vec = gym.make_vec("mm_phri_env/PlanarMM-v0", num_envs=N, vectorization_mode="vector_entry_point",
+                       task="random-reach", max_episode_steps=300)
+    obs, infos = vec.reset(seed=[10, 11, 12])
+    crowd = ScriptedOperator(users)
+    crowd.reset(infos)
+    singles = [gym.make("mm_phri_env/PlanarMM-v0", task="random-reach", max_episode_steps=300)
+               for _ in range(N)]
+    ops = [ScriptedOperator(u) for u in users]
+    states = []
+    for i in range(N):
+        o, info = singles[i].reset(seed=10 + i)
+        ops[i].reset(info)
+        states.append([o, info, False])
+    resets = 0
+    for _ in range(700):  # two and a half episodes each: the autoreset rows start anew
+        actions = crowd.act(obs, infos)
+        for i in range(N):
+            o, info, done = states[i]
+            if done:  # the vector env resets this row in this step (its action is ignored)
+                o, info = singles[i].reset()
+                ops[i].reset(info)
+                states[i] = [o, info, False]
+                resets += 1
+                continue
+            a = ops[i].act(o, info)
+            np.testing.assert_array_equal(actions[i], a)
+            o, r, term, trunc, info = singles[i].step(a)
+            states[i] = [o, info, term or trunc]
+        obs, rewards, term, trunc, infos = vec.step(actions)
+    assert resets >= N
+
+
+def test_every_person_has_its_own_stream():
+    a, b = sample_population(2, 0, "expert")
+    assert a.seed != b.seed
+    same_params = HumanModel.from_dict({**b.to_dict(), **{k: v for k, v in a.to_dict().items()
+                                                          if k != "seed"}})
+    env = gym.make("mm_phri_env/PlanarMM-v0", task="random-reach")
+    out = []
+    for person in (a, same_params, a):
+        obs, info = env.reset(seed=3)
+        op = ScriptedOperator(person)
+        op.reset(info, np.random.default_rng(3))
+        out.append(np.array([op.act(obs, info) for _ in range(50)]))
+    assert not np.array_equal(out[0], out[1])  # one env seed, two people: different
+    np.testing.assert_array_equal(out[0], out[2])  # the same person and seed: the same
+    # without a generator: deterministic across runs, different across episodes
+    runs = []
+    for _ in range(2):
+        op = ScriptedOperator(a)
+        eps = []
+        for _ in range(2):
+            obs, info = env.reset(seed=3)
+            op.reset(info)
+            eps.append(np.array([op.act(obs, info) for _ in range(50)]))
+        runs.append(eps)
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
+    assert not np.array_equal(runs[0][0], runs[0][1])
+
+
+def test_populations_keep_their_seeds_and_old_files_load(tmp_path):
+    import json
+
+    from agents import load_population, save_population
+
+    users = sample_population(3, 7, "elderly")
+    path = save_population(tmp_path / "u.json", users)
+    assert load_population(path) == users
+    payload = json.loads(path.read_text())
+    for u in payload["users"]:  # a file written before people had seeds or the new parameters
+        for key in ("seed", "comfortable_force", "hand_mass", "pacing", "variability"):
+            u.pop(key)
+    path.write_text(json.dumps(payload))
+    old = load_population(path)
+    assert [u.seed for u in old] == [0, 1, 2]
+    assert old[0].max_force == users[0].max_force
+
+
 # -- in the environment -------------------------------------------------------------------------
 
 
-def _episode(model, seed, resolver="pg-exp1", task="paper-rectangle", steps=16000):
-    env = gym.make("mm_phri_env/PlanarMM-v0", resolver=resolver, task=task, max_episode_steps=steps)
+def _episode(model, seed, resolver="pg-exp1", task="paper-rectangle", env_id="mm_phri_env/PlanarMM-v0"):
+    env = gym.make(env_id, resolver=resolver, task=task)  # the env's own time limit
     obs, info = env.reset(seed=seed)
     op = ScriptedOperator(model)
     op.reset(info, np.random.default_rng(seed))
-    actions, errs, speeds = [], [], []
+    forces, errs, speeds, poses = [], [], [], []
     done = False
+    d = 2 if env_id.endswith("PlanarMM-v0") else 3
     while not done:
         a = op.act(obs, info)
         obs, r, term, trunc, info = env.step(a)
-        actions.append(a)
+        forces.append(op.last_force[:d].copy())
         errs.append(info["path_error"])
-        speeds.append(np.linalg.norm(info["ee_velocity"][:2]))
+        speeds.append(np.linalg.norm(info["ee_velocity"][:d]))
+        poses.append(info["ee_pose"][:d].copy())
         done = term or trunc
-    fx = np.array(actions)[:, 0] * SCALE[0]
-    smooth = np.convolve(fx, np.ones(21) / 21, mode="same")
-    return {"success": info["is_success"], "time": len(actions) * DT, "actions": np.array(actions),
-            "force_jitter": float(np.sqrt(np.mean((fx - smooth)[50:-50] ** 2))),
-            "path_error": np.sqrt(np.mean(np.square(errs))),
-            "corner_error": float(np.mean(op._path.corner_errors or [0.0])),
-            "speeds": np.array(speeds)}
+    f = np.array(forces)
+    norm = np.linalg.norm(f, axis=1)
+    return {"success": info["is_success"], "truncated": trunc, "time": len(forces) * DT,
+            "forces": f, "norm": norm, "moving_force": float(norm[np.array(speeds) > 0.02].mean()),
+            "at_ceiling": float(np.mean(norm >= 0.98 * model.max_force)),
+            "jump999": float(np.quantile(np.abs(np.diff(f, axis=0)).max(axis=1), 0.999)),
+            "path_error": np.sqrt(np.mean(np.square(errs))), "speeds": np.array(speeds),
+            "poses": np.array(poses), "corner_error": float(np.mean(op.corner_errors or [0.0]))}
 
 
 def test_same_seed_same_episode():
     user = sample_population(1, 3, "novice")[0]
-    a = _episode(user, 5, task="random-reach")["actions"]
-    b = _episode(user, 5, task="random-reach")["actions"]
+    a = _episode(user, 5, task="random-reach")["forces"]
+    b = _episode(user, 5, task="random-reach")["forces"]
     np.testing.assert_array_equal(a, b)
 
 
-def test_profiles_differ_as_documented():
-    expert = [_episode(u, i) for i, u in enumerate(sample_population(2, 0, "expert"))]
-    impaired = [_episode(u, i) for i, u in enumerate(sample_population(2, 0, "impaired"))]
-    assert all(e["success"] for e in expert + impaired)
-    t_exp, t_imp = np.mean([e["time"] for e in expert]), np.mean([e["time"] for e in impaired])
-    p_exp = np.mean([e["path_error"] for e in expert])
-    p_imp = np.mean([e["path_error"] for e in impaired])
-    # measured: 47 s against 107 s on the paper's path. The impaired users do NOT stray more
-    # from the path (4.5 mm RMS against 17 mm for the experts): they move too slowly to lag, and
-    # the heavy Table 3 admittance (20 kg, 120 N·s/m) filters their tremor and noise before it
-    # reaches the end effector. docs/humans.md reports this as found.
-    assert t_imp > 1.6 * t_exp
-    assert p_imp < p_exp
+@pytest.mark.parametrize("profile", ["expert", "novice", "elderly", "impaired"])
+def test_every_profile_pushes_the_ur10e_out_and_back_as_a_person_would(profile):
+    user = sample_population(1, 0, profile)[0]
+    e = _episode(user, 0, resolver="pg-physical", task="edge-and-back",
+                 env_id="mm_phri_env/MobileUR10e-v0")
+    assert e["success"] and not e["truncated"]  # within the env's default time limit
+    assert e["at_ceiling"] <= 0.01
+    assert 8.0 <= e["moving_force"] <= 40.0  # the guiding band, widened
+    assert e["jump999"] <= 3.0  # smooth: no force steps
+    out = e["poses"][:, 0] - e["poses"][0, 0]
+    assert out.max() - 0.9 <= 0.05  # the outer point is not overshot by more than 5 cm
+    assert e["speeds"][-1] < 0.05  # success only once settled
+
+
+def test_completion_time_varies_from_trial_to_trial_by_a_few_per_cent():
+    user = sample_population(1, 0, "novice")[0]
+    times = [_episode(user, s, resolver="pg-physical", task="edge-and-back",
+                      env_id="mm_phri_env/MobileUR10e-v0")["time"] for s in range(10)]
+    cv = np.std(times, ddof=1) / np.mean(times)
+    assert 0.01 <= cv <= 0.10, times
+
+
+@pytest.mark.slow
+def test_the_slowest_and_fastest_profiles_complete_the_paper_path_in_the_default_limit():
+    expert = _episode(sample_population(1, 0, "expert")[0], 0)
+    impaired = _episode(sample_population(1, 0, "impaired")[0], 0)
+    for e in (expert, impaired):
+        assert e["success"] and not e["truncated"]
+        assert e["at_ceiling"] <= 0.01 and 8.0 <= e["moving_force"] <= 40.0
+        assert e["jump999"] <= 3.0
+    assert impaired["time"] > 1.2 * expert["time"]

@@ -148,6 +148,11 @@ class EpisodeLog:
         return cls(arrays, comps, meta)
 
 
+#: How long a paper run may go on after its path's last sample is due, for the end effector to
+#: settle at the last target (a lagging platform takes a few seconds to catch up) [s].
+SETTLE_TIME = 5.0
+
+
 def record_episode(env: Any, operator: Any, seed: int, meta: dict[str, Any] | None = None,
                    max_steps: int | None = None, frames: dict[int, np.ndarray] | None = None,
                    stop_at_path_end: bool = False) -> EpisodeLog:
@@ -161,8 +166,8 @@ def record_episode(env: Any, operator: Any, seed: int, meta: dict[str, Any] | No
         max_steps: Stop after this many steps even if the env does not (None: run to the end).
         frames: If given, rendered RGB frames are put here (step → image) for each step key it
             already holds (the env needs ``render_mode="rgb_array"``).
-        stop_at_path_end: Also stop one second after the intended path's last sample is due (the
-            paper's runs; the second lets the end effector settle at the last target).
+        stop_at_path_end: Also stop :data:`SETTLE_TIME` after the intended path's last sample is
+            due (the paper's runs; the time lets the end effector settle at the last target).
 
     Returns:
         The :class:`EpisodeLog`.
@@ -195,8 +200,8 @@ def record_episode(env: Any, operator: Any, seed: int, meta: dict[str, Any] | No
     k = 0
     wanted = set(frames) if frames is not None else set()
     path_end = segments.shape[0] - 1
-    # a task ends when the end effector has settled at the last target: give it a second for that
-    settle_steps = round(1.0 / dt)
+    # a task ends when the end effector has settled at the last target: give it time for that
+    settle_steps = round(SETTLE_TIME / dt)
     while max_steps is None or k < max_steps:
         if k in wanted:
             frames[k] = np.asarray(env.render())  # type: ignore[index]
