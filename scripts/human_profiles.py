@@ -1,15 +1,17 @@
-"""How each synthetic user profile fares on the paper's path under MPP and PG Experiment 1.
+"""How each synthetic user profile fares on a task under MPP and PG, as a table and as plots.
 
     python scripts/human_profiles.py --users 5 --out results/profiles.md
+    python scripts/human_profiles.py --env mm_phri_env/MobileUR10e-v0 --plots results/profiles
 
 Draws ``--users`` people per profile (``expert``, ``novice``, ``elderly``, ``impaired``; seed
-``--seed``), lets each push the planar robot along ``paper-rectangle`` (scripted operator, default
-lagged base) with each resolver, and prints a Markdown table per profile and resolver: the share of
-users who complete the path, their completion time, and their tracking error: the RMS and the
-maximum of ``info["path_error"]``, the distance from the intended path (not from the sample due by
-the path's own clock, which a person at its own pace is not aiming at). Episodes may last up to
-``--max-seconds`` (150 s by default; the env's own limit, 50 s, is too short for the slower
-profiles).
+``--seed``), lets each push the robot along ``--task`` (scripted operator, the env's defaults and
+its own time limit) with each resolver, and prints a Markdown table per profile and resolver: the
+share of users who complete the task, their completion time, their path error (RMS of
+``info["path_error"]``, the distance from the intended path), the mean force while the end
+effector moves, the share of steps with the force at the person's ceiling (≥ 98 % of
+``max_force``) and the 99.9th percentile of the force's change between consecutive steps.
+``--plots DIR`` writes, per profile, the first user's force, end-effector speed, path and applied
+force spectrum (``DIR/<profile>.png``).
 """
 
 from __future__ import annotations
@@ -24,29 +26,69 @@ from tqdm import tqdm
 import mm_phri_env  # noqa: F401  (registers the environments)
 from agents import PROFILES, ScriptedOperator, sample_population
 
-RESOLVERS = ("mpp", "pg-exp1")
+RESOLVERS = {"mm_phri_env/PlanarMM-v0": ("mpp", "pg-exp1"),
+             "mm_phri_env/MobileUR10e-v0": ("mpp", "pg-physical")}
 
 
-def episode(user, resolver: str, seed: int, max_seconds: float) -> dict[str, float]:
-    """One user on paper-rectangle: success, completion time [s], path error RMS and max [m]."""
-    env = gym.make("mm_phri_env/PlanarMM-v0", resolver=resolver, task="paper-rectangle",
-                   max_episode_steps=1)  # replaced below, once the control period is known
-    control_dt = env.unwrapped.control_dt  # type: ignore[attr-defined]
-    env = gym.make("mm_phri_env/PlanarMM-v0", resolver=resolver, task="paper-rectangle",
-                   max_episode_steps=round(max_seconds / control_dt))
+def episode(user, env_id: str, task: str, resolver: str, seed: int) -> dict:
+    """One user on ``task``: the summary numbers and the per-step traces."""
+    env = gym.make(env_id, resolver=resolver, task=task)
     obs, info = env.reset(seed=seed)
+    dt = float(info["control_dt"])
     op = ScriptedOperator(user)
     op.reset(info, np.random.default_rng(seed))
-    errors = []
+    d = 2 if info["wrench_scale"].shape[0] == 3 else 3
+    errors, forces, speeds, points = [], [], [], []
+    path = np.asarray(info["reference"]["pose"])[:, :d]
     done = False
     while not done:
         obs, _, term, trunc, info = env.step(op.act(obs, info))
         errors.append(info["path_error"])
+        forces.append(op.last_force[:d].copy())
+        speeds.append(float(np.linalg.norm(info["ee_velocity"][:d])))
+        points.append(info["ee_pose"][:d].copy())
         done = term or trunc
     env.close()
-    e = np.asarray(errors)
-    return {"success": float(info["is_success"]), "time": len(e) * control_dt,
-            "rms": float(np.sqrt(np.mean(e**2))), "max": float(e.max())}
+    e, f, v = np.asarray(errors), np.asarray(forces), np.asarray(speeds)
+    norm = np.linalg.norm(f, axis=1)
+    jump = np.abs(np.diff(f, axis=0)).max(axis=1)
+    return {"success": float(info["is_success"]), "time": len(e) * dt, "dt": dt,
+            "rms": float(np.sqrt(np.mean(e**2))), "moving_force": float(norm[v > 0.02].mean()),
+            "ceiling": float(np.mean(norm >= 0.98 * user.max_force)),
+            "jump999": float(np.quantile(jump, 0.999)), "force": f, "speed": v,
+            "points": np.asarray(points), "path": path, "user": user}
+
+
+def plot(profile: str, res: dict, path: Path) -> None:
+    """Force, speed, path and force spectrum of one episode, on one figure."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(11, 7), layout="constrained")
+    ax = fig.subplots(2, 2)
+    t = np.arange(res["force"].shape[0]) * res["dt"]
+    norm = np.linalg.norm(res["force"], axis=1)
+    ax[0, 0].plot(t, norm, lw=0.8)
+    ax[0, 0].axhline(res["user"].max_force, color="r", ls="--", lw=1, label="max_force")
+    ax[0, 0].axhspan(10, 30, color="g", alpha=0.1, label="10–30 N (Sawers et al. 2017)")
+    ax[0, 0].set(xlabel="time [s]", ylabel="|F| [N]", title="applied force")
+    ax[0, 0].legend(loc="upper right", fontsize=8)
+    ax[0, 1].plot(t, res["speed"], lw=0.8)
+    ax[0, 1].set(xlabel="time [s]", ylabel="speed [m/s]", title="end-effector speed")
+    ax[1, 0].plot(res["path"][:, 0], res["path"][:, 1], color="0.6", lw=2, label="task path")
+    ax[1, 0].plot(res["points"][:, 0], res["points"][:, 1], lw=0.8, label="end effector")
+    ax[1, 0].set(xlabel="x [m]", ylabel="y [m]", title="path (top view)")
+    ax[1, 0].legend(fontsize=8)
+    fx = res["force"][:, 0] - res["force"][:, 0].mean()
+    hz = np.fft.rfftfreq(fx.size, res["dt"])
+    spec = np.abs(np.fft.rfft(fx * np.hanning(fx.size))) ** 2
+    ax[1, 1].semilogy(hz[1:], spec[1:], lw=0.6)
+    f0 = res["user"].tremor_frequency
+    ax[1, 1].axvspan(f0 - 1, f0 + 1, color="orange", alpha=0.2, label=f"tremor band {f0:.1f} ± 1 Hz")
+    ax[1, 1].set(xlabel="frequency [Hz]", ylabel="power of Fx", title="applied force spectrum",
+                 xlim=(0, 20))
+    ax[1, 1].legend(fontsize=8)
+    fig.suptitle(f"{profile}: success {bool(res['success'])}, {res['time']:.1f} s")
+    fig.savefig(path, dpi=90)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -54,29 +96,35 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--users", type=int, default=5, help="people per profile")
     parser.add_argument("--seed", type=int, default=0, help="seed of the populations")
-    parser.add_argument("--max-seconds", type=float, default=150.0, help="episode time limit [s]")
+    parser.add_argument("--env", default="mm_phri_env/PlanarMM-v0", choices=sorted(RESOLVERS))
+    parser.add_argument("--task", default=None, help="task (default: the env's paper task)")
     parser.add_argument("--out", type=Path, default=None, help="also write the table here")
+    parser.add_argument("--plots", type=Path, default=None, help="write per-profile plots here")
     args = parser.parse_args(argv)
-    rows = []
+    task = args.task or ("paper-rectangle" if "Planar" in args.env else "edge-and-back")
+    resolvers = RESOLVERS[args.env]
     jobs = [(p, r, u, i) for p in PROFILES for i, u in enumerate(sample_population(args.users, args.seed, p))
-            for r in RESOLVERS]
-    results: dict[tuple[str, str], list[dict[str, float]]] = {}
+            for r in resolvers]
+    results: dict[tuple[str, str], list[dict]] = {}
     for profile, resolver, user, i in tqdm(jobs, desc="episodes"):
-        res = episode(user, resolver, args.seed + i, args.max_seconds)
+        res = episode(user, args.env, task, resolver, args.seed + i)
         results.setdefault((profile, resolver), []).append(res)
-    lines = [f"Paper path (`paper-rectangle`), scripted operator, {args.users} users per profile "
-             f"(population seed {args.seed}), lagged base, time limit {args.max_seconds:g} s.",
-             "", "| profile | resolver | success | completion time [s] | tracking error RMS [mm] "
-             "| tracking error max [mm] |", "|---|---|---|---|---|---|"]
+        if args.plots is not None and i == 0 and resolver == resolvers[-1]:
+            args.plots.mkdir(parents=True, exist_ok=True)
+            plot(profile, res, args.plots / f"{profile}.png")
+    lines = [f"`{args.env}`, `{task}`, scripted operator, {args.users} users per profile "
+             f"(population seed {args.seed}), the env's defaults and time limit.", "",
+             "| profile | resolver | success | completion time [s] | path error RMS [mm] | "
+             "force while moving [N] | at the ceiling [%] | 99.9 % of abs(ΔF) [N] |",
+             "|---|---|---|---|---|---|---|---|"]
     for (profile, resolver), res in results.items():
         s = np.array([r["success"] for r in res])
         t = np.array([r["time"] for r in res if r["success"]])
-        rms = np.array([r["rms"] for r in res]) * 1e3
-        mx = np.array([r["max"] for r in res]) * 1e3
+        col = {k: np.array([r[k] for r in res]) for k in ("rms", "moving_force", "ceiling", "jump999")}
         time_text = f"{t.mean():.1f} ± {t.std():.1f}" if t.size else "–"
         lines.append(f"| {profile} | {resolver} | {int(s.sum())}/{s.size} | {time_text} | "
-                     f"{rms.mean():.1f} ± {rms.std():.1f} | {mx.mean():.0f} ± {mx.std():.0f} |")
-        rows.append((profile, resolver))
+                     f"{col['rms'].mean() * 1e3:.1f} | {col['moving_force'].mean():.1f} | "
+                     f"{col['ceiling'].max() * 100:.2f} | {col['jump999'].max():.2f} |")
     text = "\n".join(lines) + "\n"
     print(text)
     if args.out is not None:

@@ -65,8 +65,8 @@ class MobileUR10eEnv(MMPhriEnv, EzPickle):
     ## Episode end
     ``terminated`` when the task is complete or unrecoverable (the end effector more than the
     task's ``lost_distance`` from the path near the point reached, or a joint outside the limits of
-    ``mobile_ur10e()``). Truncation comes from ``TimeLimit``: 3000 steps (30 s at 100 Hz; the
-    default edge-and-back push takes about 8 s).
+    ``mobile_ur10e()``). ``truncated`` at the task's own time limit (``info["time_limit"]``,
+    ``Task.time_limit``; about 100 s for the default edge-and-back push).
 
     ## Arguments
     | argument | default | meaning |

@@ -64,10 +64,9 @@ class PlanarMMEnv(MMPhriEnv, EzPickle):
     ## Episode end
     ``terminated`` when the task is complete (``info["is_success"]``) or unrecoverable
     (``info["unrecoverable"]``): the end effector more than ``lost_distance`` (1.5 m) from the
-    path near the point it reached, or a joint outside ``robot.q_lower``/``q_upper``. Truncation comes from
-    the ``TimeLimit`` wrapper: 5000 steps (50 s at 100 Hz; the paper's path takes 40.3 s). The
-    limit counts steps, not seconds: with another ``control_dt`` pass ``max_episode_steps`` to
-    ``gym.make`` (e.g. 12000 at ``control_dt=0.004``), or the paper's path cannot be finished.
+    path near the point it reached, or a joint outside ``robot.q_lower``/``q_upper``; the task is
+    complete once the end effector has settled at the last target. ``truncated`` at the task's own
+    time limit (``info["time_limit"]``, in seconds: ``Task.time_limit``), whatever ``control_dt``.
     With ``start`` other than ``"task"`` the intended path begins with an approach segment from
     where the end effector starts (segment index −1).
 

@@ -13,7 +13,7 @@ A study is a TOML file or command-line flags (``scripts/evaluate.py``). Its keys
 | ``trajectory`` | ``true`` | also run the ideal trajectory follower |
 | ``policies`` | ``[]`` | learned operators ``{path = "...", name = "..."}`` (each trained under a resolver) |
 | ``seeds`` | ``[0]`` | env seeds of every (resolver, operator, task) |
-| ``max_seconds`` | ``150.0`` | episode time limit [s] |
+| ``max_seconds`` | none | cut episodes short [s]; by default each env's own time limit (its task's) applies |
 | ``env_kwargs`` | ``{}`` | keyword arguments of the env |
 | ``save_episodes`` | ``1`` | episode logs kept per (resolver, profile) for the figures |
 """
@@ -56,7 +56,7 @@ class StudyConfig:
     trajectory: bool = True
     policies: tuple[dict[str, str], ...] = ()
     seeds: tuple[int, ...] = (0,)
-    max_seconds: float = 150.0
+    max_seconds: float | None = None
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     save_episodes: int = 1
 
@@ -88,7 +88,8 @@ class StudyConfig:
             raise InvalidParameterError(
                 f"seeds must be a non-empty list of integers >= 0, got {self.seeds!r}")
         object.__setattr__(self, "seeds", seeds)
-        if not isinstance(self.max_seconds, int | float) or not 0 < float(self.max_seconds) < 1e5:
+        if self.max_seconds is not None and (isinstance(self.max_seconds, bool) or not isinstance(
+                self.max_seconds, int | float) or not 0 < float(self.max_seconds) < 1e5):
             raise InvalidParameterError(f"max_seconds must lie in (0, 1e5) s, got {self.max_seconds!r}")
         if not isinstance(self.env_kwargs, dict):
             raise InvalidParameterError(f"env_kwargs must be a table, got {self.env_kwargs!r}")

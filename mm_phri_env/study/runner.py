@@ -87,9 +87,10 @@ def run_job(job: dict[str, Any], episode_path: str | None = None) -> dict[str, A
     from mm_phri_env.study.episode_log import record_episode
 
     env = gym.make(job["env"], resolver=job["resolver"], task=job["task"], **job["env_kwargs"])
-    steps = round(job["max_seconds"] / env.unwrapped.control_dt)  # type: ignore[attr-defined]
-    env = gym.make(job["env"], resolver=job["resolver"], task=job["task"],
-                   max_episode_steps=steps, **job["env_kwargs"])
+    if job["max_seconds"] is not None:  # cut short; otherwise the env's own time limit applies
+        steps = round(job["max_seconds"] / env.unwrapped.control_dt)  # type: ignore[attr-defined]
+        env = gym.make(job["env"], resolver=job["resolver"], task=job["task"],
+                       max_episode_steps=steps, **job["env_kwargs"])
     if job["operator"] == "trajectory":
         op: Any = TrajectoryOperator()
     elif job["operator"] == "scripted":
