@@ -142,7 +142,7 @@ def test_out_of_range_actions_are_clipped():
 
 @pytest.mark.slow
 def test_ten_thousand_random_steps_are_finite_and_warning_free():
-    env = gym.make(ENV_ID, task="random-reach")
+    env = gym.make(ENV_ID, task="random-reach", max_episode_steps=3000)
     env.reset(seed=1)
     rng = np.random.default_rng(1)
     resets = 0
@@ -236,10 +236,18 @@ def test_documented_defaults_match_the_signature():
         assert eval(text) == sig[name].default, name
 
 
-def test_time_limit_counts_steps():
-    env = gym.make(ENV_ID, control_dt=0.004, sim_dt=0.002, max_episode_steps=12000)
-    assert env.spec.max_episode_steps == 12000
-    assert gym.make(ENV_ID).spec.max_episode_steps == 5000
+def test_the_env_truncates_at_its_task_time_limit_in_seconds():
+    assert gym.make(ENV_ID).spec.max_episode_steps is None  # no TimeLimit wrapper
+    for dt in (0.01, 0.004):
+        env = gym.make(ENV_ID, task="random-reach", control_dt=dt, sim_dt=0.002)
+        _, info = env.reset(seed=0)
+        limit = info["time_limit"]
+        assert 30.0 < limit < 1000.0
+        assert env.unwrapped.time_limit_steps == pytest.approx(limit / dt, abs=1)
+        env.unwrapped.time_limit_steps = 5  # cut short to see the truncation
+        for k in range(5):
+            *_, term, trunc, _ = env.step(np.zeros(3, dtype=np.float32))
+        assert trunc and not term
 
 
 def test_render_fps_follows_the_control_rate_and_large_frames_work():

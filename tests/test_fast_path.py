@@ -100,7 +100,7 @@ def test_the_fast_path_gives_the_general_paths_episodes_bitwise(env_id, kwargs):
 @pytest.mark.parametrize("env_id", [PLANAR, UR10E])
 def test_episodes_that_end_in_success_agree_too(env_id):
     kwargs = {"task": "random-reach" if env_id == PLANAR else "random-reach-3d", **NOISY}
-    steps = 700 if env_id == PLANAR else 950  # the operator completes the first reach by then
+    steps = 900 if env_id == PLANAR else 1400  # the operator completes the first reach by then
     fast, _, _ = _episodes(env_id, True, kwargs, steps, operator=True, horizon=2000)
     slow, _, _ = _episodes(env_id, False, kwargs, steps, operator=True, horizon=2000)
     successes = [s for s in fast if isinstance(s, tuple) and s[4]["is_success"]]
@@ -192,7 +192,7 @@ class _OwnResolver(Resolver):
 
 
 class _OwnTask(RandomReachTask):
-    def update(self, ee_pose):
+    def update(self, ee_pose, ee_velocity=None):
         return super().update(ee_pose)
 
 
