@@ -43,10 +43,11 @@ import numpy as np
 
 from agents.fatigue import ThreeCompartmentFatigue
 from agents.intention import ReachPlanner, path_corners
-from agents.limb import motor_step
+from agents.limb import limit_rows, motor_step
 from mm_phri_env._validation import check_mapping
 from mm_phri_env.exceptions import InvalidParameterError, InvalidShapeError, InvalidTypeError
 from mm_phri_env.kinematics._pose_kernels import pose_error_rows
+from mm_phri_env.kinematics.poses import linear_axes
 
 #: Every HumanModel parameter: (unit, valid range as (low, high, low inclusive), typical-value source).
 PARAMETERS: dict[str, tuple[str, tuple[float, float, bool], str]] = {
@@ -394,7 +395,7 @@ class ScriptedOperator:
         self._L = 3 if self._planar else 7
         self._d = 2 if self._planar else 3
         self._dt = float(info["control_dt"])
-        self._lin = np.array([True, True, False]) if self._planar else np.array([True] * 3 + [False] * 3)
+        self._lin = linear_axes(k)
         self._dl = int(self._lin.sum())
         p, on = self._p, self._on
         lin = self._lin
@@ -582,7 +583,7 @@ class ScriptedOperator:
         force = force + np.where(pacing, self._M * target_acc + self._C * target_vel, 0.0)
         # 4. the voluntary ceiling, then fatigue
         limit = on["force_limit"]
-        force = _limit_rows(force, self._lin, np.where(limit, self._vcap_force, np.inf),
+        force = limit_rows(force, self._lin, np.where(limit, self._vcap_force, np.inf),
                             np.where(limit, self._vcap_torque, np.inf))
         load = np.sqrt(np.sum(force[:, self._lin] ** 2, axis=1)) / p["max_voluntary_force"]
         delivered = self.fatigue.step(load, self._dt)
@@ -592,7 +593,7 @@ class ScriptedOperator:
         noise = np.where(on["noise"][:, None], z[:, :k], 0.0)
         self._state = motor_step(self._state, force, noise, self._alpha, self._floor, self._slope)
         out = self._state + self._tremor(z[:, k:])
-        out = _limit_rows(out, self._lin, np.where(limit, p["max_force"], np.inf),
+        out = limit_rows(out, self._lin, np.where(limit, p["max_force"], np.inf),
                           np.where(limit, p["max_torque"], np.inf))
         self._last_force = out
         self._last_intended = target
@@ -673,15 +674,3 @@ class ScriptedOperator:
             return f"ScriptedOperator(profile={self.model.profile!r})"
         return f"ScriptedOperator({self.n} people)"
 
-
-def _limit_rows(force: np.ndarray, linear: np.ndarray, max_force: np.ndarray,
-                max_torque: np.ndarray) -> np.ndarray:
-    """Scale each row's force part to at most ``max_force`` and its torque part to ``max_torque``."""
-    out = force.copy()
-    for mask, cap in ((linear, max_force), (~linear, max_torque)):
-        norm = np.sqrt(np.sum(out[:, mask] ** 2, axis=1))
-        over = norm > cap
-        if over.any():
-            factor = np.where(over, cap / np.where(over, norm, 1.0), 1.0)
-            out[:, mask] *= factor[:, None]
-    return out

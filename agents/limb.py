@@ -28,7 +28,7 @@ import numpy as np
 
 from mm_phri_env._validation import check_mapping
 from mm_phri_env.exceptions import InvalidParameterError, check_nonnegative
-from mm_phri_env.kinematics.poses import pose_error
+from mm_phri_env.kinematics.poses import linear_axes, pose_error
 
 if TYPE_CHECKING:
     from agents.human import HumanModel
@@ -101,7 +101,7 @@ class LimbState:
         self.scale = np.asarray(info["wrench_scale"], dtype=np.float64)
         self.control_dt = float(info["control_dt"])
         n = self.scale.shape[0]
-        self.linear = np.array([True, True, False]) if n == 3 else np.array([True] * 3 + [False] * 3)
+        self.linear = linear_axes(n)
         self.cap = np.where(self.linear, model.max_force, model.max_torque)
         ref = info["reference"]
         self._ref_pose = np.asarray(ref["pose"], dtype=np.float64)
@@ -140,10 +140,8 @@ class LimbState:
         a = np.clip(np.asarray(command, dtype=np.float64), -1.0, 1.0)
         force = a * self.cap
         if self.model.force_limit:
-            for mask, cap in ((self.linear, self.model.max_force), (~self.linear, self.model.max_torque)):
-                norm = float(np.linalg.norm(force[mask]))
-                if norm > cap:
-                    force[mask] *= cap / norm
+            force = limit_rows(force[None], self.linear, np.array([self.model.max_force]),
+                               np.array([self.model.max_torque]))[0]
         out = self.motor.step(force)
         self._k += 1
         return np.clip(out / self.scale, -1.0, 1.0).astype(np.float32), out
@@ -220,3 +218,16 @@ class HumanLimb(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if self.lost_penalty and info.get("unrecoverable", False):
             reward -= self.lost_penalty
         return self._limb.observe(obs, info), reward, terminated, truncated, info
+
+
+def limit_rows(force: np.ndarray, linear: np.ndarray, max_force: np.ndarray,
+               max_torque: np.ndarray) -> np.ndarray:
+    """Scale each row's force part to at most ``max_force`` and its torque part to ``max_torque`` (N,)."""
+    out = force.copy()
+    for mask, cap in ((linear, max_force), (~linear, max_torque)):
+        norm = np.sqrt(np.sum(out[:, mask] ** 2, axis=1))
+        over = norm > cap
+        if over.any():
+            factor = np.where(over, cap / np.where(over, norm, 1.0), 1.0)
+            out[:, mask] *= factor[:, None]
+    return out

@@ -39,6 +39,7 @@ import mm_phri_env
 from agents import HumanLimb, HumanModel, PolicyOperator, load_population
 from agents.learned import ALGORITHMS, CONFIG_NAME, NORMALIZE_NAME
 from mm_phri_env.exceptions import InvalidParameterError
+from mm_phri_env.kinematics.poses import linear_axes
 from mm_phri_env.redundancy import preset_names
 
 #: Seeds of the held-out evaluation start here; training and EvalCallback seeds stay below.
@@ -91,10 +92,9 @@ def warm_start(model: Any, venv: Any, config: dict[str, Any]) -> dict[str, float
 
     n_task = venv.action_space.shape[0]
     human = HumanModel.from_dict(config["human"])
-    linear = np.arange(n_task) < (2 if n_task == 3 else 3)
+    linear = linear_axes(n_task)
     stiffness = np.where(linear, human.stiffness, 2 * human.rotational_stiffness)
-    axes = [True, True, False] if n_task == 3 else [True] * 3 + [False] * 3
-    damping = AdmittanceParams.table3(axes).damping
+    damping = AdmittanceParams.table3(list(linear)).damping
     cap = np.where(linear, human.max_force, human.max_torque)
     raw, acts, rews, dones_all, wins, ends = [], [], [], [], 0, 0
     rng = np.random.default_rng(config["seed"])

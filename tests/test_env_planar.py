@@ -245,7 +245,7 @@ def test_the_env_truncates_at_its_task_time_limit_in_seconds():
         assert 30.0 < limit < 1000.0
         assert env.unwrapped.time_limit_steps == pytest.approx(limit / dt, abs=1)
         env.unwrapped.time_limit_steps = 5  # cut short to see the truncation
-        for k in range(5):
+        for _ in range(5):
             *_, term, trunc, _ = env.step(np.zeros(3, dtype=np.float32))
         assert trunc and not term
 

@@ -30,7 +30,7 @@ from mm_phri_env.exceptions import (
     UnknownNameError,
     check_positive,
 )
-from mm_phri_env.kinematics.poses import pose_error_unchecked
+from mm_phri_env.kinematics.poses import linear_axes, pose_error_unchecked
 from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.redundancy import Resolver, make_resolver
 from mm_phri_env.rendering import RENDER_MODES, SceneRenderer
@@ -348,7 +348,7 @@ class MMPhriEnv(gym.Env):
         info["admittance"] = self.admittance_params
         info["wrench_scale"] = self.wrench_scale.copy()
         info["control_dt"] = self.control_dt
-        damping = self.admittance_params.damping[self._linear_axes()]
+        damping = self.admittance_params.damping[linear_axes(self.robot.n_task)]
         #: The episode's time limit [s] and in steps (the task's: its path at a slow pace).
         self.time_limit = float(self.task.time_limit(float(np.max(damping))))
         self.time_limit_steps = max(1, math.ceil(self.time_limit / self.control_dt - 1e-9))
@@ -436,11 +436,6 @@ class MMPhriEnv(gym.Env):
         if self.render_mode == "human":
             self.render()
         return self._get_obs(), reward, terminated, False, info
-
-    def _linear_axes(self) -> np.ndarray:
-        """Which task rows are linear (force) axes."""
-        n = self.robot.n_task
-        return np.array([True, True, False]) if n == 3 else np.array([True] * 3 + [False] * (n - 3))
 
     def _read_plant(self) -> None:
         """Read the plant's state once per step (every consumer below shares these copies)."""

@@ -134,6 +134,11 @@ def pose_from_transform(T: np.ndarray, layout: str) -> np.ndarray:
     raise UnknownNameError("pose layout", layout, POSE_SIZES)
 
 
+def linear_axes(n_task: int) -> np.ndarray:
+    """Which of a task's velocity rows are linear (force) axes: (vx, vy | ωz) planar, 3 + 3 spatial."""
+    return np.arange(n_task) < (2 if n_task == 3 else 3)
+
+
 def layout_of(pose: np.ndarray) -> str:
     """The layout of a pose array from its last axis (3: planar, 7: spatial).
 
