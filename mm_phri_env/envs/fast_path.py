@@ -714,8 +714,7 @@ class FastPath:
         env._qd = out[s_qd]
         env._ee = out[s_ee]
         env._ee_vel = out[s_eev]
-        v = env._ee_vel
-        task._speed = math.sqrt(sum(float(v[i]) ** 2 for i in range(task._dim)))
+        task._speed = math.hypot(*env._ee_vel[: task._dim].tolist())  # for task.status()
         target = out[s_target]
         env._trace.append(out[s_point])
         error, path_error, c0, c1, c2, c3, c4, reward, progress, task_progress = \
