@@ -77,6 +77,10 @@ def plot(profile: str, res: dict, path: Path) -> None:
     ax[1, 0].plot(res["path"][:, 0], res["path"][:, 1], color="0.6", lw=2, label="task path")
     ax[1, 0].plot(res["points"][:, 0], res["points"][:, 1], lw=0.8, label="end effector")
     ax[1, 0].set(xlabel="x [m]", ylabel="y [m]", title="path (top view)")
+    lo, hi = res["path"][:, 1].min(), res["path"][:, 1].max()
+    if hi - lo < 0.2:  # a straight push: show its sideways error at a readable scale
+        mid = 0.5 * (lo + hi)
+        ax[1, 0].set_ylim(mid - 0.1, mid + 0.1)
     ax[1, 0].legend(fontsize=8)
     fx = res["force"][:, 0] - res["force"][:, 0].mean()
     hz = np.fft.rfftfreq(fx.size, res["dt"])
