@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from agents.fatigue import ThreeCompartmentFatigue
-from agents.intention import ReachPlanner, path_corners
+from agents.intention import ReachPlanner, corner_rests
 from agents.limb import limit_rows, motor_step
 from mm_phri_env._validation import check_mapping
 from mm_phri_env.exceptions import InvalidParameterError, InvalidShapeError, InvalidTypeError
@@ -452,7 +452,7 @@ class ScriptedOperator:
                     gens: list[np.random.Generator]) -> None:
         p, on = self._p, self._on
         d, dl, k = self._d, self._dl, self._k
-        corners, offsets, paces = [], [], []
+        corners, offsets, paces, rests = [], [], [], []
         vigour = np.ones(rows.size)
         for j, (r, info) in enumerate(zip(rows, infos, strict=True)):
             if float(info["control_dt"]) != self._dt:
@@ -468,7 +468,8 @@ class ScriptedOperator:
                 self._C[r] = np.asarray(adm.damping, dtype=np.float64)
             ref = info["reference"]
             pose = np.asarray(ref["pose"], dtype=np.float64)
-            c = path_corners(pose, ref["segment"])
+            times = ref["t"] if "t" in ref else np.arange(pose.shape[0]) * self._dt
+            c, rest = corner_rests(pose, ref["segment"], times)
             self._refs[r] = (pose, np.asarray(ref["velocity"], dtype=np.float64))
             g = gens[j]
             self._gens[r] = g
@@ -494,6 +495,7 @@ class ScriptedOperator:
             corners.append(c)
             offsets.append(off)
             paces.append(pace)
+            rests.append(rest)
             self._phase[r] = phase
             self._dfreq[r] = p["tremor_bandwidth"][r] * tz[0]
             self._amod[r] = TREMOR_AMPLITUDE_SD * tz[1]
@@ -522,7 +524,7 @@ class ScriptedOperator:
         damp = np.array([self._C[r][lin][0] if self._C[r][lin][0] > 0 else 1.0 for r in rows])
         self.planner.reset_rows(rows, corners, offsets, paces, p["preferred_speed"][rows] * vigour,
                                 self._force_plan[rows], mass, damp, p["settle_distance"][rows],
-                                p["replan_distance"][rows])
+                                p["replan_distance"][rows], rests=rests)
 
     # -- act --------------------------------------------------------------------------------------
     def act(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:

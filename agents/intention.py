@@ -101,6 +101,8 @@ def evaluate_quintic(coef: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.nd
 def path_corners(pose: np.ndarray, segment: np.ndarray) -> np.ndarray:
     """The corners of a sampled path: its first sample and the last sample of every segment.
 
+    Consecutive corners at one position (a rest on the path) count once.
+
     Args:
         pose: The path's samples (T, 3) planar or (T, 7) spatial.
         segment: Segment index of each sample (T,).
@@ -108,14 +110,43 @@ def path_corners(pose: np.ndarray, segment: np.ndarray) -> np.ndarray:
     Returns:
         (W, pose width) corner poses, W ≥ 2 (a path that never moves gives its start twice).
     """
+    return corner_rests(pose, segment, np.arange(len(np.asarray(segment)), dtype=np.float64))[0]
+
+
+def corner_rests(pose: np.ndarray, segment: np.ndarray,
+                 t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The corners of a sampled path and how long the path rests at each.
+
+    Args:
+        pose: The path's samples (T, 3) planar or (T, 7) spatial.
+        segment: Segment index of each sample (T,).
+        t: Time of each sample (T,) [s].
+
+    Returns:
+        Corner poses (W, pose width), W ≥ 2, and the rest at each corner (W,) [s]: the time from
+        the path's arrival at the corner to its departure, where segments that hold the position
+        lie between (0 where the path turns at once).
+    """
     pose = np.asarray(pose, dtype=np.float64)
     seg = np.asarray(segment)
+    t = np.asarray(t, dtype=np.float64)
     ends = np.flatnonzero(np.diff(seg) != 0)  # the last sample of every segment but the last
-    idx = np.concatenate([[0], ends + 1, [len(seg) - 1]])
-    corners = pose[np.unique(idx)]
+    idx = np.unique(np.concatenate([[0], ends + 1, [len(seg) - 1]]))
+    d = 2 if pose.shape[1] == 3 else 3
+    keep = [idx[0]]
+    rests = [0.0]
+    for i in idx[1:]:
+        if np.array_equal(pose[i, :d], pose[keep[-1], :d]):
+            rests[-1] = float(t[i] - t[keep[-1]])  # still at the corner the path arrived at
+        else:
+            keep.append(i)
+            rests.append(0.0)
+    corners = pose[np.asarray(keep)]
+    r = np.asarray(rests)
     if len(corners) < 2:
         corners = np.vstack([corners, corners])
-    return corners
+        r = np.zeros(2)
+    return corners, r
 
 
 class ReachPlanner:
@@ -123,7 +154,8 @@ class ReachPlanner:
 
     Each row heads for one corner at a time (its *aim*: the corner, moved by the row's endpoint
     offset for it), waits there until the end effector has settled (within ``settle_distance``
-    of the corner and slower than ``settle_speed``), then plans the next reach from where its
+    of the corner and slower than ``settle_speed``) and the path's rest at the corner is over,
+    then plans the next reach from where its
     intention is. When the end effector falls farther than ``replan_distance`` behind or off the
     intended point, the row re-plans the current reach from the intended motion's current state,
     re-timed for the distance the end effector still has to go (at most once per
@@ -151,6 +183,7 @@ class ReachPlanner:
         self.corners = np.zeros((N, max_corners, self.width))
         self.offsets = np.zeros((N, max_corners, d))
         self.pace = np.ones((N, max_corners))
+        self.rest = np.zeros((N, max_corners))
         self.count = np.full(N, 2, dtype=np.int64)
         self.k = np.ones(N, dtype=np.int64)
         self.t0 = np.zeros(N)
@@ -170,8 +203,11 @@ class ReachPlanner:
     def reset_rows(self, rows: np.ndarray, corners: list[np.ndarray], offsets: list[np.ndarray],
                    pace: list[np.ndarray], speed: np.ndarray, force: np.ndarray, mass: np.ndarray,
                    damping: np.ndarray, settle_distance: np.ndarray, replan_distance: np.ndarray,
-                   t: float = 0.0) -> None:
+                   t: float = 0.0, rests: list[np.ndarray] | None = None) -> None:
         """Start the given rows on new paths (each row's corners (W, width), offsets (W, d), pace (W,)).
+
+        ``rests`` (each (W,) [s]; None: none) is how long each row waits at each corner after its
+        reach there has ended, before it starts the next.
 
         ``speed`` [m/s], ``force`` [N] (inf: no effort bound), ``mass`` [kg] and ``damping``
         [N·s/m] (the admittance the person expects on its linear axes), ``settle_distance`` [m]
@@ -184,6 +220,7 @@ class ReachPlanner:
             self.corners = np.concatenate([self.corners, np.zeros((self.n, grow, self.width))], axis=1)
             self.offsets = np.concatenate([self.offsets, np.zeros((self.n, grow, self.dim))], axis=1)
             self.pace = np.concatenate([self.pace, np.ones((self.n, grow))], axis=1)
+            self.rest = np.concatenate([self.rest, np.zeros((self.n, grow))], axis=1)
         for j, r in enumerate(rows):
             c = np.asarray(corners[j], dtype=np.float64)
             if c.ndim != 2 or c.shape[0] < 2 or c.shape[1] != self.width or not np.isfinite(c).all():
@@ -196,6 +233,9 @@ class ReachPlanner:
             self.offsets[r, :w] = offsets[j]
             self.pace[r] = 1.0
             self.pace[r, :w] = pace[j]
+            self.rest[r] = 0.0
+            if rests is not None:
+                self.rest[r, :w] = rests[j]
             self.count[r] = w
             self.corner_errors[r] = []
         self.speed[rows], self.force[rows] = speed, force
@@ -247,7 +287,7 @@ class ReachPlanner:
         ar = np.arange(self.n)
         corner = self.corners[ar, self.k, :d]
         to_corner = np.sqrt(np.sum((p - corner) ** 2, axis=-1))
-        done = t - self.t0 >= self.T
+        done = t - self.t0 >= self.T + self.rest[ar, self.k]
         move_on = (active & done & (self.k < self.count - 1) & (to_corner < self.settle_distance)
                    & (speed < self.settle_speed))
         x, v, a = self.intended(t)

@@ -31,7 +31,11 @@ def test_public_api_of_the_design_sketch():
     from mm_phri_env.redundancy import make_resolver
 
     env = gym.make("mm_phri_env/PlanarMM-v0", resolver="pg-exp1", task="paper-rectangle")
-    assert env.spec.max_episode_steps == mm_phri_env.PLANAR_MAX_EPISODE_STEPS
+    # no TimeLimit wrapper: the env truncates at its task's own limit
+    assert env.spec.max_episode_steps is None
+    _, info = env.reset(seed=0)
+    assert info["time_limit"] == pytest.approx(env.unwrapped.time_limit) and info["time_limit"] > 100
+    assert isinstance(mm_phri_env.__version__, str)
     robot = planar_2p3r()
     assert (robot.n, robot.n_platform, robot.n_arm) == (5, 2, 3)
     sol = make_resolver("mpp", robot).solve([0, 0, 0.3, -2.0, 1.7], [0.1, 0, 0])

@@ -191,11 +191,12 @@ class Task(ABC):
         """
         ref = self.reference
         assert ref is not None, "reset() first"
-        steps = np.diff(self._pos, axis=0)
-        length = float(np.sqrt((steps**2).sum(axis=1)).sum())
+        steps = np.sqrt((np.diff(self._pos, axis=0) ** 2).sum(axis=1))
+        length = float(steps.sum())
+        rest = float(np.diff(ref.t)[steps == 0].sum())  # where the path holds still
         corners = int(np.count_nonzero(np.diff(np.asarray(ref.segment)) != 0)) + 1
         slow = SLOW_FORCE / (float(damping) * 1.875)
-        return LIMIT_MARGIN * (length / slow + corners * CORNER_TIME) + LIMIT_SLACK
+        return LIMIT_MARGIN * (length / slow + corners * CORNER_TIME) + rest + LIMIT_SLACK
 
     def status(self, ee_pose: np.ndarray) -> TaskStatus:
         """The task's view of the current step, without advancing it (the speed of the last update)."""

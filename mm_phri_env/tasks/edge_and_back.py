@@ -24,7 +24,8 @@ class EdgeAndBackTask(Task):
     singularity and the platform must carry the motion, then pushes it back towards the base. The
     episode starts at the robot's home pose; the path runs from the home end-effector position
     ``distance`` metres along ``direction`` and back, ``repeats`` times, with the home orientation
-    held. With the defaults the outer point lies beyond what the stretched arm reaches from the
+    held and a rest of ``rest`` seconds at the start point between cycles (a repeated task in
+    which fatigue builds during the pushes and recovers in the rests). With the defaults the outer point lies beyond what the stretched arm reaches from the
     platform's start.
 
     Args:
@@ -32,6 +33,7 @@ class EdgeAndBackTask(Task):
         direction: World direction of the push (3,), normalised here; None: the horizontal
             direction from the arm's base to the home end effector.
         repeats: Number of out-and-back cycles, ≥ 1.
+        rest: Time the path rests at the start point between cycles [s], ≥ 0.
         speed: Peak speed of each leg [m/s].
         accel: Acceleration of each leg [m/s²].
         tolerance: Distance counting as "reached" [m].
@@ -45,13 +47,16 @@ class EdgeAndBackTask(Task):
     layouts = ("spatial",)
 
     def __init__(self, distance: float = 0.9, direction: object = None, repeats: int = 1,
-                 speed: float = EDGE_SPEED, accel: float = EDGE_ACCEL, tolerance: float = 0.05,
+                 rest: float = 0.0, speed: float = EDGE_SPEED, accel: float = EDGE_ACCEL, tolerance: float = 0.05,
                  lost_distance: float = 0.75) -> None:
         super().__init__(tolerance, lost_distance, speed, accel)
         self.distance = check_positive("distance", distance)
         if isinstance(repeats, bool) or int(repeats) != repeats or repeats < 1:
             raise InvalidParameterError(f"repeats must be an integer >= 1, got {repeats!r}")
         self.repeats = int(repeats)
+        if isinstance(rest, bool) or not isinstance(rest, int | float) or not 0 <= rest < 1e4:
+            raise InvalidParameterError(f"rest must be a number of seconds in [0, 1e4), got {rest!r}")
+        self.rest = float(rest)
         self.direction: np.ndarray | None = None
         if direction is not None:
             d = as_real_array("direction", direction)
@@ -78,5 +83,8 @@ class EdgeAndBackTask(Task):
             u = self.direction
         p1 = p0 + self.distance * u
         points = [p0] + [p for _ in range(self.repeats) for p in (p1, p0)]
-        ref = waypoint_path(points, control_dt, self.speed, self.accel, orientation=pose0[3:])
+        dwell = [self.rest if 0 < i < len(points) - 1 and i % 2 == 0 else 0.0
+                 for i in range(len(points))]
+        ref = waypoint_path(points, control_dt, self.speed, self.accel, orientation=pose0[3:],
+                            dwell=dwell)
         return q0, ref

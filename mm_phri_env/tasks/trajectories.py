@@ -83,6 +83,7 @@ def waypoint_path(
     a_max: float = PAPER_ACCEL,
     orientation: float | Sequence[float] | np.ndarray | None = None,
     start: Sequence[float] | None = None,
+    dwell: float | Sequence[float] | np.ndarray = 0.0,
 ) -> Reference:
     """Sample straight segments through ``waypoints``, each with a rest-to-rest trapezoid.
 
@@ -96,6 +97,9 @@ def waypoint_path(
             (w, x, y, z) for spatial points (four columns are added, and three zero angular
             velocity columns: the spatial pose x, y, z, qw, qx, qy, qz).
         start: Optional start position; a first segment from it to the first waypoint is added.
+        dwell: Time the path rests at each waypoint before it moves on [s], ≥ 0: one value for
+            every interior waypoint, or one per waypoint (W,) (the first and last must be 0). A
+            rest is a segment of its own, with the position held and velocity 0.
 
     Returns:
         The sampled :class:`Reference`, starting at rest on the first point and ending at rest.
@@ -105,18 +109,31 @@ def waypoint_path(
             orientation that does not fit them, or bad limits.
     """
     pts = as_real_array("waypoints", waypoints)
-    if start is not None and pts.ndim == 2:
+    prefix = start is not None and pts.ndim == 2
+    if prefix:
         pts = np.vstack([as_real_array("start", start)[None, : pts.shape[1]], pts])
     if (pts.ndim != 2 or pts.shape[1] not in (2, 3) or pts.shape[0] < 2
             or not np.isfinite(pts).all()):
         raise InvalidParameterError(
             f"waypoints must be a finite (W >= 2, 2 or 3) array, got {pts!r}")
     check_positive("control_dt", control_dt)
+    rest = _dwell(dwell, pts.shape[0] - prefix)
+    if prefix:
+        rest = np.concatenate([[0.0], rest])
     dt = control_dt
     dim = pts.shape[1]
     ts, poses, vels, segs = [], [], [], []
     t0 = 0.0
+    seg = 0
     for i in range(pts.shape[0] - 1):
+        if rest[i] > 0:
+            k = max(int(np.ceil(rest[i] / dt - 1e-9)), 1)
+            poses.append(np.repeat(pts[i][None], k, axis=0))
+            vels.append(np.zeros((k, dim)))
+            ts.append(t0 + np.arange(k) * dt)
+            segs.append(np.full(k, seg))
+            seg += 1
+            t0 += k * dt
         p0, p1 = pts[i], pts[i + 1]
         d = p1 - p0
         length = float(np.linalg.norm(d))
@@ -130,17 +147,33 @@ def waypoint_path(
         poses.append(p0 + s[:, None] * u)
         vels.append(sd[:, None] * u)
         ts.append(t0 + tau)
-        segs.append(np.full(k, i))
+        segs.append(np.full(k, seg))
+        seg += 1
         t0 += k * dt
     poses.append(pts[-1][None])
     vels.append(np.zeros((1, dim)))
     ts.append(np.array([t0]))
-    segs.append(np.array([pts.shape[0] - 2]))
+    segs.append(np.array([seg - 1]))
     pose = np.vstack(poses)
     vel = np.vstack(vels)
     if orientation is not None:
         pose, vel = _hold_orientation(pose, vel, orientation)
     return Reference(np.concatenate(ts), pose, vel, np.concatenate(segs))
+
+
+def _dwell(dwell: object, n_points: int) -> np.ndarray:
+    """The rest at each of ``n_points`` waypoints [s] (validated)."""
+    d = as_real_array("dwell", dwell)
+    if d.ndim == 0:
+        d = np.concatenate([[0.0], np.full(n_points - 2, float(d)), [0.0]])
+    if d.shape != (n_points,) or not np.isfinite(d).all() or (d < 0).any():
+        raise InvalidParameterError(
+            f"dwell must be a finite value >= 0 or {n_points} of them, got {dwell!r}")
+    if d[0] != 0 or d[-1] != 0:
+        raise InvalidParameterError(
+            f"dwell of the first and last waypoints must be 0 (a path starts and ends at rest), "
+            f"got {d[0]} and {d[-1]}")
+    return d
 
 
 def _hold_orientation(pose: np.ndarray, vel: np.ndarray, orientation: object):
