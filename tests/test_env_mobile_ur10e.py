@@ -257,3 +257,22 @@ def test_bad_configuration_errors():
         gym.make(ENV_ID, base_model="tank")
     with pytest.raises(InvalidParameterError, match="spatial"):
         gym.make("mm_phri_env/PlanarMM-v0", task="edge-and-back")
+
+
+def test_edge_and_back_repeats_with_rests_and_its_limit_counts_them():
+    from mm_phri_env.exceptions import InvalidParameterError
+    from mm_phri_env.tasks import make_task
+
+    limits = {}
+    for kw in ({}, {"repeats": 3}, {"repeats": 3, "rest": 10.0}):
+        env = gym.make("mm_phri_env/MobileUR10e-v0", task="edge-and-back", task_kwargs=kw)
+        _, info = env.reset(seed=0)
+        ref = info["reference"]
+        limits[len(kw)] = (info["time_limit"], float(ref["t"][-1]))
+        env.close()
+    (one, t1), (three, t3), (rested, t3r) = limits[0], limits[1], limits[2]
+    assert t3r == pytest.approx(t3 + 20.0, abs=0.02)  # two rests between three pushes
+    assert rested == pytest.approx(three + 20.0, abs=0.02) and three > 2.5 * (one - 10.0)
+    for bad in (-1.0, float("nan"), "5", True):
+        with pytest.raises(InvalidParameterError, match="rest must be"):
+            make_task("edge-and-back", rest=bad)

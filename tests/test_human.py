@@ -13,7 +13,7 @@ from agents import (
     sample_population,
 )
 from agents.human import PARAMETERS
-from agents.intention import PEAK_OVER_MEAN, path_corners
+from agents.intention import PEAK_OVER_MEAN, corner_rests, path_corners
 from mm_phri_env.exceptions import InvalidParameterError
 
 DT = 0.01
@@ -146,6 +146,44 @@ def test_path_corners_are_the_segment_ends():
     pose = np.array([[0, 0, 1.0], [0.5, 0, 1], [1, 0, 1], [1, 0.5, 1], [1, 1, 1]])
     seg = np.array([0, 0, 1, 1, 1])  # a segment's first sample is its start (waypoint_path)
     np.testing.assert_array_equal(path_corners(pose, seg), pose[[0, 2, 4]])
+
+
+def test_a_rest_on_the_path_is_one_corner_with_its_rest():
+    from mm_phri_env.tasks.trajectories import waypoint_path
+
+    pts = [[0, 0], [1, 0], [0, 0], [1, 0], [0, 0]]
+    plain = waypoint_path(pts, DT)
+    rested = waypoint_path(pts, DT, dwell=[0, 0, 2.5, 0, 0])
+    assert rested.t[-1] == pytest.approx(plain.t[-1] + 2.5)
+    c, r = corner_rests(rested.pose, rested.segment, rested.t)
+    np.testing.assert_array_equal(c, pts)  # the rest adds no corner ...
+    np.testing.assert_allclose(r, [0, 0, 2.5, 0, 0])  # ... it waits at the third
+    np.testing.assert_array_equal(path_corners(plain.pose, plain.segment), c)
+    held = rested.segment == 2
+    assert np.all(rested.pose[held] == [0, 0]) and np.all(rested.velocity[held] == 0)
+    with pytest.raises(InvalidParameterError, match="first and last"):
+        waypoint_path(pts, DT, dwell=[1, 0, 0, 0, 0])
+    with pytest.raises(InvalidParameterError, match="dwell must be"):
+        waypoint_path(pts, DT, dwell=[0, -1, 0, 0, 0])
+
+
+def test_the_plan_waits_out_a_rest_at_its_corner():
+    from agents.intention import ReachPlanner
+
+    corners = np.array([[0, 0, 0.0], [0.3, 0, 0], [0, 0, 0]])
+    pl = ReachPlanner(1, "planar", settle_speed=0.05)
+    pl.reset_rows(np.array([0]), [corners], [np.zeros((3, 2))], [np.ones(3)], np.array([0.2]),
+                  np.array([np.inf]), np.array([1.0]), np.array([1.0]), np.array([0.03]),
+                  np.array([np.inf]), rests=[np.array([0.0, 4.0, 0.0])])
+    T1 = float(pl.T[0])
+    moved_on = None
+    for k in range(2000):  # the hand follows the intention exactly
+        t = np.array([k * DT])
+        x, v, _ = pl.intended(t)
+        pl.update(t, x, np.linalg.norm(v, axis=1))
+        if pl.k[0] == 2 and moved_on is None:
+            moved_on = k * DT
+    assert moved_on == pytest.approx(T1 + 4.0, abs=2 * DT)
 
 
 # -- delay, tremor, noise, fatigue --------------------------------------------------------------
@@ -433,6 +471,39 @@ def test_every_profile_pushes_the_ur10e_out_and_back_as_a_person_would(profile):
     out = e["poses"][:, 0] - e["poses"][0, 0]
     assert out.max() - 0.9 <= 0.05  # the outer point is not overshot by more than 5 cm
     assert e["speeds"][-1] < 0.05  # success only once settled
+
+
+def test_a_repeated_push_tires_the_person_who_recovers_in_the_rests():
+    user = sample_population(1, 0, "elderly")[0]
+    kw = {"repeats": 3, "rest": 8.0}
+
+    def run(model):
+        env = gym.make("mm_phri_env/MobileUR10e-v0", resolver="pg-physical", task="edge-and-back",
+                       task_kwargs=kw)
+        obs, info = env.reset(seed=0)
+        op = ScriptedOperator(model)
+        op.reset(info)
+        caps, speeds, done = [], [], False
+        while not done:
+            obs, _, term, trunc, info = env.step(op.act(obs, info))
+            caps.append(op.fatigue_capacity)
+            speeds.append(np.linalg.norm(info["ee_velocity"][:3]))
+            done = term or trunc
+        return info["is_success"], np.array(caps), np.array(speeds)
+
+    ok, caps, speeds = run(user)
+    ok_fresh, fresh, _ = run(user.without("fatigue"))
+    assert ok and ok_fresh and np.all(fresh == 1.0)
+    assert len(caps) > len(fresh)  # fatigue slows the task down
+    # the rests: long stretches with the hand still, in which capacity climbs back
+    still = speeds < 5e-3  # at rest but for its tremor
+    edges = np.flatnonzero(np.diff(still.astype(int)))
+    spans = [(a + 1, b) for a, b in zip(edges[:-1], edges[1:], strict=True)
+             if still[a + 1] and b - a > 500]
+    assert len(spans) == 2, spans  # one rest between each two of the three pushes
+    for a, b in spans:
+        assert caps[b] > caps[a] + 1e-3
+    assert caps.min() < 0.97
 
 
 def test_completion_time_varies_from_trial_to_trial_by_a_few_per_cent():

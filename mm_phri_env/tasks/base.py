@@ -194,7 +194,8 @@ class Task(ABC):
         steps = np.sqrt((np.diff(self._pos, axis=0) ** 2).sum(axis=1))
         length = float(steps.sum())
         rest = float(np.diff(ref.t)[steps == 0].sum())  # where the path holds still
-        corners = int(np.count_nonzero(np.diff(np.asarray(ref.segment)) != 0)) + 1
+        seg = np.asarray(ref.segment)
+        corners = np.unique(seg[:-1][steps > 0]).size  # the segments that move (not the rests)
         slow = SLOW_FORCE / (float(damping) * 1.875)
         return LIMIT_MARGIN * (length / slow + corners * CORNER_TIME) + rest + LIMIT_SLACK
 
