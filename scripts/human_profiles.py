@@ -10,6 +10,10 @@ share of users who complete the task, their completion time, their path error (R
 ``info["path_error"]``, the distance from the intended path), the mean force while the end
 effector moves, the share of steps with the force at the person's ceiling (≥ 98 % of
 ``max_force``) and the 99.9th percentile of the force's change between consecutive steps.
+Also per profile: the share of reaches whose speed is bell-shaped (peak / mean 1.6–2.1), the
+tremor's amplitude in the applied force and how far its band stands above its neighbours, and
+the median overshoot of the path's farthest point; ``--trials K`` runs every user on K env seeds
+and reports each one's completion-time coefficient of variation.
 ``--plots DIR`` writes, per profile, the first user's force, end-effector speed, path and applied
 force spectrum (``DIR/<profile>.png``).
 """
@@ -30,15 +34,16 @@ RESOLVERS = {"mm_phri_env/PlanarMM-v0": ("mpp", "pg-exp1"),
              "mm_phri_env/MobileUR10e-v0": ("mpp", "pg-physical")}
 
 
-def episode(user, env_id: str, task: str, resolver: str, seed: int) -> dict:
+def episode(user, env_id: str, task: str, resolver: str, seed: int,
+            task_kwargs: dict | None = None) -> dict:
     """One user on ``task``: the summary numbers and the per-step traces."""
-    env = gym.make(env_id, resolver=resolver, task=task)
+    env = gym.make(env_id, resolver=resolver, task=task, task_kwargs=task_kwargs or {})
     obs, info = env.reset(seed=seed)
     dt = float(info["control_dt"])
     op = ScriptedOperator(user)
     op.reset(info, np.random.default_rng(seed))
     d = 2 if info["wrench_scale"].shape[0] == 3 else 3
-    errors, forces, speeds, points = [], [], [], []
+    errors, forces, speeds, points, reach = [], [], [], [], []
     path = np.asarray(info["reference"]["pose"])[:, :d]
     done = False
     while not done:
@@ -47,16 +52,72 @@ def episode(user, env_id: str, task: str, resolver: str, seed: int) -> dict:
         forces.append(op.last_force[:d].copy())
         speeds.append(float(np.linalg.norm(info["ee_velocity"][:d])))
         points.append(info["ee_pose"][:d].copy())
+        reach.append(int(op.planner.k[0]))
         done = term or trunc
     env.close()
     e, f, v = np.asarray(errors), np.asarray(forces), np.asarray(speeds)
     norm = np.linalg.norm(f, axis=1)
     jump = np.abs(np.diff(f, axis=0)).max(axis=1)
+    band, ratio = tremor_band(f, dt, user.tremor_frequency)
+    pts = np.asarray(points)
     return {"success": float(info["is_success"]), "time": len(e) * dt, "dt": dt,
             "rms": float(np.sqrt(np.mean(e**2))), "moving_force": float(norm[v > 0.02].mean()),
             "ceiling": float(np.mean(norm >= 0.98 * user.max_force)),
-            "jump999": float(np.quantile(jump, 0.999)), "force": f, "speed": v,
-            "points": np.asarray(points), "path": path, "user": user}
+            "jump999": float(np.quantile(jump, 0.999)), "bell": bell_shares(v, np.asarray(reach)),
+            "tremor": band, "tremor_ratio": ratio, "overshoot": overshoot(pts, path),
+            "final_speed": float(v[-1]), "force": f, "speed": v, "points": pts, "path": path,
+            "user": user}
+
+
+def bell_shares(speed: np.ndarray, reach: np.ndarray, threshold: float = 0.02) -> np.ndarray:
+    """Peak over mean speed of each reach, between its onset and offset.
+
+    ``reach`` is the index of the corner the person heads for at each step. A reach's movement
+    runs from the last step before its peak speed, and to the first step after it, at which the
+    speed is below ``threshold`` × the peak (a minimum-jerk reach reads 1.74 with 2 %, 1.875 over
+    its whole duration). A reach whose speed never falls that low again (the episode ended on
+    success while the hand still slowed down) is left out, as are reaches under half a second.
+    """
+    out = []
+    for k in np.unique(reach):
+        idx = np.flatnonzero(reach == k)
+        if idx.size < 50:
+            continue
+        peak = int(idx[np.argmax(speed[idx])])
+        low = speed < threshold * speed[peak]
+        before = np.flatnonzero(low[:peak])
+        after = np.flatnonzero(low[peak:])
+        if speed[peak] <= 0.0 or after.size == 0:
+            continue
+        on = int(before[-1]) if before.size else 0
+        moving = speed[on: peak + int(after[0]) + 1]
+        out.append(float(moving.max() / moving.mean()))
+    return np.asarray(out)
+
+
+def tremor_band(force: np.ndarray, dt: float, f0: float) -> tuple[float, float]:
+    """The tremor in the applied force: its amplitude [N] and how far its band stands out.
+
+    Welch's power spectrum of each axis (10 s windows), summed over the axes; the amplitude is
+    √(2 P) of the power P inside f0 ± 1 Hz (a sine's amplitude), the ratio is the band's mean
+    power density over that of the bands beside it (1–3 Hz away on either side).
+    """
+    from scipy.signal import welch
+
+    n = min(force.shape[0], int(round(10.0 / dt)))
+    hz, psd = welch(force, fs=1.0 / dt, nperseg=n, axis=0, detrend="linear")
+    psd = psd.sum(axis=1)
+    band = np.abs(hz - f0) <= 1.0
+    near = (np.abs(hz - f0) > 1.0) & (np.abs(hz - f0) <= 3.0)
+    df = hz[1] - hz[0]
+    return float(np.sqrt(2.0 * psd[band].sum() * df)), float(psd[band].mean() / psd[near].mean())
+
+
+def overshoot(points: np.ndarray, path: np.ndarray) -> float:
+    """How far the end effector went past the path's farthest point from its start [m] (≥ 0)."""
+    reach = np.linalg.norm(path - path[0], axis=1)
+    u = (path[np.argmax(reach)] - path[0]) / max(reach.max(), 1e-12)
+    return float(max((points - path[0]) @ u) - reach.max()) if reach.max() > 0 else 0.0
 
 
 def plot(profile: str, res: dict, path: Path) -> None:
@@ -102,38 +163,67 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the populations")
     parser.add_argument("--env", default="mm_phri_env/PlanarMM-v0", choices=sorted(RESOLVERS))
     parser.add_argument("--task", default=None, help="task (default: the env's paper task)")
+    parser.add_argument("--trials", type=int, default=1,
+                        help="env seeds per user (> 1 also reports each user's completion-time CV)")
     parser.add_argument("--out", type=Path, default=None, help="also write the table here")
     parser.add_argument("--plots", type=Path, default=None, help="write per-profile plots here")
     args = parser.parse_args(argv)
+    if args.users < 1 or args.trials < 1:
+        parser.error(f"--users and --trials must be >= 1, got {args.users} and {args.trials}")
     task = args.task or ("paper-rectangle" if "Planar" in args.env else "edge-and-back")
     resolvers = RESOLVERS[args.env]
-    jobs = [(p, r, u, i) for p in PROFILES for i, u in enumerate(sample_population(args.users, args.seed, p))
-            for r in resolvers]
+    jobs = [(p, r, u, i, t) for p in PROFILES
+            for i, u in enumerate(sample_population(args.users, args.seed, p))
+            for r in resolvers for t in range(args.trials)]
     results: dict[tuple[str, str], list[dict]] = {}
-    for profile, resolver, user, i in tqdm(jobs, desc="episodes"):
-        res = episode(user, args.env, task, resolver, args.seed + i)
+    for profile, resolver, user, i, trial in tqdm(jobs, desc="episodes"):
+        res = episode(user, args.env, task, resolver, args.seed + i + 1000 * trial)
+        res["index"] = i
         results.setdefault((profile, resolver), []).append(res)
-        if args.plots is not None and i == 0 and resolver == resolvers[-1]:
+        if args.plots is not None and i == 0 and trial == 0 and resolver == resolvers[-1]:
             args.plots.mkdir(parents=True, exist_ok=True)
             plot(profile, res, args.plots / f"{profile}.png")
+    print(table(results, args, task))
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(table(results, args, task), encoding="utf-8")
+
+
+def table(results: dict[tuple[str, str], list[dict]], args: argparse.Namespace, task: str) -> str:
+    """The Markdown table: one row per profile and resolver."""
     lines = [f"`{args.env}`, `{task}`, scripted operator, {args.users} users per profile "
-             f"(population seed {args.seed}), the env's defaults and time limit.", "",
-             "| profile | resolver | success | completion time [s] | path error RMS [mm] | "
-             "force while moving [N] | at the ceiling [%] | 99.9 % of abs(ΔF) [N] |",
-             "|---|---|---|---|---|---|---|---|"]
+             f"(population seed {args.seed}) × {args.trials} env seed(s), the env's defaults and "
+             "time limit. Force while moving: mean over users; at the ceiling and 99.9 % of "
+             "abs(ΔF): the worst user; bell: the share of reaches with peak / mean speed in "
+             "1.6–2.1; tremor: amplitude in the applied force (mean, range) and the lowest "
+             "band-over-neighbours ratio; overshoot: the median; CV: the mean over users of the "
+             "completion time's coefficient of variation across env seeds.", "",
+             "| profile | resolver | success | completion time [s] | CV [%] | path error RMS [mm] | "
+             "force while moving [N] | at the ceiling [%] | 99.9 % of abs(ΔF) [N] | bell [%] | "
+             "tremor [N] | tremor ratio | overshoot [mm] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for (profile, resolver), res in results.items():
         s = np.array([r["success"] for r in res])
         t = np.array([r["time"] for r in res if r["success"]])
-        col = {k: np.array([r[k] for r in res]) for k in ("rms", "moving_force", "ceiling", "jump999")}
+        col = {k: np.array([r[k] for r in res])
+               for k in ("rms", "moving_force", "ceiling", "jump999", "tremor", "tremor_ratio",
+                         "overshoot")}
+        bells = np.concatenate([r["bell"] for r in res])
+        in_band = np.mean((bells >= 1.6) & (bells <= 2.1)) * 100 if bells.size else float("nan")
+        cvs = []
+        for i in sorted({r["index"] for r in res}):
+            times = [r["time"] for r in res if r["index"] == i]
+            if len(times) > 1:
+                cvs.append(np.std(times, ddof=1) / np.mean(times) * 100)
+        cv = f"{np.mean(cvs):.1f}" if cvs else "–"
         time_text = f"{t.mean():.1f} ± {t.std():.1f}" if t.size else "–"
-        lines.append(f"| {profile} | {resolver} | {int(s.sum())}/{s.size} | {time_text} | "
+        lines.append(f"| {profile} | {resolver} | {int(s.sum())}/{s.size} | {time_text} | {cv} | "
                      f"{col['rms'].mean() * 1e3:.1f} | {col['moving_force'].mean():.1f} | "
-                     f"{col['ceiling'].max() * 100:.2f} | {col['jump999'].max():.2f} |")
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if args.out is not None:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text, encoding="utf-8")
+                     f"{col['ceiling'].max() * 100:.2f} | {col['jump999'].max():.2f} | "
+                     f"{in_band:.0f} | {col['tremor'].mean():.2f} ({col['tremor'].min():.2f}–"
+                     f"{col['tremor'].max():.2f}) | {col['tremor_ratio'].min():.1f} | "
+                     f"{np.median(col['overshoot']) * 1e3:.0f} |")
+    return "\n".join(lines) + "\n"
 
 
 if __name__ == "__main__":
