@@ -13,6 +13,9 @@ Sections:
            the compiled fast path (the default) and the general path (fast_path=False).
     vector the native vector env at N = 256 against the single env, and MuJoCo's physics for
            the N robots alone (the floor of a vector step).
+    people the scripted operator's ``act`` for 256 people in rows (people per second) against
+           the vector env's step for 256 robots (robot steps per second), and one person's
+           ``act`` against one env's step, in the same run.
 
 Every section ends in one summary table: each figure beside its baseline from the same run, the
 ratio, and the issue's target.
@@ -205,6 +208,50 @@ def bench_vector(min_time: float, num_envs: int = 256) -> list[tuple]:
     return rows
 
 
+def bench_people(min_time: float, num_envs: int = 256) -> list[tuple]:
+    """Rows (what, operator acts/s per person, env steps/s per robot) for N = ``num_envs`` and 1."""
+    import gymnasium as gym
+
+    import mm_phri_env  # noqa: F401
+    from agents import ScriptedOperator, sample_population
+
+    env_id, task = "mm_phri_env/PlanarMM-v0", "random-reach"
+    people = [u for p in ("expert", "novice", "elderly", "impaired")
+              for u in sample_population(num_envs // 4, 0, p)]
+    vec = gym.make_vec(env_id, num_envs=len(people), vectorization_mode="vector_entry_point",
+                       task=task)
+    obs, info = vec.reset(seed=0)
+    op = ScriptedOperator(people)
+    op.reset(info)
+    actions = op.act(obs, info)
+    vec_rate = rate(lambda: vec.step(actions), len(people), min_time)
+    # the people act on the vector env's own observation and info (stepped once, so the info is
+    # a step's, not a reset's)
+    obs, _, _, _, info = vec.step(actions)
+    act_rate = rate(lambda: op.act(obs, info), len(people), min_time)
+    vec.close()
+    env = gym.make(env_id, task=task)
+    obs1, info1 = env.reset(seed=0)
+    one = ScriptedOperator(people[0])
+    one.reset(info1)
+    a1 = one.act(obs1, info1)
+    env_rate1 = _single_rate(env, a1, min_time)
+    obs1, _, _, _, info1 = env.step(a1)
+    act_rate1 = rate(lambda: one.act(obs1, info1), 1, min_time)
+    env.close()
+    return [(f"{len(people)} people in rows", act_rate, vec_rate), ("1 person", act_rate1, env_rate1)]
+
+
+def _single_rate(env, action, min_time: float) -> float:
+    """Steps per second of one env under a fixed action (resets included)."""
+    def run() -> None:
+        for _ in range(20):
+            _, _, term, trunc, _ = env.step(action)
+            if term or trunc:
+                env.reset()
+    return rate(run, 20, min_time)
+
+
 def print_table(title: str, header: tuple[str, ...], rows: list[tuple]) -> None:
     """Print a Markdown table."""
     print(f"\n### {title}\n")
@@ -219,7 +266,8 @@ def print_table(title: str, header: tuple[str, ...], rows: list[tuple]) -> None:
 def main(argv: list[str] | None = None) -> None:
     """Parse arguments and run the chosen sections."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--section", choices=("all", "solve", "env", "vector"), default="all")
+    parser.add_argument("--section", choices=("all", "solve", "env", "vector", "people"),
+                        default="all")
     parser.add_argument("--min-time", type=float, default=1.0,
                         help="seconds each measurement runs for (default 1.0)")
     args = parser.parse_args(argv)
@@ -252,6 +300,15 @@ def main(argv: list[str] | None = None) -> None:
                             vector / single, ">= 10, or floor time ratio <= 1.5"))
             summary.append((f"{name} vector N=256: floor time / vector time", vector,
                             "physics of 256 robots alone (floor)", floor, vector / floor, ">= 0.67"))
+    if args.section in ("all", "people"):
+        rows = bench_people(args.min_time)
+        print_table("Scripted people against the env they push (PlanarMM-v0, random-reach, one core)",
+                    ("what", "operator acts/s per person", "env steps/s per robot", "ratio"),
+                    [(w, a, e, a / e) for w, a, e in rows])
+        for what, act, env_steps in rows:
+            target = ">= 1" if what.endswith("rows") else ""
+            summary.append((f"ScriptedOperator.act, {what}: acts/s per person", act,
+                            "env steps/s per robot", env_steps, act / env_steps, target))
     print_table("Summary: every figure beside its baseline from this run",
                 ("figure", "value [1/s]", "baseline", "baseline [1/s]", "ratio", "target"), summary)
 

@@ -29,6 +29,7 @@ from tqdm import tqdm
 
 import mm_phri_env  # noqa: F401  (registers the environments)
 from agents import PROFILES, ScriptedOperator, sample_population
+from agents.measures import peak_over_mean_speed, overshoot, tremor_band
 
 RESOLVERS = {"mm_phri_env/PlanarMM-v0": ("mpp", "pg-exp1"),
              "mm_phri_env/MobileUR10e-v0": ("mpp", "pg-physical")}
@@ -63,61 +64,10 @@ def episode(user, env_id: str, task: str, resolver: str, seed: int,
     return {"success": float(info["is_success"]), "time": len(e) * dt, "dt": dt,
             "rms": float(np.sqrt(np.mean(e**2))), "moving_force": float(norm[v > 0.02].mean()),
             "ceiling": float(np.mean(norm >= 0.98 * user.max_force)),
-            "jump999": float(np.quantile(jump, 0.999)), "bell": bell_shares(v, np.asarray(reach)),
+            "jump999": float(np.quantile(jump, 0.999)), "bell": peak_over_mean_speed(v, np.asarray(reach)),
             "tremor": band, "tremor_ratio": ratio, "overshoot": overshoot(pts, path),
             "final_speed": float(v[-1]), "force": f, "speed": v, "points": pts, "path": path,
             "user": user}
-
-
-def bell_shares(speed: np.ndarray, reach: np.ndarray, threshold: float = 0.02) -> np.ndarray:
-    """Peak over mean speed of each reach, between its onset and offset.
-
-    ``reach`` is the index of the corner the person heads for at each step. A reach's movement
-    runs from the last step before its peak speed, and to the first step after it, at which the
-    speed is below ``threshold`` × the peak (a minimum-jerk reach reads 1.74 with 2 %, 1.875 over
-    its whole duration). A reach whose speed never falls that low again (the episode ended on
-    success while the hand still slowed down) is left out, as are reaches under half a second.
-    """
-    out = []
-    for k in np.unique(reach):
-        idx = np.flatnonzero(reach == k)
-        if idx.size < 50:
-            continue
-        peak = int(idx[np.argmax(speed[idx])])
-        low = speed < threshold * speed[peak]
-        before = np.flatnonzero(low[:peak])
-        after = np.flatnonzero(low[peak:])
-        if speed[peak] <= 0.0 or after.size == 0:
-            continue
-        on = int(before[-1]) if before.size else 0
-        moving = speed[on: peak + int(after[0]) + 1]
-        out.append(float(moving.max() / moving.mean()))
-    return np.asarray(out)
-
-
-def tremor_band(force: np.ndarray, dt: float, f0: float) -> tuple[float, float]:
-    """The tremor in the applied force: its amplitude [N] and how far its band stands out.
-
-    Welch's power spectrum of each axis (10 s windows), summed over the axes; the amplitude is
-    √(2 P) of the power P inside f0 ± 1 Hz (a sine's amplitude), the ratio is the band's mean
-    power density over that of the bands beside it (1–3 Hz away on either side).
-    """
-    from scipy.signal import welch
-
-    n = min(force.shape[0], int(round(10.0 / dt)))
-    hz, psd = welch(force, fs=1.0 / dt, nperseg=n, axis=0, detrend="linear")
-    psd = psd.sum(axis=1)
-    band = np.abs(hz - f0) <= 1.0
-    near = (np.abs(hz - f0) > 1.0) & (np.abs(hz - f0) <= 3.0)
-    df = hz[1] - hz[0]
-    return float(np.sqrt(2.0 * psd[band].sum() * df)), float(psd[band].mean() / psd[near].mean())
-
-
-def overshoot(points: np.ndarray, path: np.ndarray) -> float:
-    """How far the end effector went past the path's farthest point from its start [m] (≥ 0)."""
-    reach = np.linalg.norm(path - path[0], axis=1)
-    u = (path[np.argmax(reach)] - path[0]) / max(reach.max(), 1e-12)
-    return float(max((points - path[0]) @ u) - reach.max()) if reach.max() > 0 else 0.0
 
 
 def plot(profile: str, res: dict, path: Path) -> None:

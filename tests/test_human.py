@@ -431,7 +431,7 @@ def _episode(model, seed, resolver="pg-exp1", task="paper-rectangle", env_id="mm
     obs, info = env.reset(seed=seed)
     op = ScriptedOperator(model)
     op.reset(info, np.random.default_rng(seed))
-    forces, errs, speeds, poses = [], [], [], []
+    forces, errs, speeds, poses, reach = [], [], [], [], []
     done = False
     d = 2 if env_id.endswith("PlanarMM-v0") else 3
     while not done:
@@ -441,6 +441,7 @@ def _episode(model, seed, resolver="pg-exp1", task="paper-rectangle", env_id="mm
         errs.append(info["path_error"])
         speeds.append(np.linalg.norm(info["ee_velocity"][:d]))
         poses.append(info["ee_pose"][:d].copy())
+        reach.append(int(op.planner.k[0]))
         done = term or trunc
     f = np.array(forces)
     norm = np.linalg.norm(f, axis=1)
@@ -449,7 +450,8 @@ def _episode(model, seed, resolver="pg-exp1", task="paper-rectangle", env_id="mm
             "at_ceiling": float(np.mean(norm >= 0.98 * model.max_force)),
             "jump999": float(np.quantile(np.abs(np.diff(f, axis=0)).max(axis=1), 0.999)),
             "path_error": np.sqrt(np.mean(np.square(errs))), "speeds": np.array(speeds),
-            "poses": np.array(poses), "corner_error": float(np.mean(op.corner_errors or [0.0]))}
+            "poses": np.array(poses), "corner_error": float(np.mean(op.corner_errors or [0.0])),
+            "reach": np.array(reach)}
 
 
 def test_same_seed_same_episode():
@@ -471,6 +473,17 @@ def test_every_profile_pushes_the_ur10e_out_and_back_as_a_person_would(profile):
     out = e["poses"][:, 0] - e["poses"][0, 0]
     assert out.max() - 0.9 <= 0.05  # the outer point is not overshot by more than 5 cm
     assert e["speeds"][-1] < 0.05  # success only once settled
+    from agents.measures import peak_over_mean_speed, tremor_band
+
+    ratios = peak_over_mean_speed(e["speeds"], e["reach"])
+    assert ratios.size >= 1 and np.all((ratios >= 1.6) & (ratios <= 2.1))  # bell-shaped
+    amp, band = tremor_band(e["forces"], DT, user.tremor_frequency)
+    if profile == "impaired":
+        # 0.5–5 N pathological; the band stands 6.7× above its neighbours, short of the 10× aimed
+        # for: the motor noise (an assumed 1.5 N floor) fills the 2–8 Hz around a 4–6 Hz tremor
+        assert 0.5 <= amp <= 5.0 and band >= 4.0
+    else:
+        assert 0.05 <= amp <= 1.5 and band >= 2.0  # physiological, above the noise beside it
 
 
 def test_a_repeated_push_tires_the_person_who_recovers_in_the_rests():
@@ -523,3 +536,31 @@ def test_the_slowest_and_fastest_profiles_complete_the_paper_path_in_the_default
         assert e["at_ceiling"] <= 0.01 and 8.0 <= e["moving_force"] <= 40.0
         assert e["jump999"] <= 3.0
     assert impaired["time"] > 1.2 * expert["time"]
+
+
+# -- the measures docs/humans.md reports ---------------------------------------------------------
+
+
+def test_measures_read_known_signals():
+    from agents.measures import overshoot, peak_over_mean_speed, tremor_band
+
+    tau = np.linspace(0.0, 1.0, 2001)
+    bell = 30 * tau**2 * (1 - tau) ** 2  # minimum jerk
+    flat = np.minimum(np.minimum(tau, 1 - tau) * 10, 1.0)  # a trapezoid, nearly a plateau
+    speed = np.concatenate([bell, np.zeros(20), flat, np.zeros(20), bell[:1200]])
+    reach = np.repeat([1, 2, 3], [2021, 2021, 1200])
+    ratios = peak_over_mean_speed(speed, reach)
+    # the last reach never slows down again (the episode ended on success): left out
+    # closed forms: 1.875 / 1.0782 = 1.739 for minimum jerk, 1 / (0.9 / 0.996) for the trapezoid
+    np.testing.assert_allclose(ratios, [1.739, 0.996 / 0.9], atol=2e-3)
+    t = np.arange(6000) * DT
+    rng = np.random.default_rng(0)
+    f = np.stack([0.5 * np.sin(2 * np.pi * 7.0 * t), np.zeros_like(t)], axis=1)
+    amp, ratio = tremor_band(f + 0.01 * rng.standard_normal(f.shape), DT, 7.0)
+    assert amp == pytest.approx(0.5, rel=0.02) and ratio > 100
+    _, white = tremor_band(rng.standard_normal((6000, 2)), DT, 7.0)
+    assert white == pytest.approx(1.0, abs=0.3)
+    path = np.array([[0, 0, 0.0], [0.9, 0, 0], [0, 0, 0]])
+    points = np.array([[0, 0.0, 0], [0.93, 0.1, 0], [0.01, 0, 0]])
+    assert overshoot(points, path) == pytest.approx(0.03)
+    assert overshoot(points * 0.5, path) == pytest.approx(0.465 - 0.9)  # stopped short
