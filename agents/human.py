@@ -558,10 +558,9 @@ class ScriptedOperator:
         # 2. intention
         t = self._step * self._dt
         self.planner.force = self._force_plan * np.maximum(self.fatigue_capacity_rows(), 0.05)
-        self.planner.update(t, seen_pose, np.sqrt(np.sum(seen_vel[:, :d] ** 2, axis=1)),
-                            rows=np.flatnonzero(on["intention"]))
+        x, v, a = self.planner.update(t, seen_pose, np.sqrt(np.sum(seen_vel[:, :d] ** 2, axis=1)),
+                                      rows=on["intention"])
         self._orient_update()
-        x, v, a = self.planner.intended(t)
         target = self._orient.copy()
         target[:, :d] = x
         target_vel = np.zeros((N, k))

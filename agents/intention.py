@@ -275,15 +275,22 @@ class ReachPlanner:
         return evaluate_quintic(self.coef, tau)
 
     def update(self, t: np.ndarray, position: np.ndarray, speed: np.ndarray,
-               rows: np.ndarray | None = None) -> None:
+               rows: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Advance the plans with the end effector (as perceived) at ``position`` (N, ≥d).
 
-        ``speed`` (N,) is its perceived speed; only ``rows`` (default: all) are advanced.
+        ``speed`` (N,) is its perceived speed; only ``rows`` (indices, or a boolean mask (N,);
+        default: all) are advanced. Returns the intention at ``t`` after the update (as
+        :meth:`intended`).
         """
         t = np.asarray(t, dtype=np.float64)
         d = self.dim
         p = np.asarray(position, dtype=np.float64)[:, :d]
-        active = np.ones(self.n, dtype=bool) if rows is None else np.isin(np.arange(self.n), rows)
+        if rows is None:
+            active = np.ones(self.n, dtype=bool)
+        else:
+            rows = np.asarray(rows)
+            active = rows if rows.dtype == bool else np.isin(np.arange(self.n), rows)
         ar = np.arange(self.n)
         corner = self.corners[ar, self.k, :d]
         to_corner = np.sqrt(np.sum((p - corner) ** 2, axis=-1))
@@ -305,6 +312,9 @@ class ReachPlanner:
             self._plan(r, x[r], v[r], a[r], p[r], t[r])
             self.replans[r] += 1
             self.last_replan[r] = t[r]
+        if move_on.any() or replan.any():
+            return self.intended(t)
+        return x, v, a
 
     def finished(self) -> np.ndarray:
         """Per row, whether the last reach is under way or done."""

@@ -29,7 +29,7 @@ from tqdm import tqdm
 
 import mm_phri_env  # noqa: F401  (registers the environments)
 from agents import PROFILES, ScriptedOperator, sample_population
-from agents.measures import peak_over_mean_speed, overshoot, tremor_band
+from agents.measures import overshoot, peak_over_mean_speed, tremor_band
 
 RESOLVERS = {"mm_phri_env/PlanarMM-v0": ("mpp", "pg-exp1"),
              "mm_phri_env/MobileUR10e-v0": ("mpp", "pg-physical")}
@@ -93,13 +93,17 @@ def plot(profile: str, res: dict, path: Path) -> None:
         mid = 0.5 * (lo + hi)
         ax[1, 0].set_ylim(mid - 0.1, mid + 0.1)
     ax[1, 0].legend(fontsize=8)
-    fx = res["force"][:, 0] - res["force"][:, 0].mean()
-    hz = np.fft.rfftfreq(fx.size, res["dt"])
-    spec = np.abs(np.fft.rfft(fx * np.hanning(fx.size))) ** 2
-    ax[1, 1].semilogy(hz[1:], spec[1:], lw=0.6)
+    from scipy.signal import welch
+
+    n = min(res["force"].shape[0], round(10.0 / res["dt"]))
+    hz, psd = welch(res["force"], fs=1.0 / res["dt"], nperseg=n, axis=0, detrend="linear")
+    ax[1, 1].semilogy(hz[1:], psd.sum(axis=1)[1:], lw=0.8)
     f0 = res["user"].tremor_frequency
-    ax[1, 1].axvspan(f0 - 1, f0 + 1, color="orange", alpha=0.2, label=f"tremor band {f0:.1f} ± 1 Hz")
-    ax[1, 1].set(xlabel="frequency [Hz]", ylabel="power of Fx", title="applied force spectrum",
+    ax[1, 1].axvspan(f0 - 1, f0 + 1, color="orange", alpha=0.25, label=f"tremor band {f0:.1f} ± 1 Hz")
+    for lo in (f0 - 3, f0 + 1):
+        ax[1, 1].axvspan(lo, lo + 2, color="0.5", alpha=0.12)
+    ax[1, 1].set(xlabel="frequency [Hz]", ylabel="PSD of F, summed over axes [N²/Hz]",
+                 title=f"applied force spectrum (band / neighbours {res['tremor_ratio']:.1f}×)",
                  xlim=(0, 20))
     ax[1, 1].legend(fontsize=8)
     fig.suptitle(f"{profile}: success {bool(res['success'])}, {res['time']:.1f} s")
@@ -159,7 +163,7 @@ def table(results: dict[tuple[str, str], list[dict]], args: argparse.Namespace, 
                for k in ("rms", "moving_force", "ceiling", "jump999", "tremor", "tremor_ratio",
                          "overshoot")}
         bells = np.concatenate([r["bell"] for r in res])
-        in_band = np.mean((bells >= 1.6) & (bells <= 2.1)) * 100 if bells.size else float("nan")
+        in_band = f"{np.mean((bells >= 1.6) & (bells <= 2.1)) * 100:.0f}" if bells.size else "–"
         cvs = []
         for i in sorted({r["index"] for r in res}):
             times = [r["time"] for r in res if r["index"] == i]
@@ -170,7 +174,7 @@ def table(results: dict[tuple[str, str], list[dict]], args: argparse.Namespace, 
         lines.append(f"| {profile} | {resolver} | {int(s.sum())}/{s.size} | {time_text} | {cv} | "
                      f"{col['rms'].mean() * 1e3:.1f} | {col['moving_force'].mean():.1f} | "
                      f"{col['ceiling'].max() * 100:.2f} | {col['jump999'].max():.2f} | "
-                     f"{in_band:.0f} | {col['tremor'].mean():.2f} ({col['tremor'].min():.2f}–"
+                     f"{in_band} | {col['tremor'].mean():.2f} ({col['tremor'].min():.2f}–"
                      f"{col['tremor'].max():.2f}) | {col['tremor_ratio'].min():.1f} | "
                      f"{np.median(col['overshoot']) * 1e3:.0f} |")
     return "\n".join(lines) + "\n"

@@ -270,7 +270,7 @@ def test_edge_and_back_repeats_with_rests_and_its_limit_counts_them():
         ref = info["reference"]
         limits[len(kw)] = (info["time_limit"], float(ref["t"][-1]))
         env.close()
-    (one, t1), (three, t3), (rested, t3r) = limits[0], limits[1], limits[2]
+    (one, _), (three, t3), (rested, t3r) = limits[0], limits[1], limits[2]
     assert t3r == pytest.approx(t3 + 20.0, abs=0.02)  # two rests between three pushes
     assert rested == pytest.approx(three + 20.0, abs=0.02) and three > 2.5 * (one - 10.0)
     for bad in (-1.0, float("nan"), "5", True):

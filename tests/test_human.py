@@ -1,3 +1,5 @@
+import itertools
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -511,7 +513,7 @@ def test_a_repeated_push_tires_the_person_who_recovers_in_the_rests():
     # the rests: long stretches with the hand still, in which capacity climbs back
     still = speeds < 5e-3  # at rest but for its tremor
     edges = np.flatnonzero(np.diff(still.astype(int)))
-    spans = [(a + 1, b) for a, b in zip(edges[:-1], edges[1:], strict=True)
+    spans = [(a + 1, b) for a, b in itertools.pairwise(edges)
              if still[a + 1] and b - a > 500]
     assert len(spans) == 2, spans  # one rest between each two of the three pushes
     for a, b in spans:

@@ -25,8 +25,8 @@ class EdgeAndBackTask(Task):
     episode starts at the robot's home pose; the path runs from the home end-effector position
     ``distance`` metres along ``direction`` and back, ``repeats`` times, with the home orientation
     held and a rest of ``rest`` seconds at the start point between cycles (a repeated task in
-    which fatigue builds during the pushes and recovers in the rests). With the defaults the outer point lies beyond what the stretched arm reaches from the
-    platform's start.
+    which fatigue builds during the pushes and recovers in the rests). With the defaults the outer
+    point lies beyond what the stretched arm reaches from the platform's start.
 
     Args:
         distance: How far out the path goes [m], > 0.
@@ -47,8 +47,8 @@ class EdgeAndBackTask(Task):
     layouts = ("spatial",)
 
     def __init__(self, distance: float = 0.9, direction: object = None, repeats: int = 1,
-                 rest: float = 0.0, speed: float = EDGE_SPEED, accel: float = EDGE_ACCEL, tolerance: float = 0.05,
-                 lost_distance: float = 0.75) -> None:
+                 rest: float = 0.0, speed: float = EDGE_SPEED, accel: float = EDGE_ACCEL,
+                 tolerance: float = 0.05, lost_distance: float = 0.75) -> None:
         super().__init__(tolerance, lost_distance, speed, accel)
         self.distance = check_positive("distance", distance)
         if isinstance(repeats, bool) or int(repeats) != repeats or repeats < 1:
