@@ -102,8 +102,8 @@ PARAMETERS: dict[str, tuple[str, tuple[float, float, bool], str]] = {
                     "scatter of where a reach ends, a few millimetres for reaches of tens of "
                     "centimetres (van Beers, Haggard and Wolpert 2004)"),
     "pace_cv": ("-", (0.0, 0.5, True),
-                "trial-to-trial coefficient of variation of the pace: assumed, a few per cent as "
-                "for repeated self-paced reaches"),
+                "trial-to-trial coefficient of variation of the pace: assumed, a few per cent, as "
+                "produced durations vary by 3–10 % (Wing and Kristofferson 1973)"),
     "delay_cv": ("-", (0.0, 0.5, True),
                  "trial-to-trial coefficient of variation of the reaction delay: assumed, about 10 %"),
     "rest_recovery": ("-", (1.0, 100.0, True),
