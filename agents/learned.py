@@ -1,8 +1,18 @@
-"""A learned person: a stable-baselines3 policy acting through the same limb as in training."""
+"""A learned person: a stable-baselines3 policy acting through the same limb as in training.
+
+A run folder holds ``model.zip`` (SB3's archive), ``config.json`` and ``normalizer.npz`` (the
+observation and return statistics of SB3's ``VecNormalize`` as plain arrays). Loading one runs
+no pickle of the folder's: the normaliser is read with ``allow_pickle=False``, and the entries
+SB3 stores in ``model.zip`` as cloudpickles (the policy class, the spaces, the schedules, the
+last rollout's buffers) are replaced by objects built here from ``config.json`` before SB3 would
+unpickle them. What SB3 still reads from the archive is JSON and the network weights, through
+torch's ``weights_only`` loader (a restricted unpickler that builds tensors only).
+"""
 
 from __future__ import annotations
 
 import json
+import zipfile
 from os import PathLike
 from pathlib import Path
 from typing import Any
@@ -16,8 +26,146 @@ from mm_phri_env.exceptions import InvalidParameterError
 
 #: File names beside a saved model.
 CONFIG_NAME = "config.json"
-NORMALIZE_NAME = "vecnormalize.pkl"
+NORMALIZE_NAME = "normalizer.npz"
+#: The pickled ``VecNormalize`` of runs made before the normaliser was saved as arrays.
+LEGACY_NORMALIZE_NAME = "vecnormalize.pkl"
 ALGORITHMS = ("ppo", "sac")
+
+
+class ObservationNormalizer:
+    """The observation half of SB3's ``VecNormalize``, frozen, as plain arrays.
+
+    ``normalize(obs) = clip((obs − mean) / √(var + epsilon), −clip, clip)`` as float32, the
+    formula of ``VecNormalize.normalize_obs``.
+
+    Args:
+        mean, var: Per-entry running mean and variance of the observation.
+        clip: The clip of the normalised observation.
+        epsilon: Added to the variance.
+    """
+
+    def __init__(self, mean: np.ndarray, var: np.ndarray, clip: float, epsilon: float) -> None:
+        self.mean = np.asarray(mean, dtype=np.float64)
+        self.var = np.asarray(var, dtype=np.float64)
+        self.clip = float(clip)
+        self.epsilon = float(epsilon)
+
+    def normalize(self, obs: np.ndarray) -> np.ndarray:
+        """Normalise one observation or a batch (the statistics do not change)."""
+        return np.clip((obs - self.mean) / np.sqrt(self.var + self.epsilon),
+                       -self.clip, self.clip).astype(np.float32)
+
+
+def save_normalizer(vec_normalize: Any, path: str | PathLike[str]) -> None:
+    """Write a ``VecNormalize``'s statistics and settings to ``path`` (.npz, plain arrays)."""
+    vn = vec_normalize
+    np.savez(Path(path), obs_mean=vn.obs_rms.mean, obs_var=vn.obs_rms.var,
+             obs_count=np.float64(vn.obs_rms.count), ret_mean=np.asarray(vn.ret_rms.mean),
+             ret_var=np.asarray(vn.ret_rms.var), ret_count=np.float64(vn.ret_rms.count),
+             clip_obs=np.float64(vn.clip_obs), clip_reward=np.float64(vn.clip_reward),
+             epsilon=np.float64(vn.epsilon), gamma=np.float64(vn.gamma),
+             norm_obs=np.bool_(vn.norm_obs), norm_reward=np.bool_(vn.norm_reward))
+
+
+_NORMALIZER_KEYS = ("obs_mean", "obs_var", "obs_count", "ret_mean", "ret_var", "ret_count",
+                    "clip_obs", "clip_reward", "epsilon", "gamma", "norm_obs", "norm_reward")
+
+
+def read_normalizer(path: str | PathLike[str]) -> dict[str, np.ndarray]:
+    """The arrays of a saved normaliser, checked.
+
+    Raises:
+        InvalidParameterError: if the file cannot be read, holds a pickle, or lacks an entry.
+    """
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: np.array(data[k]) for k in _NORMALIZER_KEYS}
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as err:
+        raise InvalidParameterError(
+            f"{str(path)!r} is not a normaliser saved by this package (entries "
+            f"{', '.join(_NORMALIZER_KEYS)}): {err}") from err
+    if not all(np.isfinite(arrays[k]).all() for k in ("obs_mean", "obs_var", "ret_mean", "ret_var")):
+        raise InvalidParameterError(f"{str(path)!r} holds non-finite statistics")
+    return arrays
+
+
+def restore_normalizer(vec_normalize: Any, path: str | PathLike[str]) -> None:
+    """Put the statistics saved at ``path`` into a ``VecNormalize`` (to go on training)."""
+    a = read_normalizer(path)
+    vn = vec_normalize
+    if a["obs_mean"].shape != vn.obs_rms.mean.shape:
+        raise InvalidParameterError(
+            f"the normaliser at {str(path)!r} is for observations of shape {a['obs_mean'].shape}, "
+            f"the env's are {vn.obs_rms.mean.shape}")
+    vn.obs_rms.mean, vn.obs_rms.var, vn.obs_rms.count = a["obs_mean"], a["obs_var"], float(a["obs_count"])
+    vn.ret_rms.mean, vn.ret_rms.var, vn.ret_rms.count = a["ret_mean"], a["ret_var"], float(a["ret_count"])
+    vn.clip_obs, vn.clip_reward = float(a["clip_obs"]), float(a["clip_reward"])
+    vn.epsilon = float(a["epsilon"])
+
+
+def load_normalizer(path: str | PathLike[str]) -> ObservationNormalizer:
+    """The frozen observation normaliser saved at ``path``."""
+    a = read_normalizer(path)
+    return ObservationNormalizer(a["obs_mean"], a["obs_var"], float(a["clip_obs"]), float(a["epsilon"]))
+
+
+def policy_spaces(config: dict[str, Any]) -> tuple[Any, Any]:
+    """The observation and action spaces of the policy a run's config describes (env + limb)."""
+    import gymnasium as gym
+
+    import mm_phri_env  # noqa: F401  (registers the environments)
+    from agents.limb import HumanLimb
+
+    env = gym.make(config["env_id"], resolver=config["resolver"], task=config["task"],
+                   **config.get("env_kwargs", {}))
+    limb = HumanLimb(env, HumanModel.from_dict(config["human"]))
+    spaces = (limb.observation_space, limb.action_space)
+    env.close()
+    return spaces
+
+
+def load_model(path: str | PathLike[str], config: dict[str, Any], env: Any = None) -> Any:
+    """Load an SB3 model without unpickling anything from its archive.
+
+    Every entry SB3 stored as a cloudpickle is replaced by an object built from ``config``
+    (spaces, policy class, schedules) or by None (the last rollout's buffers, which a loaded
+    model does not need). ``env`` (optional) is the env to go on training in.
+
+    Raises:
+        InvalidParameterError: if the file is not a readable SB3 archive of the config's algorithm
+            and spaces.
+    """
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.policies import ActorCriticPolicy
+    from stable_baselines3.common.type_aliases import TrainFreq, TrainFrequencyUnit
+    from stable_baselines3.sac.policies import SACPolicy
+
+    path = Path(path)
+    try:
+        with zipfile.ZipFile(path) as archive:
+            data = json.loads(archive.read("data"))
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile) as err:
+        raise InvalidParameterError(f"{str(path)!r} is not a saved stable-baselines3 model: {err}") from err
+    if not isinstance(data, dict):
+        raise InvalidParameterError(f"{str(path)!r} is not a saved stable-baselines3 model")
+    algo = config["algorithm"]
+    obs_space, act_space = policy_spaces(config)
+    lr = float(config.get("learning_rate", 3e-4))
+    known: dict[str, Any] = {
+        "policy_class": ActorCriticPolicy if algo == "ppo" else SACPolicy,
+        "observation_space": obs_space, "action_space": act_space,
+        "lr_schedule": lambda _progress: lr, "clip_range": float(config.get("clip_range", 0.2)),
+        "train_freq": TrainFreq(1, TrainFrequencyUnit.STEP),
+    }
+    pickled = [k for k, v in data.items() if isinstance(v, dict) and ":serialized:" in v]
+    custom = {k: known.get(k) for k in pickled}
+    algorithm: Any = {"ppo": PPO, "sac": SAC}[algo]
+    try:
+        return algorithm.load(str(path), env=env, device="cpu", custom_objects=custom)
+    except (OSError, KeyError, ValueError, RuntimeError, EOFError, zipfile.BadZipFile) as err:
+        raise InvalidParameterError(
+            f"{str(path)!r} could not be loaded as the run's {algo} model: {err}") from err
 
 
 class PolicyOperator:
@@ -31,7 +179,8 @@ class PolicyOperator:
     Args:
         model: A stable-baselines3 model.
         human: The person's limits the policy was trained with.
-        obs_rms: Observation normaliser of the training run (SB3's ``VecNormalize``), or None.
+        obs_rms: Observation normaliser of the training run (:class:`ObservationNormalizer`), or
+            None.
         config: The training configuration, kept for reference.
     """
 
@@ -45,14 +194,14 @@ class PolicyOperator:
 
     @classmethod
     def load(cls, path: str | PathLike[str]) -> PolicyOperator:
-        """Load ``model.zip`` with the ``config.json`` (and ``vecnormalize.pkl``) saved beside it.
+        """Load ``model.zip`` with the ``config.json`` (and ``normalizer.npz``) saved beside it.
 
         Args:
             path: The model file, or the run folder holding ``model.zip``.
 
         Raises:
-            InvalidParameterError: if the file or its config is missing or names an unknown
-                algorithm.
+            InvalidParameterError: if the file or its config is missing, names an unknown
+                algorithm, or is corrupt, or the normaliser is a pickle or corrupt.
         """
         p = Path(path)
         if p.is_dir():
@@ -70,20 +219,25 @@ class PolicyOperator:
         if algo not in ALGORITHMS:
             raise InvalidParameterError(
                 f"config names algorithm {algo!r}; valid: {', '.join(ALGORITHMS)}")
-        if "human" not in config:
-            raise InvalidParameterError(f"{str(cfg_path)!r} lacks the 'human' the policy was trained as")
-        from stable_baselines3 import PPO, SAC
-
-        algorithm: Any = {"ppo": PPO, "sac": SAC}[algo]
-        model = algorithm.load(str(p), device="cpu")
+        missing = [k for k in ("human", "env_id", "resolver", "task") if k not in config]
+        if missing:
+            raise InvalidParameterError(
+                f"{str(cfg_path)!r} lacks {', '.join(missing)} (the person and env the policy "
+                f"was trained with)")
+        try:
+            HumanModel.from_dict(config["human"])
+        except (TypeError, ValueError) as err:
+            raise InvalidParameterError(f"{str(cfg_path)!r} has a bad 'human': {err}") from err
+        model = load_model(p, config)
         normalizer = None
         norm_path = p.parent / NORMALIZE_NAME
         if norm_path.is_file():
-            import pickle
-
-            with norm_path.open("rb") as fh:
-                vec_normalize = pickle.load(fh)
-            normalizer = vec_normalize
+            normalizer = load_normalizer(norm_path)
+        elif (p.parent / LEGACY_NORMALIZE_NAME).is_file():
+            raise InvalidParameterError(
+                f"{str(p.parent)!r} keeps its normaliser as a pickle ({LEGACY_NORMALIZE_NAME}), "
+                f"which is not loaded (unpickling runs code from the file); if you trust its "
+                f"source, convert it once with agents.learned.convert_legacy_normalizer(folder)")
         return cls(model, HumanModel.from_dict(config["human"]), normalizer, config)
 
     def reset(self, info: dict[str, Any], rng: np.random.Generator | None = None) -> None:
@@ -100,7 +254,23 @@ class PolicyOperator:
             raise InvalidParameterError("call reset(info) before act()")
         seen = self._limb.observe(obs, info)
         if self._normalizer is not None:
-            seen = self._normalizer.normalize_obs(seen[None])[0]
+            seen = self._normalizer.normalize(seen)
         action, _ = self.policy.predict(seen, deterministic=True)
         env_action, _ = self._limb.act(np.asarray(action, dtype=np.float64))
         return env_action
+
+
+def convert_legacy_normalizer(folder: str | PathLike[str]) -> Path:
+    """Convert a run's pickled ``vecnormalize.pkl`` to ``normalizer.npz`` (unpickles it: trust it).
+
+    Returns:
+        The path written.
+    """
+    import pickle
+
+    folder = Path(folder)
+    with (folder / LEGACY_NORMALIZE_NAME).open("rb") as fh:
+        vn = pickle.load(fh)
+    out = folder / NORMALIZE_NAME
+    save_normalizer(vn, out)
+    return out

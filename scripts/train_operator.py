@@ -16,11 +16,16 @@ and feed-forward gains; the value function keeps two hidden layers) and starts e
 forces of about a third of the cap.
 
 Each run folder gets ``model.zip`` (the policy that did best in SB3's ``EvalCallback``
-evaluations, on their own seeds; ``final_model.zip`` is the last one), ``vecnormalize.pkl`` and
-``config.json`` (load them with ``agents.PolicyOperator.load(folder)``), ``evaluations.npz``,
+evaluations, on their own seeds; ``final_model.zip`` is the last one), ``normalizer.npz`` (the
+normaliser's statistics as plain arrays) and ``config.json`` (load them with
+``agents.PolicyOperator.load(folder)``), ``evaluations.npz``,
 TensorBoard logs under ``tb/``, and ``heldout.json``: the success rate on held-out seeds (seeds
 from 1_000_000 on, never seen in training) through ``PolicyOperator``.
 With ``--resolvers`` each resolver gets its own sub-folder.
+
+A folder that already holds a run is refused: ``--resume`` trains it ``--steps`` further (with
+its own saved configuration and normaliser; the last policy, ``final_model.zip``, goes on), and
+``--overwrite`` replaces it.
 """
 
 from __future__ import annotations
@@ -37,7 +42,15 @@ import numpy as np
 
 import mm_phri_env
 from agents import HumanLimb, HumanModel, PolicyOperator, load_population
-from agents.learned import ALGORITHMS, CONFIG_NAME, NORMALIZE_NAME
+from agents.learned import (
+    ALGORITHMS,
+    CONFIG_NAME,
+    LEGACY_NORMALIZE_NAME,
+    NORMALIZE_NAME,
+    load_model,
+    restore_normalizer,
+    save_normalizer,
+)
 from mm_phri_env.exceptions import InvalidParameterError
 from mm_phri_env.kinematics.poses import linear_axes
 from mm_phri_env.redundancy import preset_names
@@ -162,8 +175,45 @@ def heldout_success(run: Path, config: dict[str, Any], episodes: int) -> dict[st
             "mean_steps": float(np.mean(lengths)), "first_seed": HELDOUT_SEED}
 
 
-def train_one(config: dict[str, Any], out: Path, progress_bar: bool) -> dict[str, Any]:
-    """Train one operator as configured; save it with its config; return the held-out result."""
+#: What marks a folder as holding a run.
+RUN_FILES = (CONFIG_NAME, "model.zip", "final_model.zip", "warm_start.zip", NORMALIZE_NAME,
+             LEGACY_NORMALIZE_NAME)
+
+
+def holds_run(folder: Path) -> bool:
+    """Whether ``folder`` already holds (part of) a training run."""
+    return any((folder / name).exists() for name in RUN_FILES)
+
+
+def prepare_folder(out: Path, mode: str) -> None:
+    """Check ``out`` for an earlier run before anything is written; ``mode``: new, resume, overwrite.
+
+    Raises:
+        InvalidParameterError: on a new run into a folder that holds one, or a resume of a folder
+            that holds none.
+    """
+    if mode == "new" and holds_run(out):
+        raise InvalidParameterError(
+            f"{str(out)!r} already holds a training run; pass --resume to train it further or "
+            f"--overwrite to replace it, or choose another --out")
+    if mode == "resume" and not ((out / CONFIG_NAME).is_file() and (out / "final_model.zip").is_file()
+                                 and (out / NORMALIZE_NAME).is_file()):
+        raise InvalidParameterError(
+            f"--resume needs a run in {str(out)!r} ({CONFIG_NAME}, final_model.zip and "
+            f"{NORMALIZE_NAME}); there is none")
+    if mode == "overwrite" and out.exists():
+        for name in (*RUN_FILES, "best_model.zip", "evaluations.npz", "heldout.json"):
+            (out / name).unlink(missing_ok=True)
+        shutil.rmtree(out / "tb", ignore_errors=True)
+
+
+def train_one(config: dict[str, Any], out: Path, progress_bar: bool,
+              resume: bool = False) -> dict[str, Any]:
+    """Train one operator as configured; save it with its config; return the held-out result.
+
+    With ``resume`` the run in ``out`` goes on from its last policy and normaliser for
+    ``config["steps"]`` more steps.
+    """
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import EvalCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
@@ -202,22 +252,30 @@ def train_one(config: dict[str, Any], out: Path, progress_bar: bool) -> dict[str
         # who pushes at random with 80 N never stays near the path long enough to learn from it
         policy_kwargs["log_std_init"] = config["log_std_init"]
     kwargs["policy_kwargs"] = policy_kwargs
-    model = algo("MlpPolicy", venv, **kwargs)
     start = time.perf_counter()
     warm: dict[str, float] = {}
-    if config["warm_start_steps"] > 0 and config["algorithm"] == "ppo":
-        warm = warm_start(model, venv, config)
-        # the clone's gains are gains on the normalised observation: freeze the normaliser from
-        # here on, or PPO's own exploration would rescale it and the policy with it
-        venv.training = False
-    model.learn(total_timesteps=config["steps"], callback=callback, progress_bar=progress_bar)
+    if resume:
+        restore_normalizer(venv, out / NORMALIZE_NAME)
+        venv.training = not frozen
+        model = load_model(out / "final_model.zip", config, env=venv)
+        model.tensorboard_log = str(out / "tb")
+    else:
+        model = algo("MlpPolicy", venv, **kwargs)
+        if config["warm_start_steps"] > 0 and config["algorithm"] == "ppo":
+            warm = warm_start(model, venv, config)
+            model.save(out / "warm_start.zip")  # the policy before any PPO update
+            # the clone's gains are gains on the normalised observation: freeze the normaliser
+            # from here on, or PPO's own exploration would rescale it and the policy with it
+            venv.training = False
+    model.learn(total_timesteps=config["steps"], callback=callback, progress_bar=progress_bar,
+                reset_num_timesteps=not resume)
     wall = time.perf_counter() - start
     model.save(out / "final_model.zip")
     best = out / "best_model.zip"
     # model.zip, what PolicyOperator loads: the policy that did best in SB3's evaluations (on their
     # own seeds, not the held-out ones) when there is one, else the final policy
     shutil.copyfile(best if best.is_file() else out / "final_model.zip", out / "model.zip")
-    venv.save(str(out / NORMALIZE_NAME))
+    save_normalizer(venv, out / NORMALIZE_NAME)
     venv.close()
     eval_env.close()
     result = heldout_success(out, config, config["heldout_episodes"])
@@ -257,7 +315,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--env-kwargs", default="{}",
                         help='JSON keyword arguments of the env, e.g. \'{"base_model": "ideal"}\'')
     parser.add_argument("--no-progress-bar", action="store_true")
+    again = parser.add_mutually_exclusive_group()
+    again.add_argument("--resume", action="store_true",
+                       help="train the run in --out --steps further (its own saved configuration)")
+    again.add_argument("--overwrite", action="store_true", help="replace the run in --out")
     args = parser.parse_args(argv)
+    mode = "resume" if args.resume else "overwrite" if args.overwrite else "new"
     resolvers = args.resolvers.split(",") if args.resolvers else [args.resolver]
     for r in resolvers:
         if r not in preset_names():
@@ -271,8 +334,19 @@ def main(argv: list[str] | None = None) -> None:
         raise InvalidParameterError(f"--env-kwargs is not JSON: {err}") from err
     if not isinstance(env_kwargs, dict):
         raise InvalidParameterError(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
+    outs = {r: args.out / r if len(resolvers) > 1 else args.out for r in resolvers}
+    for out in outs.values():  # every folder is checked before any training starts
+        prepare_folder(out, mode)
     results = {}
     for resolver in resolvers:
+        out = outs[resolver]
+        if mode == "resume":
+            config = json.loads((out / CONFIG_NAME).read_text(encoding="utf-8"))
+            config["trained_steps"] = int(config.get("trained_steps", config["steps"])) + args.steps
+            config["steps"] = args.steps
+            results[resolver] = train_one(config, out, not args.no_progress_bar, resume=True)
+            _report(resolver, results[resolver], out)
+            continue
         config = {
             "algorithm": args.algo, "env_id": args.env, "task": args.task, "resolver": resolver,
             "env_kwargs": env_kwargs, "human": human.to_dict(), "steps": args.steps,
@@ -285,11 +359,14 @@ def main(argv: list[str] | None = None) -> None:
             "eval_freq": args.eval_freq, "eval_episodes": args.eval_episodes,
             "heldout_episodes": args.heldout_episodes, "package_version": mm_phri_env.__version__,
         }
-        out = args.out / resolver if len(resolvers) > 1 else args.out
+        config["trained_steps"] = args.steps
         results[resolver] = train_one(config, out, not args.no_progress_bar)
-        r = results[resolver]
-        print(f"{resolver}: success {r['successes']}/{r['episodes']} on held-out seeds after "
-              f"{r['train_steps']:,} steps in {r['train_wall_s'] / 60:.1f} min -> {out}")
+        _report(resolver, results[resolver], out)
+
+
+def _report(resolver: str, r: dict[str, Any], out: Path) -> None:
+    print(f"{resolver}: success {r['successes']}/{r['episodes']} on held-out seeds after "
+          f"{r['train_steps']:,} steps in {r['train_wall_s'] / 60:.1f} min -> {out}")
 
 
 if __name__ == "__main__":

@@ -92,8 +92,8 @@ def tiny_run(tmp_path_factory):
 def test_training_writes_a_loadable_operator_per_resolver(tiny_run):
     for resolver in ("mpp", "pg-exp1"):
         run = tiny_run / resolver
-        for name in ("model.zip", "vecnormalize.pkl", "config.json", "evaluations.npz",
-                     "heldout.json"):  # evaluations.npz comes from SB3's EvalCallback
+        for name in ("model.zip", "warm_start.zip", "normalizer.npz", "config.json",
+                     "evaluations.npz", "heldout.json"):  # evaluations.npz: SB3's EvalCallback
             assert (run / name).is_file(), name
         assert list((run / "tb").iterdir())  # TensorBoard logs
         config = json.loads((run / "config.json").read_text())
@@ -135,11 +135,103 @@ def test_policy_operator_acts_as_in_training(tiny_run):
     limb = LimbState(op.human, info, np.random.default_rng(3))
     for _ in range(20):
         a = op.act(obs, info)
-        seen = op._normalizer.normalize_obs(limb.observe(obs, info)[None])[0]
+        seen = op._normalizer.normalize(limb.observe(obs, info))
         expect, _ = limb.act(op.policy.predict(seen, deterministic=True)[0])
         np.testing.assert_array_equal(a, expect)
         assert np.all(np.abs(a) <= 1) and np.isfinite(a).all()
         obs, _, term, trunc, info = env.step(a)
+
+
+def _train_script():
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "train_operator", Path(__file__).parents[1] / "scripts" / "train_operator.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_plain_array_normaliser_is_vecnormalize_exactly(tiny_run):
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from agents.learned import load_normalizer, restore_normalizer
+
+    run = tiny_run / "mpp"
+    frozen = load_normalizer(run / "normalizer.npz")
+    env = HumanLimb(gym.make(ENV_ID, task="random-reach"), HumanModel())
+    vn = VecNormalize(DummyVecEnv([lambda: env]), training=False)
+    restore_normalizer(vn, run / "normalizer.npz")
+    rng = np.random.default_rng(0)
+    obs = rng.normal(0.0, 3.0, (50, vn.observation_space.shape[0])).astype(np.float32)
+    np.testing.assert_array_equal(frozen.normalize(obs), vn.normalize_obs(obs))
+    assert np.any(frozen.mean != 0)  # real statistics, not the defaults
+
+
+def test_loading_a_run_unpickles_nothing(tiny_run, monkeypatch):
+    import pickle
+
+    import cloudpickle
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("a pickle was loaded")
+
+    monkeypatch.setattr(pickle, "load", refuse)
+    monkeypatch.setattr(pickle, "loads", refuse)
+    monkeypatch.setattr(cloudpickle, "loads", refuse)
+    op = PolicyOperator.load(tiny_run / "pg-exp1")
+    env = gym.make(ENV_ID, task="random-reach", resolver="pg-exp1")
+    obs, info = env.reset(seed=0)
+    op.reset(info, np.random.default_rng(0))
+    assert np.isfinite(op.act(obs, info)).all()
+
+
+def test_a_run_folder_is_never_overwritten_silently_and_resumes(tmp_path):
+    mod = _train_script()
+    out = tmp_path / "run"
+    base = ["--steps", "256", "--n-envs", "1", "--eval-freq", "256", "--eval-episodes", "1",
+            "--heldout-episodes", "1", "--max-episode-steps", "100", "--no-progress-bar",
+            "--warm-start-steps", "512", "--out", str(out)]
+    mod.main(base)
+    config = (out / "config.json").read_text()
+    model = (out / "final_model.zip").read_bytes()
+    with pytest.raises(InvalidParameterError, match="--resume.*--overwrite"):
+        mod.main(base)
+    assert (out / "config.json").read_text() == config  # untouched
+    assert (out / "final_model.zip").read_bytes() == model
+    mod.main([*base, "--resume"])
+    resumed = json.loads((out / "config.json").read_text())
+    assert resumed["trained_steps"] == 512 and resumed["steps"] == 256
+    from agents.learned import load_model
+
+    assert load_model(out / "final_model.zip", resumed).num_timesteps >= 512  # it went on
+    mod.main([*base, "--overwrite"])
+    assert json.loads((out / "config.json").read_text())["trained_steps"] == 256
+    with pytest.raises(InvalidParameterError, match="no"):
+        mod.main([*base[:-1], str(tmp_path / "empty"), "--resume"])
+
+
+def test_corrupt_or_pickled_run_files_get_named_errors(tiny_run, tmp_path):
+    import shutil
+
+    run = tmp_path / "copy"
+    shutil.copytree(tiny_run / "mpp", run)
+    (run / "normalizer.npz").write_bytes(b"not an npz")
+    with pytest.raises(InvalidParameterError, match="normaliser"):
+        PolicyOperator.load(run)
+    (run / "normalizer.npz").unlink()
+    (run / "vecnormalize.pkl").write_bytes(b"whatever")
+    with pytest.raises(InvalidParameterError, match="pickle.*convert_legacy_normalizer"):
+        PolicyOperator.load(run)
+    (run / "vecnormalize.pkl").unlink()
+    data = bytearray((run / "model.zip").read_bytes())
+    (run / "model.zip").write_bytes(bytes(data[: len(data) // 2]))
+    with pytest.raises(InvalidParameterError, match="model.zip"):
+        PolicyOperator.load(run)
+    (run / "model.zip").write_bytes(b"PK\x03\x04garbage")
+    with pytest.raises(InvalidParameterError, match="not a saved stable-baselines3 model"):
+        PolicyOperator.load(run)
 
 
 def test_loading_errors(tmp_path):
