@@ -41,9 +41,9 @@ from typing import Any
 
 import numpy as np
 
+from agents.body import Body
 from agents.fatigue import ThreeCompartmentFatigue
 from agents.intention import ReachPlanner, corner_rests
-from agents.limb import limit_rows, motor_step
 from mm_phri_env._validation import check_mapping
 from mm_phri_env.exceptions import InvalidParameterError, InvalidShapeError, InvalidTypeError
 from mm_phri_env.kinematics._pose_kernels import pose_error_rows
@@ -115,17 +115,9 @@ FEATURES = ("intention", "delay", "activation", "noise", "tremor", "fatigue", "f
             "variability")
 
 
-#: Steps of random numbers a person draws at once (its stream is the same however it is consumed).
-_BLOCK = 256
 #: Bounds of the per-episode factors (pace, delay) and of the per-reach pace factor.
 _EPISODE_FACTOR = (0.7, 1.4)
 _REACH_FACTOR = (0.85, 1.2)
-#: Correlation times of the tremor's frequency and amplitude wander [s] (assumed: the tremor's
-#: frequency drifts over fractions of a second; its amplitude waxes and wanes over about a second).
-TREMOR_FREQUENCY_TIME = 0.5
-TREMOR_AMPLITUDE_TIME = 1.0
-#: SD of the tremor's relative amplitude modulation (assumed).
-TREMOR_AMPLITUDE_SD = 0.3
 
 
 @dataclass(frozen=True)
@@ -401,11 +393,6 @@ class ScriptedOperator:
         lin = self._lin
         self._K = np.where(lin, p["stiffness"][:, None], p["rotational_stiffness"][:, None])
         self._D = np.where(lin, p["damping"][:, None], p["rotational_damping"][:, None])
-        self._floor = np.where(lin, p["noise_floor"][:, None],
-                               (p["noise_floor"] * p["max_torque"] / p["max_force"])[:, None])
-        self._slope = p["noise_slope"][:, None]
-        alpha = -np.expm1(-self._dt / p["activation_time_constant"])
-        self._alpha = np.where(on["activation"], alpha, 1.0)[:, None]
         # the largest delay a person can draw (its delay × the largest episode factor) fits the rings
         self._ring = math.ceil(float(p["reaction_delay"].max()) * _EPISODE_FACTOR[1] / self._dt) + 2
         S, L = self._ring, self._L
@@ -419,40 +406,20 @@ class ScriptedOperator:
         self._M = np.zeros((N, k))
         self._C = np.zeros((N, k))
         self._step = np.zeros(N, dtype=np.int64)
-        self._state = np.zeros((N, k))
-        self._phase = np.zeros((N, self._dl))
-        self._dfreq = np.zeros((N, self._dl))
-        self._amod = np.zeros((N, self._dl))
-        self._width = k + 2 * self._dl
-        self._block = np.zeros((N, _BLOCK, self._width))
-        self._ptr = np.full(N, _BLOCK, dtype=np.int64)
-        self._gens: list[np.random.Generator | None] = [None] * N
         self._force_plan = np.full(N, np.inf)
         self._orient = np.zeros((N, L))
         self._refs: list[tuple[np.ndarray, np.ndarray] | None] = [None] * N
         self.planner = ReachPlanner(N, "planar" if self._planar else "spatial")
-        self.fatigue = ThreeCompartmentFatigue(p["fatigue_rate"], p["recovery_rate"],
-                                               p["recruitment_gain"], p["rest_recovery"], size=N)
-        tremor_amp = p["hand_mass"] * (2.0 * np.pi * p["tremor_frequency"]) ** 2 * p["tremor_amplitude"]
-        self._tremor_amp = np.where(on["tremor"], tremor_amp, 0.0)
-        # the voluntary force keeps a margin below the ceiling for the tremor riding on it and the
-        # muscles' noise (three SDs of the low-passed noise at the ceiling), so a person at its
-        # ceiling still trembles; the ceiling itself clips whatever gets past
-        noise_sd = np.where(on["noise"], p["noise_floor"] + p["noise_slope"] * p["max_force"], 0.0)
-        alpha1 = self._alpha[:, 0]
-        filtered = noise_sd * np.sqrt(alpha1 / (2.0 - alpha1))
-        margin = self._tremor_amp * (1.0 + 2.0 * TREMOR_AMPLITUDE_SD) + 3.0 * filtered
-        self._vcap_force = np.maximum(p["max_force"] - margin, 0.5 * p["max_force"])
-        self._vcap_torque = np.maximum(p["max_torque"] * (1.0 - margin / p["max_force"]),
-                                       0.5 * p["max_torque"])
-        self._last_force = np.zeros((N, k))
+        #: The muscles and hands of the rows (shared with the learned person's limb).
+        self.body = Body(p, on, lin, self._dt)
+        self._vcap_force = self.body.voluntary_force
         self._last_intended = np.zeros((N, L))
 
     def _reset_rows(self, rows: np.ndarray, infos: list[dict[str, Any]],
                     gens: list[np.random.Generator]) -> None:
         p, on = self._p, self._on
         d, dl, k = self._d, self._dl, self._k
-        corners, offsets, paces, rests = [], [], [], []
+        corners, offsets, paces, rests, phases, wanders = [], [], [], [], [], []
         vigour = np.ones(rows.size)
         for j, (r, info) in enumerate(zip(rows, infos, strict=True)):
             if float(info["control_dt"]) != self._dt:
@@ -472,7 +439,6 @@ class ScriptedOperator:
             c, rest = corner_rests(pose, ref["segment"], times)
             self._refs[r] = (pose, np.asarray(ref["velocity"], dtype=np.float64))
             g = gens[j]
-            self._gens[r] = g
             # the episode's own variation, drawn first from the person's stream
             z = g.standard_normal(2)
             phase = g.uniform(0.0, 2.0 * np.pi, dl)
@@ -496,9 +462,8 @@ class ScriptedOperator:
             offsets.append(off)
             paces.append(pace)
             rests.append(rest)
-            self._phase[r] = phase
-            self._dfreq[r] = p["tremor_bandwidth"][r] * tz[0]
-            self._amod[r] = TREMOR_AMPLITUDE_SD * tz[1]
+            phases.append(phase)
+            wanders.append(tz)
             ee = np.asarray(info["ee_pose"], dtype=np.float64).reshape(-1)
             if ee.shape != (self._L,):
                 raise InvalidShapeError(f"info['ee_pose'] must have {self._L} entries, got {ee.shape}")
@@ -510,10 +475,8 @@ class ScriptedOperator:
             self._last_intended[r] = pose[0]
         self._w[rows] = 0
         self._step[rows] = 0
-        self._state[rows] = 0.0
-        self._ptr[rows] = _BLOCK
-        self._last_force[rows] = 0.0
-        self.fatigue.reset(rows)
+        self.body.reset_rows(rows, gens, np.array(phases).reshape(rows.size, dl),
+                             np.array(wanders).reshape(rows.size, 2, dl))
         pacing = on["pacing"][rows]
         # a person plans within what it can give: at most three quarters of its voluntary ceiling,
         # leaving the rest for the corrections of its feedback
@@ -542,7 +505,7 @@ class ScriptedOperator:
             mask = np.asarray(info.get("_reference", np.ones(self.n, dtype=bool)), dtype=bool)
             self.reset_rows(np.flatnonzero(mask), info)
         N, k, L, d = self.n, self._k, self._L, self._d
-        p, on = self._p, self._on
+        on = self._on
         ar = np.arange(N)
         ee = np.asarray(info["ee_pose"], dtype=np.float64).reshape(N, L)
         vel = info.get("ee_velocity")
@@ -582,21 +545,8 @@ class ScriptedOperator:
         pose_error_rows(np.ascontiguousarray(cmp_pose), np.ascontiguousarray(seen_pose), err)
         force = self._K * err + self._D * (cmp_vel - seen_vel)
         force = force + np.where(pacing, self._M * target_acc + self._C * target_vel, 0.0)
-        # 4. the voluntary ceiling, then fatigue
-        limit = on["force_limit"]
-        force = limit_rows(force, self._lin, np.where(limit, self._vcap_force, np.inf),
-                            np.where(limit, self._vcap_torque, np.inf))
-        load = np.sqrt(np.sum(force[:, self._lin] ** 2, axis=1)) / p["max_voluntary_force"]
-        delivered = self.fatigue.step(load, self._dt)
-        force = force * np.where(on["fatigue"], delivered, 1.0)[:, None]
-        # 5. the muscles, 6. the tremor, 7. the ceiling
-        z = self._draw()
-        noise = np.where(on["noise"][:, None], z[:, :k], 0.0)
-        self._state = motor_step(self._state, force, noise, self._alpha, self._floor, self._slope)
-        out = self._state + self._tremor(z[:, k:])
-        out = limit_rows(out, self._lin, np.where(limit, p["max_force"], np.inf),
-                          np.where(limit, p["max_torque"], np.inf))
-        self._last_force = out
+        # 4.–7. the body: the voluntary ceiling, fatigue, the muscles, the tremor, the ceiling
+        out = self.body.push(force)
         self._last_intended = target
         self._step += 1
         action = np.clip(out / self._scale, -1.0, 1.0).astype(np.float32)
@@ -607,40 +557,11 @@ class ScriptedOperator:
         pl = self.planner
         self._orient = pl.corners[np.arange(self.n), pl.k].copy()
 
-    def _draw(self) -> np.ndarray:
-        """This step's standard normals (N, width): each row from its own stream, a block at a time."""
-        empty = np.flatnonzero(self._ptr >= _BLOCK)
-        for r in empty:
-            g = self._gens[r]
-            assert g is not None
-            self._block[r] = g.standard_normal((_BLOCK, self._width))
-        self._ptr[empty] = 0
-        z = self._block[np.arange(self.n), self._ptr]
-        self._ptr += 1
-        return z
-
-    def _tremor(self, z: np.ndarray) -> np.ndarray:
-        """The tremor's force on the linear axes (N, n_task): a narrow-band oscillation per axis."""
-        dl, dt = self._dl, self._dt
-        p = self._p
-        rf = math.exp(-dt / TREMOR_FREQUENCY_TIME)
-        ra = math.exp(-dt / TREMOR_AMPLITUDE_TIME)
-        bw = p["tremor_bandwidth"][:, None]
-        self._dfreq = rf * self._dfreq + bw * math.sqrt(1.0 - rf * rf) * z[:, :dl]
-        self._amod = ra * self._amod + TREMOR_AMPLITUDE_SD * math.sqrt(1.0 - ra * ra) * z[:, dl:]
-        f0 = p["tremor_frequency"][:, None]
-        freq = np.maximum(f0 + self._dfreq, 0.25 * f0)
-        self._phase = (self._phase + 2.0 * np.pi * freq * dt) % (2.0 * np.pi)
-        # a(t) = (2π f)² A: the hand's acceleration at the tremor's frequency, times its mass
-        amp = self._tremor_amp[:, None] * (freq / f0) ** 2 * np.maximum(1.0 + self._amod, 0.0)
-        out = np.zeros((self.n, self._k))
-        out[:, self._lin] = amp * np.sin(self._phase)
-        return out
-
     @property
     def last_force(self) -> np.ndarray:
         """The force the person applied in the last step [N, N·m]: (n_task,), or (N, n_task)."""
-        return self._last_force[0].copy() if self._single else self._last_force.copy()
+        f = self.body.last_force
+        return f[0].copy() if self._single else f.copy()
 
     @property
     def last_intended(self) -> np.ndarray:
@@ -649,8 +570,12 @@ class ScriptedOperator:
 
     def fatigue_capacity_rows(self) -> np.ndarray:
         """The fatigue model's residual capacity M_A + M_R per row (1 where fatigue is off)."""
-        cap = np.asarray(self.fatigue.capacity)
-        return np.where(self._on["fatigue"], cap, 1.0)
+        return self.body.capacity()
+
+    @property
+    def fatigue(self) -> ThreeCompartmentFatigue:
+        """The rows' fatigue model (of the body)."""
+        return self.body.fatigue
 
     @property
     def fatigue_capacity(self) -> float | np.ndarray:

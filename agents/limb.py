@@ -1,18 +1,19 @@
-"""The person's arm between intention and wrench: muscles, noise, limits, and the perception delay.
+"""The person's body between a learned policy and the wrench, and the perception delay.
 
-:class:`MotorSystem` is what both kinds of simulated person push through: a commanded force gets
-signal-dependent noise (SD = noise_floor + noise_slope·|F| per axis, Harris and Wolpert) and then
-the first-order activation dynamics of the muscles (time constant ``activation_time_constant``).
+:class:`HumanLimb` puts a person's body on a learned policy: it is a Gymnasium wrapper whose
+action is the force the policy *means* and whose observation is what the person *perceives*, so
+a learned user cannot push in ways no person can. The force goes through
+:class:`~agents.body.Body`, the same code the scripted person pushes through (voluntary ceiling,
+3CC-r fatigue, signal-dependent noise and activation, tremor, the hard ceiling; each where the
+person's feature is on), and
 
-:class:`HumanLimb` puts the same limits on a learned policy: it is a Gymnasium wrapper whose action
-is the force the policy *commands* and whose observation is what the person *perceives*, so a
-learned user cannot push in ways no person can:
-
-* the observation is delayed by ``reaction_delay`` and extended with what the person knows without
-  delay: its own intention (the reference's pose error and velocity now) and the force its arm is
-  pushing with;
-* the commanded force is limited to ``max_force``/``max_torque``, then passes the motor system;
+* the observation is delayed by ``reaction_delay`` (feature ``delay``) and extended with what the
+  person knows without delay: its own intention (the reference's pose error and velocity now) and
+  the force its muscles push with;
 * the reward adds an effort cost, ``−effort_weight · ‖F / max_force‖² · control_dt``.
+
+The scripted person's mind (features ``intention``, ``pacing``, ``variability``) is the policy's
+to replace and does not act here: :func:`acting_features` lists what does.
 
 :class:`LimbState` holds that bookkeeping, so a trained policy can act as an ``Operator`` outside the
 wrapper (:class:`~agents.learned.PolicyOperator`) exactly as it did in training.
@@ -26,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 import gymnasium as gym
 import numpy as np
 
+from agents.body import BODY_FEATURES, Body
 from mm_phri_env._validation import check_mapping
 from mm_phri_env.exceptions import InvalidParameterError, check_nonnegative
 from mm_phri_env.kinematics.poses import linear_axes, pose_error
@@ -34,55 +36,18 @@ if TYPE_CHECKING:
     from agents.human import HumanModel
 
 
-class MotorSystem:
-    """Signal-dependent noise, then first-order activation dynamics, on an (n,) force/torque.
-
-    Args:
-        model: The person (its noise and activation parameters and switches).
-        linear: Which axes are forces (True) or torques (False); torques get a noise floor scaled
-            by ``max_torque / max_force``.
-        control_dt: Control period [s].
-        rng: Generator of the noise.
-    """
-
-    def __init__(self, model: HumanModel, linear: np.ndarray, control_dt: float,
-                 rng: np.random.Generator) -> None:
-        self.model = model
-        self._lin = np.asarray(linear, dtype=bool)
-        self._rng = rng
-        tau = model.activation_time_constant
-        self._alpha = float(-np.expm1(-control_dt / tau)) if model.activation else 1.0
-        ratio = model.max_torque / model.max_force
-        self._floor = np.where(self._lin, model.noise_floor, model.noise_floor * ratio)
-        self._state = np.zeros(self._lin.shape[0])
-
-    def reset(self) -> None:
-        """Relax the muscles (zero force)."""
-        self._state[:] = 0.0
-
-    @property
-    def force(self) -> np.ndarray:
-        """The force the arm pushes with now (n,), a copy."""
-        return self._state.copy()
-
-    def step(self, command: np.ndarray) -> np.ndarray:
-        """One control period: noise on the command, then the activation low-pass; returns the force."""
-        u = np.asarray(command, dtype=np.float64)
-        z = self._rng.standard_normal(u.shape[0]) if self.model.noise else np.zeros(u.shape[0])
-        self._state = motor_step(self._state, u, z, self._alpha, self._floor, self.model.noise_slope)
-        return self._state.copy()
+def acting_features(model: HumanModel) -> list[str]:
+    """The features of ``model`` that act on a learned person: its body's and the delay."""
+    return [f for f in ("delay", *BODY_FEATURES) if getattr(model, f)]
 
 
-def motor_step(state: np.ndarray, command: np.ndarray, z: np.ndarray, alpha: np.ndarray | float,
-               floor: np.ndarray, slope: np.ndarray | float) -> np.ndarray:
-    """The muscles over one control period, for one person (n,) or rows of people (N, n).
+def body_of(model: HumanModel, linear: np.ndarray, control_dt: float) -> Body:
+    """A :class:`~agents.body.Body` of one person."""
+    from agents.human import FEATURES, PARAMETERS
 
-    Signal-dependent noise, SD = ``floor + slope·|command|``, scaled by the standard normals
-    ``z`` (zeros: no noise), then the first-order activation low-pass with coefficient ``alpha``
-    (1: none). Returns the new state (the force the arm pushes with).
-    """
-    u = command + (floor + slope * np.abs(command)) * z
-    return state + alpha * (u - state)
+    p = {f: np.array([getattr(model, f)], dtype=np.float64) for f in PARAMETERS}
+    on = {f: np.array([getattr(model, f)], dtype=bool) for f in FEATURES}
+    return Body(p, on, linear, control_dt)
 
 
 class LimbState:
@@ -108,7 +73,12 @@ class LimbState:
         self._ref_vel = np.asarray(ref["velocity"], dtype=np.float64)
         steps = round(model.reaction_delay / self.control_dt) if model.delay else 0
         self._seen: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=steps + 1)
-        self.motor = MotorSystem(model, self.linear, self.control_dt, rng)
+        self.body = body_of(model, self.linear, self.control_dt)
+        # the episode's tremor phase and wander first, then the body's stream
+        dl = int(self.linear.sum())
+        phase = rng.uniform(0.0, 2.0 * np.pi, (1, dl))
+        wander = rng.standard_normal((1, 2, dl))
+        self.body.reset_rows(np.array([0]), [rng], phase, wander)
         self._k = 0
 
     @staticmethod
@@ -128,7 +98,7 @@ class LimbState:
         seen_obs, seen_ee = self._seen[0]
         k = min(self._k, self._ref_pose.shape[0] - 1)
         err = pose_error(self._ref_pose[k], seen_ee) / 0.5
-        own = self.motor.force / self.cap
+        own = self.body.muscle_force[0] / self.cap
         return np.concatenate([seen_obs, err, self._ref_vel[k], own]).astype(np.float32)
 
     def act(self, command: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -138,11 +108,7 @@ class LimbState:
             (env action in [-1, 1], the force the arm pushes with [N, N·m]).
         """
         a = np.clip(np.asarray(command, dtype=np.float64), -1.0, 1.0)
-        force = a * self.cap
-        if self.model.force_limit:
-            force = limit_rows(force[None], self.linear, np.array([self.model.max_force]),
-                               np.array([self.model.max_torque]))[0]
-        out = self.motor.step(force)
+        out = self.body.push((a * self.cap)[None])[0].copy()
         self._k += 1
         return np.clip(out / self.scale, -1.0, 1.0).astype(np.float32), out
 
@@ -157,8 +123,8 @@ class HumanLimb(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     Args:
         env: The environment (its reset info must carry the reference, wrench scale and period).
-        model: The person's limits (a :class:`~agents.human.HumanModel`; tremor, fatigue and the
-            intention model are the scripted person's and are not used here).
+        model: The person (a :class:`~agents.human.HumanModel`): its body and delay act (see
+            :func:`acting_features`), its intention, pacing and variability do not.
         effort_weight: Weight of the effort cost [1/s], ≥ 0.
         tracking_weight: Optional training term: −tracking_weight · ‖position error to the
             reference now‖ · control_dt [1/(m·s)], ≥ 0; 0 leaves the reward as the env's plus effort.
@@ -219,15 +185,3 @@ class HumanLimb(gym.Wrapper, gym.utils.RecordConstructorArgs):
             reward -= self.lost_penalty
         return self._limb.observe(obs, info), reward, terminated, truncated, info
 
-
-def limit_rows(force: np.ndarray, linear: np.ndarray, max_force: np.ndarray,
-               max_torque: np.ndarray) -> np.ndarray:
-    """Scale each row's force part to at most ``max_force`` and its torque part to ``max_torque`` (N,)."""
-    out = force.copy()
-    for mask, cap in ((linear, max_force), (~linear, max_torque)):
-        norm = np.sqrt(np.sum(out[:, mask] ** 2, axis=1))
-        over = norm > cap
-        if over.any():
-            factor = np.where(over, cap / np.where(over, norm, 1.0), 1.0)
-            out[:, mask] *= factor[:, None]
-    return out

@@ -4,13 +4,14 @@
     python scripts/train_operator.py --resolvers mpp,pg-exp1 --out runs/x  # one operator per resolver
     python scripts/train_operator.py --algo sac --steps 200000 --out runs/sac-reach
 
-The policy is the person: its action is the force it commands, which goes through
-``agents.HumanLimb`` (the same perception delay, activation low-pass, force limit and motor noise
-as the scripted person), and its reward is the environment's plus the limb's effort cost. The
-learning problem is posed so that a policy can learn it in minutes: the limb's observation adds
-the person's own intention (the reference's pose error and velocity now) and its own force; the
-reward adds a tracking term and a penalty for getting lost (``--tracking-weight``,
-``--lost-penalty``, written into the config); observations and rewards are normalised
+The policy is the person: its action is the force it means, which goes through
+``agents.HumanLimb`` (the perception delay and the body of the scripted person, the same code:
+voluntary ceiling, fatigue, motor noise and activation, tremor, the hard ceiling;
+``config.json``'s ``acting_features`` lists which act), and its reward is the environment's
+plus the limb's effort cost. The learning problem is posed so that a policy can learn it in
+minutes: the limb's observation adds the person's own intention (the reference's pose error and
+velocity now) and its own force; the reward adds a tracking term and a penalty for getting lost
+(``--tracking-weight``, ``--lost-penalty``, written into the config); observations and rewards are normalised
 (``VecNormalize``); PPO's policy is linear in the normalised observation (the person's feedback
 and feed-forward gains; the value function keeps two hidden layers) and starts exploring with
 forces of about a third of the cap.
@@ -41,7 +42,7 @@ import gymnasium as gym
 import numpy as np
 
 import mm_phri_env
-from agents import HumanLimb, HumanModel, PolicyOperator, load_population
+from agents import HumanLimb, HumanModel, PolicyOperator, acting_features, load_population
 from agents.learned import (
     ALGORITHMS,
     CONFIG_NAME,
@@ -349,7 +350,8 @@ def main(argv: list[str] | None = None) -> None:
             continue
         config = {
             "algorithm": args.algo, "env_id": args.env, "task": args.task, "resolver": resolver,
-            "env_kwargs": env_kwargs, "human": human.to_dict(), "steps": args.steps,
+            "env_kwargs": env_kwargs, "human": human.to_dict(),
+            "acting_features": acting_features(human), "steps": args.steps,
             "n_envs": args.n_envs, "seed": args.seed, "gamma": 0.99, "n_steps": 1024,
             "batch_size": 256, "policy_arch": [], "value_arch": [128, 128], "log_std_init": -1.0,
             "learning_rate": args.learning_rate, "use_sde": bool(args.sde),

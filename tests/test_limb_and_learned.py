@@ -29,7 +29,7 @@ def test_the_wrapped_env_passes_gymnasiums_checker():
 
 
 def test_the_limb_limits_delays_filters_and_charges_effort():
-    m = HumanModel(max_force=50.0, reaction_delay=0.05).without("noise")
+    m = HumanModel(max_force=50.0, reaction_delay=0.05).without("noise", "tremor", "fatigue")
     env = _wrapped(model=m, effort_weight=1.0)
     obs, info = env.reset(seed=0)
     first_obs = obs[:22].copy()
@@ -60,6 +60,25 @@ def test_the_limb_limits_delays_filters_and_charges_effort():
         seen.append(o2[:22])
         raw.append(inner.unwrapped._get_obs())
     np.testing.assert_array_equal(seen[8], raw[2])  # 8 steps in, the person sees step 3's state
+
+
+def test_the_limb_is_the_scripted_persons_body():
+    from agents import acting_features
+    from agents.measures import tremor_band
+
+    m = HumanModel(max_force=40.0, max_voluntary_force=60.0, tremor_amplitude=2e-3,
+                   tremor_frequency=5.0)
+    assert acting_features(m) == ["delay", "activation", "noise", "tremor", "fatigue", "force_limit"]
+    _, info = gym.make(ENV_ID, task="random-reach").reset(seed=0)
+    limb = LimbState(m, info, np.random.default_rng(0))
+    # a minute pushing at the ceiling, two thirds of the person's maximum
+    f = np.array([limb.act(np.array([1.0, 1.0, 0.0]))[1] for _ in range(6000)])
+    norm = np.linalg.norm(f[:, :2], axis=1)
+    assert norm.max() <= 40.0 + 1e-9  # the ceiling holds, noise and tremor included
+    assert norm[-500:].mean() < 0.8 * norm[100:600].mean()  # fatigue: the push fades
+    assert limb.body.capacity()[0] < 0.9
+    _, ratio = tremor_band(f[:, :2], 0.01, 5.0)
+    assert ratio > 3.0  # the tremor shows in the force
 
 
 def test_bad_limb_arguments():
@@ -196,7 +215,7 @@ def test_a_run_folder_is_never_overwritten_silently_and_resumes(tmp_path):
     mod.main(base)
     config = (out / "config.json").read_text()
     model = (out / "final_model.zip").read_bytes()
-    with pytest.raises(InvalidParameterError, match="--resume.*--overwrite"):
+    with pytest.raises(InvalidParameterError, match=r"--resume.*--overwrite"):
         mod.main(base)
     assert (out / "config.json").read_text() == config  # untouched
     assert (out / "final_model.zip").read_bytes() == model
@@ -222,12 +241,12 @@ def test_corrupt_or_pickled_run_files_get_named_errors(tiny_run, tmp_path):
         PolicyOperator.load(run)
     (run / "normalizer.npz").unlink()
     (run / "vecnormalize.pkl").write_bytes(b"whatever")
-    with pytest.raises(InvalidParameterError, match="pickle.*convert_legacy_normalizer"):
+    with pytest.raises(InvalidParameterError, match=r"pickle.*convert_legacy_normalizer"):
         PolicyOperator.load(run)
     (run / "vecnormalize.pkl").unlink()
     data = bytearray((run / "model.zip").read_bytes())
     (run / "model.zip").write_bytes(bytes(data[: len(data) // 2]))
-    with pytest.raises(InvalidParameterError, match="model.zip"):
+    with pytest.raises(InvalidParameterError, match=r"model\.zip"):
         PolicyOperator.load(run)
     (run / "model.zip").write_bytes(b"PK\x03\x04garbage")
     with pytest.raises(InvalidParameterError, match="not a saved stable-baselines3 model"):

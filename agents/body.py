@@ -1,0 +1,197 @@
+"""The body of N people: what turns the force a person means into the force it pushes with.
+
+Every simulated person pushes through the same body, over rows of people: the scripted person
+(:class:`~agents.human.ScriptedOperator`) after its intention and hand, and a learned one
+(:class:`~agents.limb.HumanLimb`) after its policy. Each control step, per row:
+
+1. the meant force is limited to the voluntary ceiling (``max_force`` less a margin for the
+   tremor and noise riding on it; feature ``force_limit``);
+2. it is scaled by what the muscles still deliver (feature ``fatigue``: the 3CC-r model,
+   :mod:`agents.fatigue`);
+3. the muscles add signal-dependent noise (feature ``noise``) and low-pass it (feature
+   ``activation``, :func:`motor_step`);
+4. the hand trembles: ``hand_mass`` × the acceleration of a narrow-band oscillation (feature
+   ``tremor``);
+5. the result is clipped to ``max_force``/``max_torque``: the ceiling holds, noise and tremor
+   included.
+
+Each row draws its standard normals from its own generator, a block at a time.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from agents.fatigue import ThreeCompartmentFatigue
+
+#: Steps of random numbers a person draws at once (its stream is the same however it is consumed).
+BLOCK = 256
+#: Correlation times of the tremor's frequency and amplitude wander [s] (assumed: the tremor's
+#: frequency drifts over fractions of a second; its amplitude waxes and wanes over about a second).
+TREMOR_FREQUENCY_TIME = 0.5
+TREMOR_AMPLITUDE_TIME = 1.0
+#: SD of the tremor's relative amplitude modulation (assumed).
+TREMOR_AMPLITUDE_SD = 0.3
+#: The features the body applies (the rest are the scripted person's mind: intention, pacing,
+#: variability; and the perception delay, which each kind of person applies to what it sees).
+BODY_FEATURES = ("activation", "noise", "tremor", "fatigue", "force_limit")
+
+
+def motor_step(state: np.ndarray, command: np.ndarray, z: np.ndarray, alpha: np.ndarray | float,
+               floor: np.ndarray, slope: np.ndarray | float) -> np.ndarray:
+    """The muscles over one control period, for one person (n,) or rows of people (N, n).
+
+    Signal-dependent noise, SD = ``floor + slope·|command|``, scaled by the standard normals
+    ``z`` (zeros: no noise), then the first-order activation low-pass with coefficient ``alpha``
+    (1: none). Returns the new state (the force the arm pushes with).
+    """
+    u = command + (floor + slope * np.abs(command)) * z
+    return state + alpha * (u - state)
+
+
+def limit_rows(force: np.ndarray, linear: np.ndarray, max_force: np.ndarray,
+               max_torque: np.ndarray) -> np.ndarray:
+    """Scale each row's force part to at most ``max_force`` and its torque part to ``max_torque`` (N,)."""
+    out = force.copy()
+    for mask, cap in ((linear, max_force), (~linear, max_torque)):
+        norm = np.sqrt(np.sum(out[:, mask] ** 2, axis=1))
+        over = norm > cap
+        if over.any():
+            factor = np.where(over, cap / np.where(over, norm, 1.0), 1.0)
+            out[:, mask] *= factor[:, None]
+    return out
+
+
+class Body:
+    """The muscles and hands of N people (see the module docstring).
+
+    Args:
+        p: Each :class:`~agents.human.HumanModel` parameter as an (N,) array.
+        on: Each feature switch as an (N,) boolean array.
+        linear: Which task axes are forces (True) or torques (False), (n_task,).
+        control_dt: Control period [s].
+    """
+
+    def __init__(self, p: dict[str, np.ndarray], on: dict[str, np.ndarray], linear: np.ndarray,
+                 control_dt: float) -> None:
+        self._p, self._on = p, on
+        self.n = int(p["max_force"].shape[0])
+        self.linear = np.asarray(linear, dtype=bool)
+        self.k = int(self.linear.shape[0])
+        self.dl = int(self.linear.sum())
+        self.dt = float(control_dt)
+        N, k, dl, lin = self.n, self.k, self.dl, self.linear
+        self._floor = np.where(lin, p["noise_floor"][:, None],
+                               (p["noise_floor"] * p["max_torque"] / p["max_force"])[:, None])
+        self._slope = p["noise_slope"][:, None]
+        alpha = -np.expm1(-self.dt / p["activation_time_constant"])
+        self._alpha = np.where(on["activation"], alpha, 1.0)[:, None]
+        self.fatigue = ThreeCompartmentFatigue(p["fatigue_rate"], p["recovery_rate"],
+                                               p["recruitment_gain"], p["rest_recovery"], size=N)
+        amp = p["hand_mass"] * (2.0 * np.pi * p["tremor_frequency"]) ** 2 * p["tremor_amplitude"]
+        #: Each row's tremor force amplitude [N] (0 where the tremor is off).
+        self.tremor_amplitude = np.where(on["tremor"], amp, 0.0)
+        # the voluntary force keeps a margin below the ceiling for the tremor riding on it and the
+        # muscles' noise (three SDs of the low-passed noise at the ceiling), so a person at its
+        # ceiling still trembles; the ceiling itself clips whatever gets past
+        noise_sd = np.where(on["noise"], p["noise_floor"] + p["noise_slope"] * p["max_force"], 0.0)
+        alpha1 = self._alpha[:, 0]
+        filtered = noise_sd * np.sqrt(alpha1 / (2.0 - alpha1))
+        margin = self.tremor_amplitude * (1.0 + 2.0 * TREMOR_AMPLITUDE_SD) + 3.0 * filtered
+        limit = on["force_limit"]
+        #: The voluntary ceilings per row [N], [N·m] (applied where ``force_limit`` is on).
+        self.voluntary_force = np.maximum(p["max_force"] - margin, 0.5 * p["max_force"])
+        self.voluntary_torque = np.maximum(p["max_torque"] * (1.0 - margin / p["max_force"]),
+                                           0.5 * p["max_torque"])
+        self._vcap = (np.where(limit, self.voluntary_force, np.inf),
+                      np.where(limit, self.voluntary_torque, np.inf))
+        self._max_force = np.where(limit, p["max_force"], np.inf)
+        self._max_torque = np.where(limit, p["max_torque"], np.inf)
+        self._state = np.zeros((N, k))
+        self._phase = np.zeros((N, dl))
+        self._dfreq = np.zeros((N, dl))
+        self._amod = np.zeros((N, dl))
+        self._width = k + 2 * dl
+        self._block = np.zeros((N, BLOCK, self._width))
+        self._ptr = np.full(N, BLOCK, dtype=np.int64)
+        self._gens: list[np.random.Generator | None] = [None] * N
+        self._last = np.zeros((N, k))
+
+    def reset_rows(self, rows: np.ndarray, gens: Sequence[np.random.Generator],
+                   phase: np.ndarray, wander: np.ndarray) -> None:
+        """Start ``rows`` afresh: relaxed muscles, rested, each with its generator.
+
+        ``phase`` (rows, dl) is the tremor's starting phase per linear axis [rad]; ``wander``
+        (rows, 2, dl) the standard normals that start its frequency and amplitude wander.
+        """
+        rows = np.asarray(rows, dtype=np.int64)
+        for j, r in enumerate(rows):
+            self._gens[r] = gens[j]
+        self._phase[rows] = phase
+        self._dfreq[rows] = self._p["tremor_bandwidth"][rows, None] * wander[:, 0]
+        self._amod[rows] = TREMOR_AMPLITUDE_SD * wander[:, 1]
+        self._state[rows] = 0.0
+        self._ptr[rows] = BLOCK
+        self._last[rows] = 0.0
+        self.fatigue.reset(rows)
+
+    @property
+    def muscle_force(self) -> np.ndarray:
+        """The force the muscles push with now, without the tremor (N, n_task)."""
+        return self._state
+
+    @property
+    def last_force(self) -> np.ndarray:
+        """The force pushed with at the last step, tremor and ceiling included (N, n_task)."""
+        return self._last
+
+    def capacity(self) -> np.ndarray:
+        """The fatigue model's residual capacity per row (1 where fatigue is off)."""
+        return np.where(self._on["fatigue"], np.asarray(self.fatigue.capacity), 1.0)
+
+    def push(self, meant: np.ndarray) -> np.ndarray:
+        """One control step of every row: the force meant (N, n_task) → the force pushed with."""
+        lin = self.linear
+        force = limit_rows(meant, lin, *self._vcap)
+        load = np.sqrt(np.sum(force[:, lin] ** 2, axis=1)) / self._p["max_voluntary_force"]
+        delivered = self.fatigue.step(load, self.dt)
+        force = force * np.where(self._on["fatigue"], delivered, 1.0)[:, None]
+        z = self._draw()
+        noise = np.where(self._on["noise"][:, None], z[:, : self.k], 0.0)
+        self._state = motor_step(self._state, force, noise, self._alpha, self._floor, self._slope)
+        out = self._state + self._tremor(z[:, self.k:])
+        out = limit_rows(out, lin, self._max_force, self._max_torque)
+        self._last = out
+        return out
+
+    def _draw(self) -> np.ndarray:
+        """This step's standard normals (N, width): each row from its own stream, a block at a time."""
+        empty = np.flatnonzero(self._ptr >= BLOCK)
+        for r in empty:
+            g = self._gens[r]
+            assert g is not None, "reset_rows first"
+            self._block[r] = g.standard_normal((BLOCK, self._width))
+        self._ptr[empty] = 0
+        z = self._block[np.arange(self.n), self._ptr]
+        self._ptr += 1
+        return z
+
+    def _tremor(self, z: np.ndarray) -> np.ndarray:
+        """The tremor's force on the linear axes (N, n_task): a narrow-band oscillation per axis."""
+        dl, dt, p = self.dl, self.dt, self._p
+        rf = math.exp(-dt / TREMOR_FREQUENCY_TIME)
+        ra = math.exp(-dt / TREMOR_AMPLITUDE_TIME)
+        bw = p["tremor_bandwidth"][:, None]
+        self._dfreq = rf * self._dfreq + bw * math.sqrt(1.0 - rf * rf) * z[:, :dl]
+        self._amod = ra * self._amod + TREMOR_AMPLITUDE_SD * math.sqrt(1.0 - ra * ra) * z[:, dl:]
+        f0 = p["tremor_frequency"][:, None]
+        freq = np.maximum(f0 + self._dfreq, 0.25 * f0)
+        self._phase = (self._phase + 2.0 * np.pi * freq * dt) % (2.0 * np.pi)
+        # a(t) = (2π f)² A: the hand's acceleration at the tremor's frequency, times its mass
+        amp = self.tremor_amplitude[:, None] * (freq / f0) ** 2 * np.maximum(1.0 + self._amod, 0.0)
+        out = np.zeros((self.n, self.k))
+        out[:, self.linear] = amp * np.sin(self._phase)
+        return out
