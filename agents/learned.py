@@ -191,6 +191,7 @@ class PolicyOperator:
         self._normalizer = obs_rms
         self.config = dict(config or {})
         self._limb: LimbState | None = None
+        self._last_force = np.zeros(0)
 
     @classmethod
     def load(cls, path: str | PathLike[str]) -> PolicyOperator:
@@ -256,8 +257,20 @@ class PolicyOperator:
         if self._normalizer is not None:
             seen = self._normalizer.normalize(seen)
         action, _ = self.policy.predict(seen, deterministic=True)
-        env_action, _ = self._limb.act(np.asarray(action, dtype=np.float64))
+        env_action, self._last_force = self._limb.act(np.asarray(action, dtype=np.float64))
         return env_action
+
+    @property
+    def last_force(self) -> np.ndarray:
+        """The force the person pushed with at the last step [N, N·m] (n_task,)."""
+        return self._last_force
+
+    @property
+    def linear(self) -> np.ndarray:
+        """Which task axes are forces (the others are torques), once reset."""
+        if self._limb is None:
+            raise InvalidParameterError("call reset(info) first")
+        return self._limb.linear
 
 
 def convert_legacy_normalizer(folder: str | PathLike[str]) -> Path:

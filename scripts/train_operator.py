@@ -19,9 +19,10 @@ forces of about a third of the cap.
 Each run folder gets ``model.zip`` (the policy that did best in SB3's ``EvalCallback``
 evaluations, on their own seeds; ``final_model.zip`` is the last one), ``normalizer.npz`` (the
 normaliser's statistics as plain arrays) and ``config.json`` (load them with
-``agents.PolicyOperator.load(folder)``), ``evaluations.npz``,
-TensorBoard logs under ``tb/``, and ``heldout.json``: the success rate on held-out seeds (seeds
-from 1_000_000 on, never seen in training) through ``PolicyOperator``.
+``agents.PolicyOperator.load(folder)``), ``warm_start.zip`` (the cloned policy before any PPO
+update), ``evaluations.npz``, TensorBoard logs under ``tb/``, and ``heldout.json``: success, time,
+path error and effort on held-out seeds (from 1_000_000 on, never seen in training) through
+``PolicyOperator``, of ``model.zip`` and (``before_ppo``) of ``warm_start.zip``.
 With ``--resolvers`` each resolver gets its own sub-folder.
 
 A folder that already holds a run is refused: ``--resume`` trains it ``--steps`` further (with
@@ -156,24 +157,40 @@ def warm_start(model: Any, venv: Any, config: dict[str, Any]) -> dict[str, float
             "demonstrator_episodes": ends}
 
 
-def heldout_success(run: Path, config: dict[str, Any], episodes: int) -> dict[str, Any]:
-    """Success rate of the saved policy on held-out seeds, acting through PolicyOperator."""
-    op = PolicyOperator.load(run)
+def heldout_success(model: Path, config: dict[str, Any], episodes: int) -> dict[str, Any]:
+    """The saved policy ``model`` on held-out seeds, acting through PolicyOperator.
+
+    Per episode: success, time, RMS path error (``info["path_error"]``) and effort (∫‖F‖dt of
+    the limb's force on the linear axes); the summary has their means (time over successes).
+    """
+    op = PolicyOperator.load(model)
     env = gym.make(config["env_id"], resolver=config["resolver"], task=config["task"],
                    max_episode_steps=config["max_episode_steps"], **config["env_kwargs"])
-    wins, lengths = 0, []
+    wins, lengths, times, errors, efforts = 0, [], [], [], []
     for i in range(episodes):
         seed = HELDOUT_SEED + i
         obs, info = env.reset(seed=seed)
+        dt = float(info["control_dt"])
         op.reset(info, np.random.default_rng(seed))
-        done, n = False, 0
+        done, n, err2, effort = False, 0, 0.0, 0.0
         while not done:
             obs, _, term, trunc, info = env.step(op.act(obs, info))
             done, n = term or trunc, n + 1
+            err2 += float(info["path_error"]) ** 2
+            force = op.last_force
+            effort += float(np.linalg.norm(force[op.linear])) * dt
         wins += bool(info["is_success"])
         lengths.append(n)
-    return {"episodes": episodes, "successes": wins, "success_rate": wins / episodes,
-            "mean_steps": float(np.mean(lengths)), "first_seed": HELDOUT_SEED}
+        if info["is_success"]:
+            times.append(n * dt)
+        errors.append(float(np.sqrt(err2 / n)))
+        efforts.append(effort)
+    env.close()
+    return {"model": model.name, "episodes": episodes, "successes": wins,
+            "success_rate": wins / episodes, "mean_steps": float(np.mean(lengths)),
+            "mean_time_s": float(np.mean(times)) if times else None,
+            "path_error_rms_m": float(np.mean(errors)), "effort_Ns": float(np.mean(efforts)),
+            "first_seed": HELDOUT_SEED}
 
 
 #: What marks a folder as holding a run.
@@ -279,8 +296,12 @@ def train_one(config: dict[str, Any], out: Path, progress_bar: bool,
     save_normalizer(venv, out / NORMALIZE_NAME)
     venv.close()
     eval_env.close()
-    result = heldout_success(out, config, config["heldout_episodes"])
+    result = heldout_success(out / "model.zip", config, config["heldout_episodes"])
     result.update(train_steps=config["steps"], train_wall_s=wall, warm_start=warm)
+    if (out / "warm_start.zip").is_file():
+        # the same seeds for the policy before any PPO update: what PPO added, or took away
+        result["before_ppo"] = heldout_success(out / "warm_start.zip", config,
+                                               config["heldout_episodes"])
     (out / "heldout.json").write_text(json.dumps(result, indent=1) + "\n", encoding="utf-8")
     return result
 

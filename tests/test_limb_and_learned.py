@@ -119,6 +119,11 @@ def test_training_writes_a_loadable_operator_per_resolver(tiny_run):
         assert config["resolver"] == resolver and config["algorithm"] == "ppo"
         held = json.loads((run / "heldout.json").read_text())
         assert held["episodes"] == 2 and 0 <= held["success_rate"] <= 1
+        for result in (held, held["before_ppo"]):  # the final policy and the one PPO started from
+            assert result["effort_Ns"] > 0 and result["path_error_rms_m"] >= 0
+        assert held["model"] == "model.zip" and held["before_ppo"]["model"] == "warm_start.zip"
+        assert config["acting_features"] == ["delay", "activation", "noise", "tremor", "fatigue",
+                                             "force_limit"]
         assert held["warm_start"]["bc_loss"] < 0.05  # the clone fits the demonstrator
 
 
