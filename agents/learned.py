@@ -192,6 +192,10 @@ class PolicyOperator:
         self.config = dict(config or {})
         self._limb: LimbState | None = None
         self._last_force = np.zeros(0)
+        #: Control steps each decision is held for (the run's ``action_hold``).
+        self.action_hold = int(self.config.get("action_hold", 1))
+        self._steps = 0
+        self._action = np.zeros(0)
 
     @classmethod
     def load(cls, path: str | PathLike[str]) -> PolicyOperator:
@@ -244,6 +248,7 @@ class PolicyOperator:
     def reset(self, info: dict[str, Any], rng: np.random.Generator | None = None) -> None:
         """Start the limb for a new episode (``rng`` draws the motor noise)."""
         self._limb = LimbState(self.human, info, check_rng("rng", rng))
+        self._steps = 0
 
     def act(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
         """The env action for this step.
@@ -254,10 +259,13 @@ class PolicyOperator:
         if self._limb is None:
             raise InvalidParameterError("call reset(info) before act()")
         seen = self._limb.observe(obs, info)
-        if self._normalizer is not None:
-            seen = self._normalizer.normalize(seen)
-        action, _ = self.policy.predict(seen, deterministic=True)
-        env_action, self._last_force = self._limb.act(np.asarray(action, dtype=np.float64))
+        if self._steps % self.action_hold == 0:  # a decision; between them the action is held
+            if self._normalizer is not None:
+                seen = self._normalizer.normalize(seen)
+            action, _ = self.policy.predict(seen, deterministic=True)
+            self._action = np.asarray(action, dtype=np.float64)
+        self._steps += 1
+        env_action, self._last_force = self._limb.act(self._action)
         return env_action
 
     @property

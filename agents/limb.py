@@ -129,18 +129,24 @@ class HumanLimb(gym.Wrapper, gym.utils.RecordConstructorArgs):
         tracking_weight: Optional training term: −tracking_weight · ‖position error to the
             reference now‖ · control_dt [1/(m·s)], ≥ 0; 0 leaves the reward as the env's plus effort.
         lost_penalty: Optional training term subtracted when the episode ends unrecoverable, ≥ 0.
+        action_hold: Control steps each action is held for, ≥ 1: the person decides every
+            ``action_hold · control_dt`` seconds (5 at 100 Hz: 20 decisions a second) while its
+            body and the robot go on at the control rate. A step of the wrapper is one decision;
+            its reward sums the control steps', and it ends early where the episode does.
 
     Raises:
-        InvalidParameterError: on a negative weight or a model that is not a HumanModel.
+        InvalidParameterError: on a negative weight, a model that is not a HumanModel, or a hold
+            that is not a positive integer.
     """
 
     def __init__(self, env: gym.Env, model: HumanModel | None = None, effort_weight: float = 0.1,
-                 tracking_weight: float = 0.0, lost_penalty: float = 0.0) -> None:
+                 tracking_weight: float = 0.0, lost_penalty: float = 0.0,
+                 action_hold: int = 1) -> None:
         from agents.human import HumanModel
 
         gym.utils.RecordConstructorArgs.__init__(
             self, model=model, effort_weight=effort_weight, tracking_weight=tracking_weight,
-            lost_penalty=lost_penalty)
+            lost_penalty=lost_penalty, action_hold=action_hold)
         gym.Wrapper.__init__(self, env)
         model = HumanModel() if model is None else model
         if not isinstance(model, HumanModel):
@@ -149,6 +155,10 @@ class HumanLimb(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.effort_weight = check_nonnegative("effort_weight", effort_weight)
         self.tracking_weight = check_nonnegative("tracking_weight", tracking_weight)
         self.lost_penalty = check_nonnegative("lost_penalty", lost_penalty)
+        if isinstance(action_hold, bool) or not isinstance(action_hold, int | np.integer) \
+                or action_hold < 1:
+            raise InvalidParameterError(f"action_hold must be an integer >= 1, got {action_hold!r}")
+        self.action_hold = int(action_hold)
         base = env.observation_space
         assert isinstance(base, gym.spaces.Box)
         n = env.action_space.shape[0]  # type: ignore[index]
@@ -167,21 +177,27 @@ class HumanLimb(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return self._limb.observe(obs, info), info
 
     def step(self, action: Any):
-        """Push with the commanded force through the limb."""
+        """Push with the commanded force through the limb for ``action_hold`` control steps."""
         if self._limb is None:
             raise InvalidParameterError("call reset() before step()")
-        env_action, force = self._limb.act(action)
-        obs, reward, terminated, truncated, info = self.env.step(env_action)
-        dt = self._limb.control_dt
-        lin = self._limb.linear
-        effort = -self.effort_weight * float(np.sum((force / self._limb.cap) ** 2)) * dt
+        total, effort_total = 0.0, 0.0
+        for _ in range(self.action_hold):
+            env_action, force = self._limb.act(action)
+            obs, reward, terminated, truncated, info = self.env.step(env_action)
+            dt = self._limb.control_dt
+            lin = self._limb.linear
+            effort = -self.effort_weight * float(np.sum((force / self._limb.cap) ** 2)) * dt
+            reward = float(reward) + effort
+            if self.tracking_weight:
+                reward -= self.tracking_weight * float(np.linalg.norm(
+                    pose_error(info["target"], info["ee_pose"])[lin])) * dt
+            if self.lost_penalty and info.get("unrecoverable", False):
+                reward -= self.lost_penalty
+            total += reward
+            effort_total += effort
+            seen = self._limb.observe(obs, info)
+            if terminated or truncated:
+                break
         info["limb_force"] = force
-        info["effort_cost"] = effort
-        reward = float(reward) + effort
-        if self.tracking_weight:
-            reward -= self.tracking_weight * float(np.linalg.norm(
-                pose_error(info["target"], info["ee_pose"])[lin])) * dt
-        if self.lost_penalty and info.get("unrecoverable", False):
-            reward -= self.lost_penalty
-        return self._limb.observe(obs, info), reward, terminated, truncated, info
-
+        info["effort_cost"] = effort_total
+        return seen, total, terminated, truncated, info

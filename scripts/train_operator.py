@@ -72,7 +72,8 @@ def make_env(config: dict[str, Any], rank: int):
         env = HumanLimb(env, HumanModel.from_dict(config["human"]),
                         effort_weight=config["effort_weight"],
                         tracking_weight=config["tracking_weight"],
-                        lost_penalty=config["lost_penalty"])
+                        lost_penalty=config["lost_penalty"],
+                        action_hold=config.get("action_hold", 1))
         env.reset(seed=config["seed"] + 1000 * rank)
         return Monitor(env)
 
@@ -316,19 +317,23 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--resolvers", default=None,
                         help="comma-separated presets: train one operator per resolver")
     parser.add_argument("--algo", default="ppo", choices=ALGORITHMS)
-    parser.add_argument("--steps", type=int, default=50_000, help="PPO steps after the warm start")
+    parser.add_argument("--steps", type=int, default=10_000,
+                        help="PPO steps (decisions) after the warm start")
     parser.add_argument("--n-envs", type=int, default=2, help="parallel envs (processes)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--effort-weight", type=float, default=0.1)
     parser.add_argument("--tracking-weight", type=float, default=20.0)
     parser.add_argument("--lost-penalty", type=float, default=10.0)
-    parser.add_argument("--max-episode-steps", type=int, default=2500)
+    parser.add_argument("--max-episode-steps", type=int, default=2500,
+                        help="control steps an episode may last")
+    parser.add_argument("--action-hold", type=int, default=5,
+                        help="control steps each decision is held for (5: 20 decisions a second)")
     parser.add_argument("--learning-rate", type=float, default=1e-4)
-    parser.add_argument("--warm-start-steps", type=int, default=50_000,
-                        help="steps of the spring-damper demonstrator cloned before PPO (0: none)")
+    parser.add_argument("--warm-start-steps", type=int, default=10_000,
+                        help="decisions of the spring-damper demonstrator cloned before PPO (0: none)")
     parser.add_argument("--sde", action="store_true",
                         help="PPO with state-dependent exploration (smooth exploratory pushes)")
-    parser.add_argument("--eval-freq", type=int, default=10_000, help="steps between evaluations")
+    parser.add_argument("--eval-freq", type=int, default=2_000, help="decisions between evaluations")
     parser.add_argument("--eval-episodes", type=int, default=20)
     parser.add_argument("--heldout-episodes", type=int, default=100)
     parser.add_argument("--person", default=None,
@@ -373,12 +378,13 @@ def main(argv: list[str] | None = None) -> None:
             "algorithm": args.algo, "env_id": args.env, "task": args.task, "resolver": resolver,
             "env_kwargs": env_kwargs, "human": human.to_dict(),
             "acting_features": acting_features(human), "steps": args.steps,
-            "n_envs": args.n_envs, "seed": args.seed, "gamma": 0.99, "n_steps": 1024,
-            "batch_size": 256, "policy_arch": [], "value_arch": [128, 128], "log_std_init": -1.0,
+            "n_envs": args.n_envs, "seed": args.seed, "gamma": 0.99, "n_steps": 256,
+            "batch_size": 128, "policy_arch": [], "value_arch": [128, 128], "log_std_init": -1.0,
             "learning_rate": args.learning_rate, "use_sde": bool(args.sde),
             "warm_start_steps": args.warm_start_steps, "warm_start_epochs": 20,
             "effort_weight": args.effort_weight, "tracking_weight": args.tracking_weight,
             "lost_penalty": args.lost_penalty, "max_episode_steps": args.max_episode_steps,
+            "action_hold": args.action_hold,
             "eval_freq": args.eval_freq, "eval_episodes": args.eval_episodes,
             "heldout_episodes": args.heldout_episodes, "package_version": mm_phri_env.__version__,
         }

@@ -81,6 +81,27 @@ def test_the_limb_is_the_scripted_persons_body():
     assert ratio > 3.0  # the tremor shows in the force
 
 
+def test_a_held_decision_is_the_same_push_as_five_control_steps():
+    m = HumanModel()
+    held, plain = _wrapped(model=m, action_hold=5), _wrapped(model=m)
+    o1, _ = held.reset(seed=4)
+    o2, _ = plain.reset(seed=4)
+    np.testing.assert_array_equal(o1, o2)
+    rng = np.random.default_rng(0)
+    for _ in range(6):
+        a = rng.uniform(-0.3, 0.3, 3).astype(np.float32)
+        o1, r1, *_ , i1 = held.step(a)
+        total = 0.0
+        for _ in range(5):
+            o2, r2, *_, i2 = plain.step(a)
+            total += r2
+        np.testing.assert_array_equal(o1, o2)
+        np.testing.assert_array_equal(i1["limb_force"], i2["limb_force"])
+        assert r1 == pytest.approx(total, abs=1e-12)
+    with pytest.raises(InvalidParameterError, match="action_hold"):
+        _wrapped(model=m, action_hold=0)
+
+
 def test_bad_limb_arguments():
     with pytest.raises(InvalidParameterError, match="effort_weight"):
         _wrapped(effort_weight=-1.0)
@@ -101,7 +122,7 @@ def tiny_run(tmp_path_factory):
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     out = tmp_path_factory.mktemp("runs")
-    mod.main(["--steps", "512", "--n-envs", "1", "--eval-freq", "256", "--eval-episodes", "1",
+    mod.main(["--steps", "256", "--n-envs", "1", "--eval-freq", "128", "--eval-episodes", "1",
               "--heldout-episodes", "2", "--max-episode-steps", "200", "--no-progress-bar",
               "--warm-start-steps", "4000",
               "--resolvers", "mpp,pg-exp1", "--out", str(out)])
@@ -157,10 +178,13 @@ def test_policy_operator_acts_as_in_training(tiny_run):
     op.reset(info, np.random.default_rng(3))
     # the same steps through the wrapper with the same noise generator
     limb = LimbState(op.human, info, np.random.default_rng(3))
-    for _ in range(20):
+    assert op.action_hold == 5  # the run's decision rate: 20 a second
+    for k in range(20):
         a = op.act(obs, info)
         seen = op._normalizer.normalize(limb.observe(obs, info))
-        expect, _ = limb.act(op.policy.predict(seen, deterministic=True)[0])
+        if k % 5 == 0:
+            decision = op.policy.predict(seen, deterministic=True)[0]
+        expect, _ = limb.act(decision)
         np.testing.assert_array_equal(a, expect)
         assert np.all(np.abs(a) <= 1) and np.isfinite(a).all()
         obs, _, term, trunc, info = env.step(a)
