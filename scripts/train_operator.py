@@ -9,12 +9,13 @@ The policy is the person: its action is the force it means, which goes through
 voluntary ceiling, fatigue, motor noise and activation, tremor, the hard ceiling;
 ``config.json``'s ``acting_features`` lists which act), and its reward is the environment's
 plus the limb's effort cost. The learning problem is posed so that a policy can learn it in
-minutes: the limb's observation adds the person's own intention (the reference's pose error and
+minutes: the person decides 20 times a second (``--action-hold 5``: each action is held for five
+control steps); the limb's observation adds its own intention (the reference's pose error and
 velocity now) and its own force; the reward adds a tracking term and a penalty for getting lost
-(``--tracking-weight``, ``--lost-penalty``, written into the config); observations and rewards are normalised
-(``VecNormalize``); PPO's policy is linear in the normalised observation (the person's feedback
-and feed-forward gains; the value function keeps two hidden layers) and starts exploring with
-forces of about a third of the cap.
+(``--tracking-weight``, ``--lost-penalty``, written into the config); observations and rewards
+are normalised (``VecNormalize``); PPO's policy is linear in the normalised observation (the
+person's feedback and feed-forward gains; the value function keeps two hidden layers) and starts
+exploring with forces of about a third of the cap.
 
 Each run folder gets ``model.zip`` (the policy that did best in SB3's ``EvalCallback``
 evaluations, on their own seeds; ``final_model.zip`` is the last one), ``normalizer.npz`` (the
@@ -328,7 +329,7 @@ def main(argv: list[str] | None = None) -> None:
                         help="control steps an episode may last")
     parser.add_argument("--action-hold", type=int, default=5,
                         help="control steps each decision is held for (5: 20 decisions a second)")
-    parser.add_argument("--learning-rate", type=float, default=1e-4)
+    parser.add_argument("--learning-rate", type=float, default=3e-5)
     parser.add_argument("--warm-start-steps", type=int, default=10_000,
                         help="decisions of the spring-damper demonstrator cloned before PPO (0: none)")
     parser.add_argument("--sde", action="store_true",
