@@ -8,8 +8,8 @@ a learned user cannot push in ways no person can. The force goes through
 person's feature is on), and
 
 * the observation is delayed by ``reaction_delay`` (feature ``delay``) and extended with what the
-  person knows without delay: its own intention (the reference's pose error and velocity now) and
-  the force its muscles push with;
+  person knows without delay: its own intention (the reference's pose error, velocity and
+  acceleration now) and the force its muscles push with;
 * the reward adds an effort cost, ``−effort_weight · ‖F / max_force‖² · control_dt``.
 
 The scripted person's mind (features ``intention``, ``pacing``, ``variability``) is the policy's
@@ -71,6 +71,10 @@ class LimbState:
         ref = info["reference"]
         self._ref_pose = np.asarray(ref["pose"], dtype=np.float64)
         self._ref_vel = np.asarray(ref["velocity"], dtype=np.float64)
+        # the intended acceleration, for the feed-forward through the robot's mass
+        self._ref_acc = (np.gradient(self._ref_vel, self.control_dt, axis=0)
+                         if self._ref_vel.shape[0] > 1 else np.zeros_like(self._ref_vel))
+        self._ref_acc[-1] = 0.0  # at rest at the end (the intention stays there)
         steps = round(model.reaction_delay / self.control_dt) if model.delay else 0
         self._seen: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=steps + 1)
         self.body = body_of(model, self.linear, self.control_dt)
@@ -83,14 +87,14 @@ class LimbState:
 
     @staticmethod
     def extra_size(n_task: int) -> int:
-        """How many entries the limb appends to the env's observation: 3 per task axis."""
-        return 3 * n_task
+        """How many entries the limb appends to the env's observation: 4 per task axis."""
+        return 4 * n_task
 
     def observe(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
         """The person's observation: the delayed env observation, then (in units of the limb).
 
-        ``pose_error(reference now, perceived end effector) / 0.5 m``, ``reference velocity now``
-        and ``own force / max_force`` (each n_task long).
+        ``pose_error(reference now, perceived end effector) / 0.5 m``, ``reference velocity now``,
+        ``reference acceleration now`` and ``own force / max_force`` (each n_task long).
         """
         check_mapping("info", info, ("ee_pose",), "pass the info returned by env.step()")
         ee = np.asarray(info["ee_pose"], dtype=np.float64)
@@ -99,7 +103,8 @@ class LimbState:
         k = min(self._k, self._ref_pose.shape[0] - 1)
         err = pose_error(self._ref_pose[k], seen_ee) / 0.5
         own = self.body.muscle_force[0] / self.cap
-        return np.concatenate([seen_obs, err, self._ref_vel[k], own]).astype(np.float32)
+        return np.concatenate([seen_obs, err, self._ref_vel[k], self._ref_acc[k],
+                               own]).astype(np.float32)
 
     def act(self, command: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Turn the policy's action (commanded force as a fraction of the caps) into the env's action.
@@ -117,7 +122,7 @@ class HumanLimb(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Wrap an mm-phri-env environment so that a policy acts as a person with ``model``'s limits.
 
     The action is the commanded force as a fraction of ``max_force`` (torque: ``max_torque``) per
-    axis, in [-1, 1]; the observation is the env's, delayed, plus 3·n_task entries (see
+    axis, in [-1, 1]; the observation is the env's, delayed, plus 4·n_task entries (see
     :meth:`LimbState.observe`); the reward is the env's plus the effort cost (and the optional
     training terms below).
 

@@ -81,17 +81,23 @@ def make_env(config: dict[str, Any], rank: int):
     return _init
 
 
-def spring_damper_action(obs: np.ndarray, n_task: int, damping: np.ndarray, stiffness: np.ndarray,
-                         cap: np.ndarray) -> np.ndarray:
+def spring_damper_action(obs: np.ndarray, n_task: int, mass: np.ndarray, damping: np.ndarray,
+                         stiffness: np.ndarray, cap: np.ndarray, delay: float = 0.0) -> np.ndarray:
     """The demonstrator of the warm start: a spring-damper person on the limb's observation.
 
-    ``F = C·v_ref + K·e``: feed-forward through the admittance's damping C on the reference
-    velocity, and a spring K on the pose error to the reference now (the limb's last 3·n_task
-    entries are e / 0.5 m, v_ref and the own force), as a fraction of the force caps.
+    ``F = M·a_ref + C·v_ref + K·(e − v·delay)``: the feed-forward of the intended motion through
+    the admittance's mass M and damping C, and a spring K on the pose error to the reference now
+    as the person predicts it from what it saw ``delay`` seconds ago (the perceived end-effector
+    velocity v of the delayed env observation; a forward model), as a fraction of the force caps.
+    The limb's last 4·n_task entries are e / 0.5 m, v_ref, a_ref and the own force.
     """
-    e = obs[..., -3 * n_task: -2 * n_task] * 0.5
-    v_ref = obs[..., -2 * n_task: -n_task]
-    return np.clip((damping * v_ref + stiffness * e) / cap, -1.0, 1.0)
+    e = obs[..., -4 * n_task: -3 * n_task] * 0.5
+    v_ref = obs[..., -3 * n_task: -2 * n_task]
+    a_ref = obs[..., -2 * n_task: -n_task]
+    start = 4 if n_task == 3 else 7  # the env observation's end-effector velocity follows its pose
+    v_seen = obs[..., start: start + n_task]
+    force = mass * a_ref + damping * v_ref + stiffness * (e - v_seen * delay)
+    return np.clip(force / cap, -1.0, 1.0)
 
 
 def warm_start(model: Any, venv: Any, config: dict[str, Any]) -> dict[str, float]:
@@ -111,14 +117,16 @@ def warm_start(model: Any, venv: Any, config: dict[str, Any]) -> dict[str, float
     human = HumanModel.from_dict(config["human"])
     linear = linear_axes(n_task)
     stiffness = np.where(linear, human.stiffness, 2 * human.rotational_stiffness)
-    damping = AdmittanceParams.table3(list(linear)).damping
+    table3 = AdmittanceParams.table3(list(linear))
+    mass, damping = table3.mass, table3.damping
+    delay = human.reaction_delay if human.delay else 0.0
     cap = np.where(linear, human.max_force, human.max_torque)
     raw, acts, rews, dones_all, wins, ends = [], [], [], [], 0, 0
     rng = np.random.default_rng(config["seed"])
     venv.reset()
     for _ in range(max(config["warm_start_steps"] // venv.num_envs, 1)):
         o = venv.get_original_obs()
-        a = spring_damper_action(o, n_task, damping, stiffness, cap).astype(np.float32)
+        a = spring_damper_action(o, n_task, mass, damping, stiffness, cap, delay).astype(np.float32)
         raw.append(o)
         acts.append(a)
         # the demonstrator acts with the policy's exploration noise (its labels stay clean), so

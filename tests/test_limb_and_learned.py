@@ -25,7 +25,7 @@ def test_the_wrapped_env_passes_gymnasiums_checker():
         warnings.simplefilter("always")
         check_env(env, skip_render_check=True)
     assert not [str(w.message) for w in caught if "wrapper" not in str(w.message).lower()]
-    assert env.observation_space.shape == (22 + 9,)
+    assert env.observation_space.shape == (22 + 12,)
 
 
 def test_the_limb_limits_delays_filters_and_charges_effort():
@@ -149,25 +149,26 @@ def test_training_writes_a_loadable_operator_per_resolver(tiny_run):
 
 
 def test_the_spring_damper_demonstrator_completes_reaches_through_the_limb():
-    import importlib.util
-    from pathlib import Path
-
-    spec = importlib.util.spec_from_file_location(
-        "train_operator", Path(__file__).parents[1] / "scripts" / "train_operator.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    env = _wrapped(model=HumanModel())
-    wins = 0
+    mod = _train_script()
+    m = HumanModel()
+    env = _wrapped(model=m, action_hold=5)
+    wins, errors = 0, []
     for seed in range(5):
         obs, info = env.reset(seed=seed)
-        done = False
+        done, err2, n = False, 0.0, 0
         while not done:
-            a = mod.spring_damper_action(obs, 3, np.array([120.0, 120.0, 17.0]),
-                                         np.array([300.0, 300.0, 10.0]), np.array([80.0, 80.0, 8.0]))
+            a = mod.spring_damper_action(obs, 3, np.array([20.0, 20.0, 1.176]),
+                                         np.array([120.0, 120.0, 17.0]),
+                                         np.array([300.0, 300.0, 10.0]), np.array([80.0, 80.0, 8.0]),
+                                         m.reaction_delay)
             obs, r, term, trunc, info = env.step(a.astype(np.float32))
             done = term or trunc
+            err2, n = err2 + info["path_error"] ** 2, n + 1
         wins += info["is_success"]
-    assert wins == 5
+        errors.append(np.sqrt(err2 / n))
+    # it reaches and settles; the mass feed-forward and the forward model keep it near the path
+    # (without them it overshoots the end of each reach by tens of centimetres: 53 mm RMS)
+    assert wins == 5 and np.mean(errors) < 0.025, errors
 
 
 def test_policy_operator_acts_as_in_training(tiny_run):
