@@ -21,7 +21,6 @@ wrapper (:class:`~agents.learned.PolicyOperator`) exactly as it did in training.
 
 from __future__ import annotations
 
-from collections import deque
 from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
@@ -30,7 +29,8 @@ import numpy as np
 from agents.body import BODY_FEATURES, Body
 from mm_phri_env._validation import check_mapping
 from mm_phri_env.exceptions import InvalidParameterError, check_nonnegative
-from mm_phri_env.kinematics.poses import linear_axes, pose_error
+from mm_phri_env.kinematics import _pose_kernels
+from mm_phri_env.kinematics.poses import linear_axes
 
 if TYPE_CHECKING:
     from agents.human import HumanModel
@@ -41,17 +41,180 @@ def acting_features(model: HumanModel) -> list[str]:
     return [f for f in ("delay", *BODY_FEATURES) if getattr(model, f)]
 
 
-def body_of(model: HumanModel, linear: np.ndarray, control_dt: float) -> Body:
-    """A :class:`~agents.body.Body` of one person."""
+def body_of(model: HumanModel, linear: np.ndarray, control_dt: float, n: int = 1) -> Body:
+    """A :class:`~agents.body.Body` of ``n`` copies of one person."""
     from agents.human import FEATURES, PARAMETERS
 
-    p = {f: np.array([getattr(model, f)], dtype=np.float64) for f in PARAMETERS}
-    on = {f: np.array([getattr(model, f)], dtype=bool) for f in FEATURES}
+    p = {f: np.full(n, getattr(model, f), dtype=np.float64) for f in PARAMETERS}
+    on = {f: np.full(n, getattr(model, f), dtype=bool) for f in FEATURES}
     return Body(p, on, linear, control_dt)
 
 
+def check_limb_args(model: HumanModel | None, effort_weight: float, tracking_weight: float,
+                    lost_penalty: float, action_hold: int) -> tuple[HumanModel, float, float, float, int]:
+    """Check a limb's person, reward weights and hold (see :class:`HumanLimb`); return them."""
+    from agents.human import HumanModel
+
+    model = HumanModel() if model is None else model
+    if not isinstance(model, HumanModel):
+        raise InvalidParameterError(f"model must be a HumanModel, got {type(model).__name__}")
+    if isinstance(action_hold, bool) or not isinstance(action_hold, int | np.integer) \
+            or action_hold < 1:
+        raise InvalidParameterError(f"action_hold must be an integer >= 1, got {action_hold!r}")
+    return (model, check_nonnegative("effort_weight", effort_weight),
+            check_nonnegative("tracking_weight", tracking_weight),
+            check_nonnegative("lost_penalty", lost_penalty), int(action_hold))
+
+
+def limb_observation_space(base: gym.spaces.Box, n_task: int) -> gym.spaces.Box:
+    """The person's observation space: the env's ``base``, then the limb's 4·n_task entries."""
+    extra = LimbRows.extra_size(n_task)
+    return gym.spaces.Box(np.concatenate([base.low, np.full(extra, -100.0)]).astype(np.float32),
+                          np.concatenate([base.high, np.full(extra, 100.0)]).astype(np.float32),
+                          dtype=np.float32)
+
+
+class LimbRows:
+    """The perception delay, intention and body of N copies of one person, a row each.
+
+    The one implementation of a learned person's limb: :class:`LimbState` is one row of it (for
+    :class:`HumanLimb` and :class:`~agents.learned.PolicyOperator`) and
+    :class:`~agents.sb3_vec.LimbVecEnv` steps N rows at once on the native vector env, so a row
+    of the vector limb is, step for step, the single limb of the same seeds.
+
+    Args:
+        model: The person.
+        n: Number of rows.
+        n_task: Task-space dimension.
+        control_dt: Control period [s].
+    """
+
+    def __init__(self, model: HumanModel, n: int, n_task: int, control_dt: float) -> None:
+        self.model = model
+        self.n = int(n)
+        self.control_dt = float(control_dt)
+        self.linear = linear_axes(n_task)
+        self.cap = np.where(self.linear, model.max_force, model.max_torque)
+        self.n_task = int(n_task)
+        steps = round(model.reaction_delay / self.control_dt) if model.delay else 0
+        self._length = steps + 1  # what the person sees is the oldest of the last steps+1 steps
+        self.body = body_of(model, self.linear, self.control_dt, self.n)
+        self.scale = np.ones((self.n, n_task))
+        self._ref_pose = np.zeros((self.n, 1, 3 if n_task == 3 else 7))  # each row's path, padded
+        self._ref_va = np.zeros((self.n, 1, 2, n_task))  # its velocity and acceleration
+        self._ref_len = np.ones(self.n, dtype=np.int64)
+        self._k = np.zeros(self.n, dtype=np.int64)
+        self._obs_buf: np.ndarray | None = None
+        self._ee_buf: np.ndarray | None = None
+        self._write = np.zeros(self.n, dtype=np.int64)
+        self._count = np.zeros(self.n, dtype=np.int64)
+
+    @staticmethod
+    def extra_size(n_task: int) -> int:
+        """How many entries the limb appends to the env's observation: 4 per task axis."""
+        return 4 * n_task
+
+    def reset_rows(self, rows: np.ndarray, infos: list[dict[str, Any]],
+                   gens: list[np.random.Generator]) -> None:
+        """Start ``rows`` on a new episode each: its reset ``info`` and motor-noise generator."""
+        rows = np.asarray(rows, dtype=np.int64)
+        dl = int(self.linear.sum())
+        phases, wanders = [], []
+        for j, r in enumerate(rows):
+            info = infos[j]
+            check_mapping("info", info, ("reference", "wrench_scale", "control_dt"),
+                          "pass the info returned by env.reset()")
+            self.scale[r] = np.asarray(info["wrench_scale"], dtype=np.float64)
+            ref = info["reference"]
+            pose = np.asarray(ref["pose"], dtype=np.float64)
+            vel = np.asarray(ref["velocity"], dtype=np.float64)
+            # the intended acceleration, for the feed-forward through the robot's mass
+            acc = np.gradient(vel, self.control_dt, axis=0) if vel.shape[0] > 1 else np.zeros_like(vel)
+            acc[-1] = 0.0  # at rest at the end (the intention stays there)
+            T = pose.shape[0]
+            if T > self._ref_pose.shape[1]:
+                grown = np.zeros((self.n, T, self._ref_pose.shape[2]))
+                grown[:, : self._ref_pose.shape[1]] = self._ref_pose
+                self._ref_pose = grown
+                grown_va = np.zeros((self.n, T, 2, self.n_task))
+                grown_va[:, : self._ref_va.shape[1]] = self._ref_va
+                self._ref_va = grown_va
+            self._ref_pose[r, :T] = pose
+            self._ref_va[r, :T, 0] = vel
+            self._ref_va[r, :T, 1] = acc
+            self._ref_len[r] = T
+            self._k[r] = 0
+            self._write[r] = 0
+            self._count[r] = 0
+            # the episode's tremor phase and wander first, then the body's stream
+            phases.append(gens[j].uniform(0.0, 2.0 * np.pi, (1, dl))[0])
+            wanders.append(gens[j].standard_normal((1, 2, dl))[0])
+        self.body.reset_rows(rows, gens, np.array(phases), np.array(wanders))
+
+    def observe(self, obs: np.ndarray, ee: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+        """The observations of ``rows`` (default: all): the delayed env observation, then (in units of the limb).
+
+        ``pose_error(reference now, perceived end effector) / 0.5 m``, ``reference velocity now``,
+        ``reference acceleration now`` and ``own force / max_force`` (each n_task long). ``obs``
+        and ``ee`` are the env's observations and end-effector poses of those rows.
+        """
+        rows = np.arange(self.n) if rows is None else np.asarray(rows, dtype=np.int64)
+        obs = np.asarray(obs, dtype=np.float32)
+        ee = np.asarray(ee, dtype=np.float64)
+        L = self._length
+        if self._obs_buf is None:
+            self._obs_buf = np.zeros((self.n, L, obs.shape[1]), dtype=np.float32)
+            self._ee_buf = np.zeros((self.n, L, ee.shape[1]))
+        assert self._ee_buf is not None
+        w = self._write[rows]
+        self._obs_buf[rows, w] = obs
+        self._ee_buf[rows, w] = ee
+        self._write[rows] = (w + 1) % L
+        self._count[rows] = np.minimum(self._count[rows] + 1, L)
+        oldest = (self._write[rows] - self._count[rows]) % L
+        seen_obs = self._obs_buf[rows, oldest]
+        seen_ee = self._ee_buf[rows, oldest]
+        k = np.minimum(self._k[rows], self._ref_len[rows] - 1)
+        err = np.empty((rows.size, self.n_task))
+        _pose_kernels.pose_error_rows(self._ref_pose[rows, k], seen_ee, err)
+        va = self._ref_va[rows, k]
+        own = self.body.muscle_force[rows] / self.cap
+        return np.concatenate([seen_obs, err / 0.5, va[:, 0], va[:, 1], own],
+                              axis=1).astype(np.float32)
+
+    def act(self, command: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Turn every row's action (commanded force as a fraction of the caps) into env actions.
+
+        Returns:
+            (env actions in [-1, 1] (N, n_task), the forces the arms push with [N, N·m]).
+        """
+        a = np.clip(np.asarray(command, dtype=np.float64), -1.0, 1.0)
+        out = self.body.push(a * self.cap).copy()
+        self._k += 1
+        return np.clip(out / self.scale, -1.0, 1.0).astype(np.float32), out
+
+    def reward(self, env_reward: np.ndarray, force: np.ndarray, target: np.ndarray, ee: np.ndarray,
+               unrecoverable: np.ndarray, effort_weight: float, tracking_weight: float,
+               lost_penalty: float) -> tuple[np.ndarray, np.ndarray]:
+        """Each row's reward of one control step and its effort part (see :class:`HumanLimb`)."""
+        dt = self.control_dt
+        effort = -effort_weight * np.sum((force / self.cap) ** 2, axis=1) * dt
+        total = np.asarray(env_reward, dtype=np.float64) + effort
+        if tracking_weight:
+            err = np.empty((total.shape[0], self.n_task))
+            _pose_kernels.pose_error_rows(np.ascontiguousarray(target, dtype=np.float64),
+                                          np.ascontiguousarray(ee, dtype=np.float64), err)
+            total = total - tracking_weight * np.sqrt(np.sum(err[:, self.linear] ** 2, axis=1)) * dt
+        if lost_penalty:
+            total = total - lost_penalty * np.asarray(unrecoverable, dtype=np.float64)
+        return total, effort
+
+
 class LimbState:
-    """The perception delay and the motor system of one person, for a policy that acts through them.
+    """The perception delay and the motor system of one person: one row of :class:`LimbRows`.
+
+    So a trained policy can act as an ``Operator`` outside the wrapper
+    (:class:`~agents.learned.PolicyOperator`) exactly as it did in training.
 
     Args:
         model: The person.
@@ -63,48 +226,21 @@ class LimbState:
         check_mapping("info", info, ("reference", "wrench_scale", "control_dt"),
                       "pass the info returned by env.reset()")
         self.model = model
-        self.scale = np.asarray(info["wrench_scale"], dtype=np.float64)
-        self.control_dt = float(info["control_dt"])
-        n = self.scale.shape[0]
-        self.linear = linear_axes(n)
-        self.cap = np.where(self.linear, model.max_force, model.max_torque)
-        ref = info["reference"]
-        self._ref_pose = np.asarray(ref["pose"], dtype=np.float64)
-        self._ref_vel = np.asarray(ref["velocity"], dtype=np.float64)
-        # the intended acceleration, for the feed-forward through the robot's mass
-        self._ref_acc = (np.gradient(self._ref_vel, self.control_dt, axis=0)
-                         if self._ref_vel.shape[0] > 1 else np.zeros_like(self._ref_vel))
-        self._ref_acc[-1] = 0.0  # at rest at the end (the intention stays there)
-        steps = round(model.reaction_delay / self.control_dt) if model.delay else 0
-        self._seen: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=steps + 1)
-        self.body = body_of(model, self.linear, self.control_dt)
-        # the episode's tremor phase and wander first, then the body's stream
-        dl = int(self.linear.sum())
-        phase = rng.uniform(0.0, 2.0 * np.pi, (1, dl))
-        wander = rng.standard_normal((1, 2, dl))
-        self.body.reset_rows(np.array([0]), [rng], phase, wander)
-        self._k = 0
+        n = np.asarray(info["wrench_scale"]).shape[0]
+        self.rows = LimbRows(model, 1, n, float(info["control_dt"]))
+        self.rows.reset_rows(np.array([0]), [info], [rng])
+        self.control_dt = self.rows.control_dt
+        self.linear = self.rows.linear
+        self.cap = self.rows.cap
+        self.scale = self.rows.scale[0]
+        self.body = self.rows.body
 
-    @staticmethod
-    def extra_size(n_task: int) -> int:
-        """How many entries the limb appends to the env's observation: 4 per task axis."""
-        return 4 * n_task
+    extra_size = staticmethod(LimbRows.extra_size)
 
     def observe(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
-        """The person's observation: the delayed env observation, then (in units of the limb).
-
-        ``pose_error(reference now, perceived end effector) / 0.5 m``, ``reference velocity now``,
-        ``reference acceleration now`` and ``own force / max_force`` (each n_task long).
-        """
+        """The person's observation (see :meth:`LimbRows.observe`)."""
         check_mapping("info", info, ("ee_pose",), "pass the info returned by env.step()")
-        ee = np.asarray(info["ee_pose"], dtype=np.float64)
-        self._seen.append((np.asarray(obs, dtype=np.float32).copy(), ee))
-        seen_obs, seen_ee = self._seen[0]
-        k = min(self._k, self._ref_pose.shape[0] - 1)
-        err = pose_error(self._ref_pose[k], seen_ee) / 0.5
-        own = self.body.muscle_force[0] / self.cap
-        return np.concatenate([seen_obs, err, self._ref_vel[k], self._ref_acc[k],
-                               own]).astype(np.float32)
+        return self.rows.observe(np.asarray(obs)[None], np.asarray(info["ee_pose"])[None])[0]
 
     def act(self, command: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Turn the policy's action (commanded force as a fraction of the caps) into the env's action.
@@ -112,10 +248,8 @@ class LimbState:
         Returns:
             (env action in [-1, 1], the force the arm pushes with [N, N·m]).
         """
-        a = np.clip(np.asarray(command, dtype=np.float64), -1.0, 1.0)
-        out = self.body.push((a * self.cap)[None])[0].copy()
-        self._k += 1
-        return np.clip(out / self.scale, -1.0, 1.0).astype(np.float32), out
+        env_action, out = self.rows.act(np.asarray(command, dtype=np.float64)[None])
+        return env_action[0], out[0]
 
 
 class HumanLimb(gym.Wrapper, gym.utils.RecordConstructorArgs):
@@ -147,30 +281,17 @@ class HumanLimb(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def __init__(self, env: gym.Env, model: HumanModel | None = None, effort_weight: float = 0.1,
                  tracking_weight: float = 0.0, lost_penalty: float = 0.0,
                  action_hold: int = 1) -> None:
-        from agents.human import HumanModel
-
         gym.utils.RecordConstructorArgs.__init__(
             self, model=model, effort_weight=effort_weight, tracking_weight=tracking_weight,
             lost_penalty=lost_penalty, action_hold=action_hold)
         gym.Wrapper.__init__(self, env)
-        model = HumanModel() if model is None else model
-        if not isinstance(model, HumanModel):
-            raise InvalidParameterError(f"model must be a HumanModel, got {type(model).__name__}")
-        self.model = model
-        self.effort_weight = check_nonnegative("effort_weight", effort_weight)
-        self.tracking_weight = check_nonnegative("tracking_weight", tracking_weight)
-        self.lost_penalty = check_nonnegative("lost_penalty", lost_penalty)
-        if isinstance(action_hold, bool) or not isinstance(action_hold, int | np.integer) \
-                or action_hold < 1:
-            raise InvalidParameterError(f"action_hold must be an integer >= 1, got {action_hold!r}")
-        self.action_hold = int(action_hold)
+        (self.model, self.effort_weight, self.tracking_weight, self.lost_penalty,
+         self.action_hold) = check_limb_args(model, effort_weight, tracking_weight, lost_penalty,
+                                             action_hold)
         base = env.observation_space
         assert isinstance(base, gym.spaces.Box)
         n = env.action_space.shape[0]  # type: ignore[index]
-        extra = LimbState.extra_size(n)
-        self.observation_space = gym.spaces.Box(
-            np.concatenate([base.low, np.full(extra, -100.0)]).astype(np.float32),
-            np.concatenate([base.high, np.full(extra, 100.0)]).astype(np.float32), dtype=np.float32)
+        self.observation_space = limb_observation_space(base, n)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
         self._limb: LimbState | None = None
 
@@ -186,20 +307,16 @@ class HumanLimb(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if self._limb is None:
             raise InvalidParameterError("call reset() before step()")
         total, effort_total = 0.0, 0.0
+        rows = self._limb.rows
         for _ in range(self.action_hold):
             env_action, force = self._limb.act(action)
             obs, reward, terminated, truncated, info = self.env.step(env_action)
-            dt = self._limb.control_dt
-            lin = self._limb.linear
-            effort = -self.effort_weight * float(np.sum((force / self._limb.cap) ** 2)) * dt
-            reward = float(reward) + effort
-            if self.tracking_weight:
-                reward -= self.tracking_weight * float(np.linalg.norm(
-                    pose_error(info["target"], info["ee_pose"])[lin])) * dt
-            if self.lost_penalty and info.get("unrecoverable", False):
-                reward -= self.lost_penalty
-            total += reward
-            effort_total += effort
+            r, effort = rows.reward(
+                np.array([reward], dtype=np.float64), force[None], np.asarray(info["target"])[None],
+                np.asarray(info["ee_pose"])[None], np.array([info.get("unrecoverable", False)]),
+                self.effort_weight, self.tracking_weight, self.lost_penalty)
+            total += float(r[0])
+            effort_total += float(effort[0])
             seen = self._limb.observe(obs, info)
             if terminated or truncated:
                 break

@@ -186,12 +186,19 @@ class MMPhriVectorEnv(VectorEnv):
         return info
 
     # -- step -------------------------------------------------------------------------------------
-    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+    def step(self, actions: Any, active: np.ndarray | None = None
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Step every sub-env with its row of ``actions`` (N, n_task); see the module docstring.
+
+        ``active`` (optional, (N,) bool): only these sub-envs step (or autoreset); the others stand
+        still this call (their observation unchanged, reward 0, not done, a pending autoreset kept),
+        so a caller that holds each action for several steps can stop the rows whose episode ended
+        inside the hold.
 
         Raises:
             MMPhriError: before the first :meth:`reset`.
             InvalidShapeError / NonFiniteInputError: on actions of the wrong shape or with NaN/inf.
+            InvalidParameterError: on an ``active`` that is not an (N,) bool array.
         """
         if not self._ready:
             raise MMPhriError("call reset() before step()")
@@ -204,8 +211,15 @@ class MMPhriVectorEnv(VectorEnv):
         rewards = np.zeros(N)
         terminated = np.zeros(N, dtype=bool)
         truncated = np.zeros(N, dtype=bool)
-        resetting = self._autoreset.copy()
-        idx = np.flatnonzero(~resetting)
+        if active is None:
+            resetting = self._autoreset.copy()
+            idx = np.flatnonzero(~resetting)
+        else:
+            active = np.asarray(active)
+            if active.shape != (N,) or active.dtype != np.bool_:
+                raise InvalidParameterError(f"active must be a ({N},) bool array, got {active!r}")
+            resetting = self._autoreset & active
+            idx = np.flatnonzero(~self._autoreset & active)
         all_step = idx.size == N
         infos: dict[str, Any] = {}
         if idx.size:
@@ -213,7 +227,8 @@ class MMPhriVectorEnv(VectorEnv):
                                     truncated)
         for i in np.flatnonzero(resetting):
             infos = self._add_info(infos, self._reset_one(int(i), None, None), int(i))
-        self._autoreset = terminated | truncated
+        kept = self._autoreset & ~active if active is not None else False  # pending, stood still
+        self._autoreset = terminated | truncated | kept
         return self._obs.copy(), rewards, terminated, truncated, infos
 
     def _step_rows(self, idx: np.ndarray, all_step: bool, A: np.ndarray, rewards: np.ndarray,
