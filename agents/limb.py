@@ -28,7 +28,7 @@ import numpy as np
 
 from agents.body import BODY_FEATURES, Body
 from mm_phri_env._validation import check_mapping
-from mm_phri_env.exceptions import InvalidParameterError, check_nonnegative
+from mm_phri_env.exceptions import InvalidParameterError, check_nonnegative, check_positive
 from mm_phri_env.kinematics import _pose_kernels
 from mm_phri_env.kinematics.poses import linear_axes
 
@@ -51,7 +51,9 @@ def body_of(model: HumanModel, linear: np.ndarray, control_dt: float, n: int = 1
 
 
 def check_limb_args(model: HumanModel | None, effort_weight: float, tracking_weight: float,
-                    lost_penalty: float, action_hold: int) -> tuple[HumanModel, float, float, float, int]:
+                    lost_penalty: float, action_hold: int, on_path_reward: float = 0.0,
+                    on_path_radius: float = 0.25) -> tuple[HumanModel, float, float, float, int,
+                                                           float, float]:
     """Check a limb's person, reward weights and hold (see :class:`HumanLimb`); return them."""
     from agents.human import HumanModel
 
@@ -63,7 +65,9 @@ def check_limb_args(model: HumanModel | None, effort_weight: float, tracking_wei
         raise InvalidParameterError(f"action_hold must be an integer >= 1, got {action_hold!r}")
     return (model, check_nonnegative("effort_weight", effort_weight),
             check_nonnegative("tracking_weight", tracking_weight),
-            check_nonnegative("lost_penalty", lost_penalty), int(action_hold))
+            check_nonnegative("lost_penalty", lost_penalty), int(action_hold),
+            check_nonnegative("on_path_reward", on_path_reward),
+            check_positive("on_path_radius", on_path_radius))
 
 
 def limb_observation_space(base: gym.spaces.Box, n_task: int) -> gym.spaces.Box:
@@ -195,16 +199,21 @@ class LimbRows:
 
     def reward(self, env_reward: np.ndarray, force: np.ndarray, target: np.ndarray, ee: np.ndarray,
                unrecoverable: np.ndarray, effort_weight: float, tracking_weight: float,
-               lost_penalty: float) -> tuple[np.ndarray, np.ndarray]:
+               lost_penalty: float, on_path_reward: float = 0.0,
+               on_path_radius: float = 0.25) -> tuple[np.ndarray, np.ndarray]:
         """Each row's reward of one control step and its effort part (see :class:`HumanLimb`)."""
         dt = self.control_dt
         effort = -effort_weight * np.sum((force / self.cap) ** 2, axis=1) * dt
         total = np.asarray(env_reward, dtype=np.float64) + effort
-        if tracking_weight:
+        if tracking_weight or on_path_reward:
             err = np.empty((total.shape[0], self.n_task))
             _pose_kernels.pose_error_rows(np.ascontiguousarray(target, dtype=np.float64),
                                           np.ascontiguousarray(ee, dtype=np.float64), err)
-            total = total - tracking_weight * np.sqrt(np.sum(err[:, self.linear] ** 2, axis=1)) * dt
+            off = np.sqrt(np.sum(err[:, self.linear] ** 2, axis=1))
+            if tracking_weight:
+                total = total - tracking_weight * off * dt
+            if on_path_reward:
+                total = total + on_path_reward * np.maximum(1.0 - off / on_path_radius, 0.0) * dt
         if lost_penalty:
             total = total - lost_penalty * np.asarray(unrecoverable, dtype=np.float64)
         return total, effort
@@ -268,6 +277,12 @@ class HumanLimb(gym.Wrapper, gym.utils.RecordConstructorArgs):
         tracking_weight: Optional training term: −tracking_weight · ‖position error to the
             reference now‖ · control_dt [1/(m·s)], ≥ 0; 0 leaves the reward as the env's plus effort.
         lost_penalty: Optional training term subtracted when the episode ends unrecoverable, ≥ 0.
+        on_path_reward: Optional training term, a reward for staying on the path:
+            ``on_path_reward · max(1 − ‖position error to the reference now‖ / on_path_radius, 0)
+            · control_dt`` [1/s], ≥ 0. Unlike a cost on the error it never pays to end an
+            episode early by getting lost, and it stays below the task's completion bonus,
+            so finishing pays more than lingering (see docs/humans.md).
+        on_path_radius: The distance at which that reward falls to zero [m], > 0.
         action_hold: Control steps each action is held for, ≥ 1: the person decides every
             ``action_hold · control_dt`` seconds (5 at 100 Hz: 20 decisions a second) while its
             body and the robot go on at the control rate. A step of the wrapper is one decision;
@@ -280,14 +295,17 @@ class HumanLimb(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     def __init__(self, env: gym.Env, model: HumanModel | None = None, effort_weight: float = 0.1,
                  tracking_weight: float = 0.0, lost_penalty: float = 0.0,
-                 action_hold: int = 1) -> None:
+                 action_hold: int = 1, on_path_reward: float = 0.0,
+                 on_path_radius: float = 0.25) -> None:
         gym.utils.RecordConstructorArgs.__init__(
             self, model=model, effort_weight=effort_weight, tracking_weight=tracking_weight,
-            lost_penalty=lost_penalty, action_hold=action_hold)
+            lost_penalty=lost_penalty, action_hold=action_hold, on_path_reward=on_path_reward,
+            on_path_radius=on_path_radius)
         gym.Wrapper.__init__(self, env)
         (self.model, self.effort_weight, self.tracking_weight, self.lost_penalty,
-         self.action_hold) = check_limb_args(model, effort_weight, tracking_weight, lost_penalty,
-                                             action_hold)
+         self.action_hold, self.on_path_reward, self.on_path_radius) = check_limb_args(
+            model, effort_weight, tracking_weight, lost_penalty, action_hold, on_path_reward,
+            on_path_radius)
         base = env.observation_space
         assert isinstance(base, gym.spaces.Box)
         n = env.action_space.shape[0]  # type: ignore[index]
@@ -314,7 +332,8 @@ class HumanLimb(gym.Wrapper, gym.utils.RecordConstructorArgs):
             r, effort = rows.reward(
                 np.array([reward], dtype=np.float64), force[None], np.asarray(info["target"])[None],
                 np.asarray(info["ee_pose"])[None], np.array([info.get("unrecoverable", False)]),
-                self.effort_weight, self.tracking_weight, self.lost_penalty)
+                self.effort_weight, self.tracking_weight, self.lost_penalty, self.on_path_reward,
+                self.on_path_radius)
             total += float(r[0])
             effort_total += float(effort[0])
             seen = self._limb.observe(obs, info)

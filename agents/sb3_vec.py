@@ -111,8 +111,8 @@ class LimbVecEnv(VecEnv):
 
     Args:
         vec: The vector env (``gym.make_vec(..., vectorization_mode="vector_entry_point")``).
-        model, effort_weight, tracking_weight, lost_penalty, action_hold: As in
-            :class:`~agents.limb.HumanLimb`.
+        model, effort_weight, tracking_weight, lost_penalty, action_hold, on_path_reward,
+            on_path_radius: As in :class:`~agents.limb.HumanLimb`.
 
     Raises:
         InvalidTypeError: if ``vec`` is not an mm-phri-env vector env.
@@ -121,7 +121,8 @@ class LimbVecEnv(VecEnv):
 
     def __init__(self, vec: Any, model: Any = None, effort_weight: float = 0.1,
                  tracking_weight: float = 0.0, lost_penalty: float = 0.0,
-                 action_hold: int = 1) -> None:
+                 action_hold: int = 1, on_path_reward: float = 0.0,
+                 on_path_radius: float = 0.25) -> None:
         from agents.limb import LimbRows, check_limb_args, limb_observation_space
 
         check_instance("vec", getattr(vec, "unwrapped", vec), MMPhriVectorEnv,
@@ -129,8 +130,9 @@ class LimbVecEnv(VecEnv):
                        "vectorization_mode='vector_entry_point'))")
         self.vec: MMPhriVectorEnv = vec.unwrapped
         (self.model, self.effort_weight, self.tracking_weight, self.lost_penalty,
-         self.action_hold) = check_limb_args(model, effort_weight, tracking_weight, lost_penalty,
-                                             action_hold)
+         self.action_hold, self.on_path_reward, self.on_path_radius) = check_limb_args(
+            model, effort_weight, tracking_weight, lost_penalty, action_hold, on_path_reward,
+            on_path_radius)
         n_task = self.vec.single_action_space.shape[0]  # type: ignore[index]
         import gymnasium as gym
 
@@ -178,7 +180,8 @@ class LimbVecEnv(VecEnv):
             idx = np.flatnonzero(active)
             r, _ = self.limb.reward(reward[idx], force[idx], info["target"][idx],
                                     info["ee_pose"][idx], info["unrecoverable"][idx],
-                                    self.effort_weight, self.tracking_weight, self.lost_penalty)
+                                    self.effort_weight, self.tracking_weight, self.lost_penalty,
+                                    self.on_path_reward, self.on_path_radius)
             total[idx] += r
             self._seen[idx] = self.limb.observe(obs[idx], info["ee_pose"][idx], rows=idx)
             ended = (terminated | truncated) & active

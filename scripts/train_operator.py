@@ -74,11 +74,33 @@ def make_env(config: dict[str, Any], rank: int):
                         effort_weight=config["effort_weight"],
                         tracking_weight=config["tracking_weight"],
                         lost_penalty=config["lost_penalty"],
-                        action_hold=config.get("action_hold", 1))
+                        action_hold=config.get("action_hold", 1),
+                        on_path_reward=config.get("on_path_reward", 0.0),
+                        on_path_radius=config.get("on_path_radius", 0.25))
         env.reset(seed=config["seed"] + 1000 * rank)
         return Monitor(env)
 
     return _init
+
+
+def make_vector(config: dict[str, Any]) -> Any:
+    """The training envs on the native vector env: ``vector_envs`` people, one per sub-env, in this process."""
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from agents.sb3_vec import LimbVecEnv
+
+    vec = gym.make_vec(config["env_id"], num_envs=config["vector_envs"],
+                       vectorization_mode="vector_entry_point", resolver=config["resolver"],
+                       task=config["task"], max_episode_steps=config["max_episode_steps"],
+                       **config["env_kwargs"])
+    limb = LimbVecEnv(vec, HumanModel.from_dict(config["human"]),
+                      effort_weight=config["effort_weight"],
+                      tracking_weight=config["tracking_weight"],
+                      lost_penalty=config["lost_penalty"], action_hold=config.get("action_hold", 1),
+                      on_path_reward=config.get("on_path_reward", 0.0),
+                      on_path_radius=config.get("on_path_radius", 0.25))
+    limb.seed(config["seed"])
+    return VecMonitor(limb)
 
 
 def spring_damper_action(obs: np.ndarray, n_task: int, mass: np.ndarray, damping: np.ndarray,
@@ -249,11 +271,19 @@ def train_one(config: dict[str, Any], out: Path, progress_bar: bool,
     out.mkdir(parents=True, exist_ok=True)
     (out / CONFIG_NAME).write_text(json.dumps(config, indent=1) + "\n", encoding="utf-8")
     n = config["n_envs"]
-    factories = [make_env(config, r) for r in range(n)]
-    venv = SubprocVecEnv(factories) if n > 1 else DummyVecEnv(factories)
+    if config.get("vector_envs", 0):
+        venv = make_vector(config)
+        n = venv.num_envs
+    else:
+        factories = [make_env(config, r) for r in range(n)]
+        venv = SubprocVecEnv(factories) if n > 1 else DummyVecEnv(factories)
     venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=config["gamma"])
-    eval_env = VecNormalize(DummyVecEnv([make_env({**config, "seed": config["seed"] + 99_999}, 0)]),
-                            norm_obs=True, norm_reward=False, training=False)
+    eval_config = {**config, "seed": config["seed"] + 99_999}
+    if config.get("vector_envs", 0):  # the same wrappers as training's, or SB3 cannot sync them
+        eval_inner = make_vector({**eval_config, "vector_envs": min(4, config["vector_envs"])})
+    else:
+        eval_inner = DummyVecEnv([make_env(eval_config, 0)])
+    eval_env = VecNormalize(eval_inner, norm_obs=True, norm_reward=False, training=False)
     # the best evaluated policy is kept only where the normaliser is frozen (after a warm start):
     # otherwise a best_model.zip would sit beside statistics it was not trained with
     frozen = config["warm_start_steps"] > 0 and config["algorithm"] == "ppo"
@@ -329,15 +359,28 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--steps", type=int, default=10_000,
                         help="PPO steps (decisions) after the warm start")
     parser.add_argument("--n-envs", type=int, default=2, help="parallel envs (processes)")
+    parser.add_argument("--vector-envs", type=int, default=0,
+                        help="train on the native vector env with this many people in one process "
+                             "(0: --n-envs single envs)")
+    parser.add_argument("--warm-start", default="clone", choices=("clone", "none"),
+                        help="clone the spring-damper demonstrator before PPO, or start from scratch")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--effort-weight", type=float, default=0.1)
     parser.add_argument("--tracking-weight", type=float, default=20.0)
     parser.add_argument("--lost-penalty", type=float, default=10.0)
+    parser.add_argument("--on-path-reward", type=float, default=0.0,
+                        help="reward per second on the path (falls to 0 at --on-path-radius)")
+    parser.add_argument("--on-path-radius", type=float, default=0.25, help="[m]")
     parser.add_argument("--max-episode-steps", type=int, default=2500,
                         help="control steps an episode may last")
     parser.add_argument("--action-hold", type=int, default=5,
                         help="control steps each decision is held for (5: 20 decisions a second)")
     parser.add_argument("--learning-rate", type=float, default=3e-5)
+    parser.add_argument("--gamma", type=float, default=0.99)
+    parser.add_argument("--n-steps", type=int, default=256, help="PPO rollout length per env")
+    parser.add_argument("--batch-size", type=int, default=128, help="PPO minibatch size")
+    parser.add_argument("--log-std-init", type=float, default=-1.0,
+                        help="PPO's initial log standard deviation of the action")
     parser.add_argument("--warm-start-steps", type=int, default=10_000,
                         help="decisions of the spring-damper demonstrator cloned before PPO (0: none)")
     parser.add_argument("--sde", action="store_true",
@@ -363,6 +406,8 @@ def main(argv: list[str] | None = None) -> None:
             raise InvalidParameterError(f"unknown resolver {r!r}; valid: {', '.join(preset_names())}")
     if args.steps < 1 or args.n_envs < 1:
         raise InvalidParameterError("--steps and --n-envs must be >= 1")
+    if args.vector_envs < 0:
+        raise InvalidParameterError(f"--vector-envs must be >= 0, got {args.vector_envs}")
     human = load_population(args.person)[0] if args.person else HumanModel()
     try:
         env_kwargs = json.loads(args.env_kwargs)
@@ -387,12 +432,15 @@ def main(argv: list[str] | None = None) -> None:
             "algorithm": args.algo, "env_id": args.env, "task": args.task, "resolver": resolver,
             "env_kwargs": env_kwargs, "human": human.to_dict(),
             "acting_features": acting_features(human), "steps": args.steps,
-            "n_envs": args.n_envs, "seed": args.seed, "gamma": 0.99, "n_steps": 256,
-            "batch_size": 128, "policy_arch": [], "value_arch": [128, 128], "log_std_init": -1.0,
+            "n_envs": args.n_envs, "seed": args.seed, "gamma": args.gamma, "n_steps": args.n_steps,
+            "batch_size": args.batch_size, "policy_arch": [], "value_arch": [128, 128],
+            "log_std_init": args.log_std_init,
             "learning_rate": args.learning_rate, "use_sde": bool(args.sde),
-            "warm_start_steps": args.warm_start_steps, "warm_start_epochs": 20,
+            "warm_start_steps": args.warm_start_steps if args.warm_start == "clone" else 0,
+            "warm_start_epochs": 20, "vector_envs": args.vector_envs,
             "effort_weight": args.effort_weight, "tracking_weight": args.tracking_weight,
             "lost_penalty": args.lost_penalty, "max_episode_steps": args.max_episode_steps,
+            "on_path_reward": args.on_path_reward, "on_path_radius": args.on_path_radius,
             "action_hold": args.action_hold,
             "eval_freq": args.eval_freq, "eval_episodes": args.eval_episodes,
             "heldout_episodes": args.heldout_episodes, "package_version": mm_phri_env.__version__,

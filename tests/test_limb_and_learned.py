@@ -295,3 +295,75 @@ def test_loading_errors(tmp_path):
     op = PolicyOperator(None, HumanModel())
     with pytest.raises(InvalidParameterError, match="reset"):
         op.act(np.zeros(31), {})
+
+
+@pytest.mark.parametrize(("env_id", "task"), [(ENV_ID, "random-reach"),
+                                              ("mm_phri_env/MobileUR10e-v0", "random-reach-3d")])
+def test_each_row_of_the_vector_limb_is_the_single_limb_through_ends_inside_a_hold(env_id, task):
+    """LimbVecEnv row i == HumanLimb on a single env of seed s + i: observations, rewards, ends."""
+    from agents.sb3_vec import LimbVecEnv
+
+    n, kw = 3, {"tracking_weight": 20.0, "lost_penalty": 10.0, "action_hold": 5,
+                "on_path_reward": 1.0}
+    # 57 control steps is no multiple of the hold: every end falls inside a decision
+    vec = LimbVecEnv(gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point",
+                                  task=task, max_episode_steps=57), HumanModel(), **kw)
+    singles = [HumanLimb(gym.make(env_id, task=task, max_episode_steps=57), HumanModel(), **kw)
+               for _ in range(n)]
+    vec.seed(11)
+    obs = vec.reset()
+    for i, s in enumerate(singles):
+        np.testing.assert_array_equal(obs[i], s.reset(seed=11 + i)[0])
+    rng = np.random.default_rng(0)
+    ends = 0
+    for _ in range(30):
+        a = rng.uniform(-0.5, 0.5, (n, vec.action_space.shape[0])).astype(np.float32)
+        obs, rewards, dones, infos = vec.step(a)
+        for i, s in enumerate(singles):
+            o, r, term, trunc, info = s.step(a[i])
+            assert bool(dones[i]) == (term or trunc)
+            if dones[i]:
+                ends += 1
+                np.testing.assert_array_equal(infos[i]["terminal_observation"], o)
+                assert infos[i]["is_success"] == info["is_success"]
+                assert infos[i]["TimeLimit.truncated"] == (trunc and not term)
+                o, _ = s.reset()
+            np.testing.assert_array_equal(obs[i], o)
+            assert rewards[i] == np.float32(r)
+    assert ends >= 2 * n  # each episode ends inside its 12th decision (57 = 11·5 + 2)
+
+
+def test_the_on_path_reward_is_a_tent_on_the_position_error():
+    from agents.limb import LimbRows
+
+    rows = LimbRows(HumanModel(), 3, 3, 0.01)
+    target = np.zeros((3, 3))
+    ee = np.array([[0.0, 0.0, 0.3], [0.1, 0.0, 0.0], [0.3, 0.4, 0.0]])  # 0, 0.1, 0.5 m off
+    total, effort = rows.reward(np.array([1.0, 1.0, 1.0]), np.zeros((3, 3)), target, ee,
+                                np.array([False, False, True]), 0.1, 0.0, 0.0, 2.0, 0.25)
+    np.testing.assert_allclose(total, 1.0 + 2.0 * 0.01 * np.array([1.0, 0.6, 0.0]), rtol=1e-12)
+    np.testing.assert_array_equal(effort, 0.0)
+    with pytest.raises(InvalidParameterError, match="on_path_radius"):
+        _wrapped(on_path_radius=0.0)
+    with pytest.raises(InvalidParameterError, match="on_path_reward"):
+        _wrapped(on_path_reward=-1.0)
+
+
+def test_the_vector_envs_active_mask_stands_rows_still():
+    vec = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point",
+                       max_episode_steps=3)
+    obs0, _ = vec.reset(seed=0)
+    a = np.full((2, 3), 0.5, dtype=np.float32)
+    for _ in range(3):
+        obs, r, term, trunc, _ = vec.step(a, active=np.array([True, False]))
+    assert trunc[0] and not trunc[1] and r[1] == 0.0
+    np.testing.assert_array_equal(obs[1], obs0[1])  # row 1 never moved
+    # row 0's autoreset stays pending while it stands still, and happens when it is active again
+    last = obs[0].copy()
+    obs, r, term, trunc, _ = vec.step(a, active=np.array([False, True]))
+    np.testing.assert_array_equal(obs[0], last)
+    assert vec.unwrapped._autoreset[0] and r[0] == 0.0
+    obs, r, term, trunc, _ = vec.step(a)
+    assert not vec.unwrapped._autoreset[0] and r[0] == 0.0 and not (term[0] or trunc[0])
+    with pytest.raises(InvalidParameterError, match="active"):
+        vec.step(a, active=np.array([1, 0]))
