@@ -21,6 +21,7 @@ wrapper (:class:`~agents.learned.PolicyOperator`) exactly as it did in training.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
@@ -50,11 +51,58 @@ def body_of(model: HumanModel, linear: np.ndarray, control_dt: float, n: int = 1
     return Body(p, on, linear, control_dt)
 
 
-def check_limb_args(model: HumanModel | None, effort_weight: float, tracking_weight: float,
-                    lost_penalty: float, action_hold: int, on_path_reward: float = 0.0,
-                    on_path_radius: float = 0.25) -> tuple[HumanModel, float, float, float, int,
-                                                           float, float]:
-    """Check a limb's person, reward weights and hold (see :class:`HumanLimb`); return them."""
+@dataclass(frozen=True)
+class LimbReward:
+    """The terms a learned person's reward adds to the env's, each per control step.
+
+    Attributes:
+        effort_weight: ``−effort_weight · ‖F / caps‖² · control_dt`` [1/s], ≥ 0.
+        tracking_weight: ``−tracking_weight · ‖position error to the reference now‖ · control_dt``
+            [1/(m·s)], ≥ 0. A cost: with an early end (lost) it can pay to quit.
+        lost_penalty: Subtracted when the episode ends unrecoverable, ≥ 0.
+        on_path_reward: ``on_path_reward · max(1 − ‖position error‖ / on_path_radius, 0) ·
+            control_dt`` [1/s], ≥ 0: staying on the path pays, so quitting never does; at most
+            ``on_path_reward`` per second, below the task's completion bonus, so finishing pays
+            more than lingering.
+        on_path_radius: Where that reward falls to zero [m], > 0.
+        shaping_weight: Potential-based shaping [1/m], ≥ 0: ``Φ = −shaping_weight · ‖position
+            error‖`` (0 once the episode has terminated), and each step adds ``Φ_now − Φ_before``.
+            Over an episode it sums to ``−Φ`` at the start, a constant, so it moves no optimum;
+            what it gives is credit at once for a push that closes the error.
+    """
+
+    effort_weight: float = 0.1
+    tracking_weight: float = 0.0
+    lost_penalty: float = 0.0
+    on_path_reward: float = 0.0
+    on_path_radius: float = 0.25
+    shaping_weight: float = 0.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            if f.name == "on_path_radius":
+                check_positive(f.name, self.on_path_radius)
+            else:
+                check_nonnegative(f.name, getattr(self, f.name))
+
+    @classmethod
+    def of(cls, terms: dict[str, Any]) -> LimbReward:
+        """Build from keyword terms, naming the valid ones on an unknown key."""
+        valid = [f.name for f in fields(cls)]
+        unknown = sorted(set(terms) - set(valid))
+        if unknown:
+            raise InvalidParameterError(
+                f"unknown limb reward term(s) {', '.join(unknown)}; valid: {', '.join(valid)}")
+        return cls(**terms)
+
+    @property
+    def needs_error(self) -> bool:
+        """Whether a term reads the position error."""
+        return bool(self.tracking_weight or self.on_path_reward or self.shaping_weight)
+
+
+def check_limb_args(model: HumanModel | None, action_hold: int) -> tuple[HumanModel, int]:
+    """Check a limb's person and hold (see :class:`HumanLimb`); return them."""
     from agents.human import HumanModel
 
     model = HumanModel() if model is None else model
@@ -63,11 +111,7 @@ def check_limb_args(model: HumanModel | None, effort_weight: float, tracking_wei
     if isinstance(action_hold, bool) or not isinstance(action_hold, int | np.integer) \
             or action_hold < 1:
         raise InvalidParameterError(f"action_hold must be an integer >= 1, got {action_hold!r}")
-    return (model, check_nonnegative("effort_weight", effort_weight),
-            check_nonnegative("tracking_weight", tracking_weight),
-            check_nonnegative("lost_penalty", lost_penalty), int(action_hold),
-            check_nonnegative("on_path_reward", on_path_reward),
-            check_positive("on_path_radius", on_path_radius))
+    return model, int(action_hold)
 
 
 def limb_observation_space(base: gym.spaces.Box, n_task: int) -> gym.spaces.Box:
@@ -112,6 +156,7 @@ class LimbRows:
         self._ee_buf: np.ndarray | None = None
         self._write = np.zeros(self.n, dtype=np.int64)
         self._count = np.zeros(self.n, dtype=np.int64)
+        self._off = np.zeros(self.n)  # each row's last position error, for the shaping term
 
     @staticmethod
     def extra_size(n_task: int) -> int:
@@ -150,6 +195,9 @@ class LimbRows:
             self._k[r] = 0
             self._write[r] = 0
             self._count[r] = 0
+            self._off[r] = (self._position_error(np.asarray(info["target"])[None],
+                                                 np.asarray(info["ee_pose"])[None])[0]
+                            if "target" in info and "ee_pose" in info else 0.0)
             # the episode's tremor phase and wander first, then the body's stream
             phases.append(gens[j].uniform(0.0, 2.0 * np.pi, (1, dl))[0])
             wanders.append(gens[j].standard_normal((1, 2, dl))[0])
@@ -197,25 +245,39 @@ class LimbRows:
         self._k += 1
         return np.clip(out / self.scale, -1.0, 1.0).astype(np.float32), out
 
-    def reward(self, env_reward: np.ndarray, force: np.ndarray, target: np.ndarray, ee: np.ndarray,
-               unrecoverable: np.ndarray, effort_weight: float, tracking_weight: float,
-               lost_penalty: float, on_path_reward: float = 0.0,
-               on_path_radius: float = 0.25) -> tuple[np.ndarray, np.ndarray]:
-        """Each row's reward of one control step and its effort part (see :class:`HumanLimb`)."""
+    def _position_error(self, target: np.ndarray, ee: np.ndarray) -> np.ndarray:
+        """‖position error‖ from ``ee`` to ``target`` per row [m]."""
+        err = np.empty((target.shape[0], self.n_task))
+        _pose_kernels.pose_error_rows(np.ascontiguousarray(target, dtype=np.float64),
+                                      np.ascontiguousarray(ee, dtype=np.float64), err)
+        return np.sqrt(np.sum(err[:, self.linear] ** 2, axis=1))
+
+    def reward(self, terms: LimbReward, env_reward: np.ndarray, force: np.ndarray,
+               target: np.ndarray, ee: np.ndarray, unrecoverable: np.ndarray,
+               terminated: np.ndarray, rows: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """The reward of one control step of ``rows`` (default: all) and its effort part.
+
+        ``env_reward``, ``force`` (the limb's, N or N·m), ``target`` and ``ee`` (poses),
+        ``unrecoverable`` and ``terminated`` are those rows' values of this step.
+        """
+        rows = np.arange(self.n) if rows is None else np.asarray(rows, dtype=np.int64)
         dt = self.control_dt
-        effort = -effort_weight * np.sum((force / self.cap) ** 2, axis=1) * dt
+        effort = -terms.effort_weight * np.sum((force / self.cap) ** 2, axis=1) * dt
         total = np.asarray(env_reward, dtype=np.float64) + effort
-        if tracking_weight or on_path_reward:
-            err = np.empty((total.shape[0], self.n_task))
-            _pose_kernels.pose_error_rows(np.ascontiguousarray(target, dtype=np.float64),
-                                          np.ascontiguousarray(ee, dtype=np.float64), err)
-            off = np.sqrt(np.sum(err[:, self.linear] ** 2, axis=1))
-            if tracking_weight:
-                total = total - tracking_weight * off * dt
-            if on_path_reward:
-                total = total + on_path_reward * np.maximum(1.0 - off / on_path_radius, 0.0) * dt
-        if lost_penalty:
-            total = total - lost_penalty * np.asarray(unrecoverable, dtype=np.float64)
+        if terms.needs_error:
+            off = self._position_error(target, ee)
+            if terms.tracking_weight:
+                total = total - terms.tracking_weight * off * dt
+            if terms.on_path_reward:
+                total = total + terms.on_path_reward * np.maximum(
+                    1.0 - off / terms.on_path_radius, 0.0) * dt
+            if terms.shaping_weight:
+                now = np.where(np.asarray(terminated, dtype=bool), 0.0, off)
+                total = total - terms.shaping_weight * (now - self._off[rows])
+                self._off[rows] = now
+        if terms.lost_penalty:
+            total = total - terms.lost_penalty * np.asarray(unrecoverable, dtype=np.float64)
         return total, effort
 
 
@@ -267,45 +329,32 @@ class HumanLimb(gym.Wrapper, gym.utils.RecordConstructorArgs):
     The action is the commanded force as a fraction of ``max_force`` (torque: ``max_torque``) per
     axis, in [-1, 1]; the observation is the env's, delayed, plus 4·n_task entries (see
     :meth:`LimbState.observe`); the reward is the env's plus the effort cost (and the optional
-    training terms below).
+    training terms of :class:`LimbReward`).
 
     Args:
         env: The environment (its reset info must carry the reference, wrench scale and period).
         model: The person (a :class:`~agents.human.HumanModel`): its body and delay act (see
             :func:`acting_features`), its intention, pacing and variability do not.
-        effort_weight: Weight of the effort cost [1/s], ≥ 0.
-        tracking_weight: Optional training term: −tracking_weight · ‖position error to the
-            reference now‖ · control_dt [1/(m·s)], ≥ 0; 0 leaves the reward as the env's plus effort.
-        lost_penalty: Optional training term subtracted when the episode ends unrecoverable, ≥ 0.
-        on_path_reward: Optional training term, a reward for staying on the path:
-            ``on_path_reward · max(1 − ‖position error to the reference now‖ / on_path_radius, 0)
-            · control_dt`` [1/s], ≥ 0. Unlike a cost on the error it never pays to end an
-            episode early by getting lost, and it stays below the task's completion bonus,
-            so finishing pays more than lingering (see docs/humans.md).
-        on_path_radius: The distance at which that reward falls to zero [m], > 0.
         action_hold: Control steps each action is held for, ≥ 1: the person decides every
             ``action_hold · control_dt`` seconds (5 at 100 Hz: 20 decisions a second) while its
             body and the robot go on at the control rate. A step of the wrapper is one decision;
             its reward sums the control steps', and it ends early where the episode does.
+        **reward_terms: The :class:`LimbReward` terms (``effort_weight`` 0.1 by default; the
+            others, training terms, 0).
 
     Raises:
-        InvalidParameterError: on a negative weight, a model that is not a HumanModel, or a hold
-            that is not a positive integer.
+        InvalidParameterError: on a bad or unknown reward term, a model that is not a
+            HumanModel, or a hold that is not a positive integer.
     """
 
-    def __init__(self, env: gym.Env, model: HumanModel | None = None, effort_weight: float = 0.1,
-                 tracking_weight: float = 0.0, lost_penalty: float = 0.0,
-                 action_hold: int = 1, on_path_reward: float = 0.0,
-                 on_path_radius: float = 0.25) -> None:
-        gym.utils.RecordConstructorArgs.__init__(
-            self, model=model, effort_weight=effort_weight, tracking_weight=tracking_weight,
-            lost_penalty=lost_penalty, action_hold=action_hold, on_path_reward=on_path_reward,
-            on_path_radius=on_path_radius)
+    def __init__(self, env: gym.Env, model: HumanModel | None = None, action_hold: int = 1,
+                 **reward_terms: float) -> None:
+        gym.utils.RecordConstructorArgs.__init__(self, model=model, action_hold=action_hold,
+                                                 **reward_terms)
         gym.Wrapper.__init__(self, env)
-        (self.model, self.effort_weight, self.tracking_weight, self.lost_penalty,
-         self.action_hold, self.on_path_reward, self.on_path_radius) = check_limb_args(
-            model, effort_weight, tracking_weight, lost_penalty, action_hold, on_path_reward,
-            on_path_radius)
+        self.model, self.action_hold = check_limb_args(model, action_hold)
+        #: The reward's terms beyond the env's.
+        self.terms = LimbReward.of(reward_terms)
         base = env.observation_space
         assert isinstance(base, gym.spaces.Box)
         n = env.action_space.shape[0]  # type: ignore[index]
@@ -330,10 +379,9 @@ class HumanLimb(gym.Wrapper, gym.utils.RecordConstructorArgs):
             env_action, force = self._limb.act(action)
             obs, reward, terminated, truncated, info = self.env.step(env_action)
             r, effort = rows.reward(
-                np.array([reward], dtype=np.float64), force[None], np.asarray(info["target"])[None],
-                np.asarray(info["ee_pose"])[None], np.array([info.get("unrecoverable", False)]),
-                self.effort_weight, self.tracking_weight, self.lost_penalty, self.on_path_reward,
-                self.on_path_radius)
+                self.terms, np.array([reward], dtype=np.float64), force[None],
+                np.asarray(info["target"])[None], np.asarray(info["ee_pose"])[None],
+                np.array([info.get("unrecoverable", False)]), np.array([terminated]))
             total += float(r[0])
             effort_total += float(effort[0])
             seen = self._limb.observe(obs, info)

@@ -111,28 +111,23 @@ class LimbVecEnv(VecEnv):
 
     Args:
         vec: The vector env (``gym.make_vec(..., vectorization_mode="vector_entry_point")``).
-        model, effort_weight, tracking_weight, lost_penalty, action_hold, on_path_reward,
-            on_path_radius: As in :class:`~agents.limb.HumanLimb`.
+        model, action_hold, **reward_terms: As in :class:`~agents.limb.HumanLimb`.
 
     Raises:
         InvalidTypeError: if ``vec`` is not an mm-phri-env vector env.
         InvalidParameterError: on the limb's bad arguments (see :class:`~agents.limb.HumanLimb`).
     """
 
-    def __init__(self, vec: Any, model: Any = None, effort_weight: float = 0.1,
-                 tracking_weight: float = 0.0, lost_penalty: float = 0.0,
-                 action_hold: int = 1, on_path_reward: float = 0.0,
-                 on_path_radius: float = 0.25) -> None:
-        from agents.limb import LimbRows, check_limb_args, limb_observation_space
+    def __init__(self, vec: Any, model: Any = None, action_hold: int = 1,
+                 **reward_terms: float) -> None:
+        from agents.limb import LimbRows, LimbReward, check_limb_args, limb_observation_space
 
         check_instance("vec", getattr(vec, "unwrapped", vec), MMPhriVectorEnv,
                        "an mm-phri-env vector env (gym.make_vec(..., "
                        "vectorization_mode='vector_entry_point'))")
         self.vec: MMPhriVectorEnv = vec.unwrapped
-        (self.model, self.effort_weight, self.tracking_weight, self.lost_penalty,
-         self.action_hold, self.on_path_reward, self.on_path_radius) = check_limb_args(
-            model, effort_weight, tracking_weight, lost_penalty, action_hold, on_path_reward,
-            on_path_radius)
+        self.model, self.action_hold = check_limb_args(model, action_hold)
+        self.terms = LimbReward.of(reward_terms)
         n_task = self.vec.single_action_space.shape[0]  # type: ignore[index]
         import gymnasium as gym
 
@@ -146,8 +141,8 @@ class LimbVecEnv(VecEnv):
 
     def _start(self, rows: np.ndarray, obs: np.ndarray, infos: dict[str, Any]) -> None:
         """Start the limbs of ``rows`` on their new episodes (the env was reset) and observe."""
-        per_row = [{"reference": infos["reference"][i], "wrench_scale": infos["wrench_scale"][i],
-                    "control_dt": infos["control_dt"][i]} for i in rows]
+        per_row = [{key: infos[key][i] for key in ("reference", "wrench_scale", "control_dt",
+                                                   "target", "ee_pose")} for i in rows]
         # each person's motor noise is seeded from its sub-env's generator, as HumanLimb does
         gens = [np.random.default_rng(self.vec.envs[i].np_random.integers(2**63)) for i in rows]
         self.limb.reset_rows(rows, per_row, gens)
@@ -178,10 +173,9 @@ class LimbVecEnv(VecEnv):
             env_action, force = self.limb.act(self._actions)
             obs, reward, terminated, truncated, info = self.vec.step(env_action, active=active)
             idx = np.flatnonzero(active)
-            r, _ = self.limb.reward(reward[idx], force[idx], info["target"][idx],
+            r, _ = self.limb.reward(self.terms, reward[idx], force[idx], info["target"][idx],
                                     info["ee_pose"][idx], info["unrecoverable"][idx],
-                                    self.effort_weight, self.tracking_weight, self.lost_penalty,
-                                    self.on_path_reward, self.on_path_radius)
+                                    terminated[idx], rows=idx)
             total[idx] += r
             self._seen[idx] = self.limb.observe(obs[idx], info["ee_pose"][idx], rows=idx)
             ended = (terminated | truncated) & active

@@ -62,6 +62,15 @@ from mm_phri_env.redundancy import preset_names
 HELDOUT_SEED = 1_000_000
 
 
+def reward_terms(config: dict[str, Any]) -> dict[str, float]:
+    """The limb's reward terms a run's config sets (older configs lack the newer terms)."""
+    from dataclasses import fields
+
+    from agents.limb import LimbReward
+
+    return {f.name: config[f.name] for f in fields(LimbReward) if f.name in config}
+
+
 def make_env(config: dict[str, Any], rank: int):
     """A factory of one training env: the mm-phri-env env, the human limb, SB3's Monitor."""
     from stable_baselines3.common.monitor import Monitor
@@ -71,12 +80,7 @@ def make_env(config: dict[str, Any], rank: int):
                        task=config["task"], max_episode_steps=config["max_episode_steps"],
                        **config["env_kwargs"])
         env = HumanLimb(env, HumanModel.from_dict(config["human"]),
-                        effort_weight=config["effort_weight"],
-                        tracking_weight=config["tracking_weight"],
-                        lost_penalty=config["lost_penalty"],
-                        action_hold=config.get("action_hold", 1),
-                        on_path_reward=config.get("on_path_reward", 0.0),
-                        on_path_radius=config.get("on_path_radius", 0.25))
+                        action_hold=config.get("action_hold", 1), **reward_terms(config))
         env.reset(seed=config["seed"] + 1000 * rank)
         return Monitor(env)
 
@@ -94,11 +98,7 @@ def make_vector(config: dict[str, Any]) -> Any:
                        task=config["task"], max_episode_steps=config["max_episode_steps"],
                        **config["env_kwargs"])
     limb = LimbVecEnv(vec, HumanModel.from_dict(config["human"]),
-                      effort_weight=config["effort_weight"],
-                      tracking_weight=config["tracking_weight"],
-                      lost_penalty=config["lost_penalty"], action_hold=config.get("action_hold", 1),
-                      on_path_reward=config.get("on_path_reward", 0.0),
-                      on_path_radius=config.get("on_path_radius", 0.25))
+                      action_hold=config.get("action_hold", 1), **reward_terms(config))
     limb.seed(config["seed"])
     return VecMonitor(limb)
 
@@ -268,6 +268,10 @@ def train_one(config: dict[str, Any], out: Path, progress_bar: bool,
     from stable_baselines3.common.callbacks import EvalCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
+    import torch
+
+    # the networks are small and the envs are the cost: more torch threads only contend for the cores
+    torch.set_num_threads(1)
     out.mkdir(parents=True, exist_ok=True)
     (out / CONFIG_NAME).write_text(json.dumps(config, indent=1) + "\n", encoding="utf-8")
     n = config["n_envs"]
@@ -371,6 +375,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--on-path-reward", type=float, default=0.0,
                         help="reward per second on the path (falls to 0 at --on-path-radius)")
     parser.add_argument("--on-path-radius", type=float, default=0.25, help="[m]")
+    parser.add_argument("--shaping-weight", type=float, default=0.0,
+                        help="potential-based shaping on the position error [1/m]")
     parser.add_argument("--max-episode-steps", type=int, default=2500,
                         help="control steps an episode may last")
     parser.add_argument("--action-hold", type=int, default=5,
@@ -441,6 +447,7 @@ def main(argv: list[str] | None = None) -> None:
             "effort_weight": args.effort_weight, "tracking_weight": args.tracking_weight,
             "lost_penalty": args.lost_penalty, "max_episode_steps": args.max_episode_steps,
             "on_path_reward": args.on_path_reward, "on_path_radius": args.on_path_radius,
+            "shaping_weight": args.shaping_weight,
             "action_hold": args.action_hold,
             "eval_freq": args.eval_freq, "eval_episodes": args.eval_episodes,
             "heldout_episodes": args.heldout_episodes, "package_version": mm_phri_env.__version__,

@@ -304,7 +304,7 @@ def test_each_row_of_the_vector_limb_is_the_single_limb_through_ends_inside_a_ho
     from agents.sb3_vec import LimbVecEnv
 
     n, kw = 3, {"tracking_weight": 20.0, "lost_penalty": 10.0, "action_hold": 5,
-                "on_path_reward": 1.0}
+                "on_path_reward": 1.0, "shaping_weight": 10.0}
     # 57 control steps is no multiple of the hold: every end falls inside a decision
     vec = LimbVecEnv(gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point",
                                   task=task, max_episode_steps=57), HumanModel(), **kw)
@@ -334,19 +334,48 @@ def test_each_row_of_the_vector_limb_is_the_single_limb_through_ends_inside_a_ho
 
 
 def test_the_on_path_reward_is_a_tent_on_the_position_error():
-    from agents.limb import LimbRows
+    from agents.limb import LimbReward, LimbRows
 
     rows = LimbRows(HumanModel(), 3, 3, 0.01)
     target = np.zeros((3, 3))
     ee = np.array([[0.0, 0.0, 0.3], [0.1, 0.0, 0.0], [0.3, 0.4, 0.0]])  # 0, 0.1, 0.5 m off
-    total, effort = rows.reward(np.array([1.0, 1.0, 1.0]), np.zeros((3, 3)), target, ee,
-                                np.array([False, False, True]), 0.1, 0.0, 0.0, 2.0, 0.25)
+    terms = LimbReward(on_path_reward=2.0, on_path_radius=0.25)
+    total, effort = rows.reward(terms, np.array([1.0, 1.0, 1.0]), np.zeros((3, 3)), target, ee,
+                                np.zeros(3, bool), np.zeros(3, bool))
     np.testing.assert_allclose(total, 1.0 + 2.0 * 0.01 * np.array([1.0, 0.6, 0.0]), rtol=1e-12)
     np.testing.assert_array_equal(effort, 0.0)
     with pytest.raises(InvalidParameterError, match="on_path_radius"):
         _wrapped(on_path_radius=0.0)
     with pytest.raises(InvalidParameterError, match="on_path_reward"):
         _wrapped(on_path_reward=-1.0)
+    with pytest.raises(InvalidParameterError, match="unknown limb reward term.*valid: effort_weight"):
+        _wrapped(tracking=1.0)
+
+
+@pytest.mark.parametrize("push", ["random", "away"])
+def test_the_shaping_term_telescopes_to_the_starting_potential(push):
+    """Σ shaping over an episode = shaping_weight · (‖error at the reset‖ − ‖error at the end‖),
+    the end's error counting 0 where the episode terminated (truncated: the last error)."""
+    def make(**kw):
+        return HumanLimb(gym.make(ENV_ID, task="random-reach", max_episode_steps=300),
+                         HumanModel(), action_hold=5, **kw)
+
+    plain, shaped = make(), make(shaping_weight=10.0)
+    _, info = plain.reset(seed=4)
+    shaped.reset(seed=4)
+    start = np.linalg.norm((info["target"] - info["ee_pose"])[:2])
+    rng = np.random.default_rng(1)
+    diff, done = 0.0, False
+    while not done:
+        a = (rng.uniform(-1.0, 1.0, 3) if push == "random" else np.array([-1.0, 0.0, 0.0]))
+        _, r0, term, trunc, _ = plain.step(a.astype(np.float32))
+        _, r1, term1, trunc1, info1 = shaped.step(a.astype(np.float32))
+        assert (term, trunc) == (term1, trunc1)
+        diff += r1 - r0
+        done = term or trunc
+    assert term == (push == "away")  # pushing away hits a limit; random pushes run out of time
+    left = 0.0 if term else np.linalg.norm((info1["target"] - info1["ee_pose"])[:2])
+    assert diff == pytest.approx(10.0 * (start - left), abs=1e-9)
 
 
 def test_the_vector_envs_active_mask_stands_rows_still():
