@@ -62,6 +62,25 @@ from mm_phri_env.redundancy import preset_names
 HELDOUT_SEED = 1_000_000
 
 
+#: The two recipes' defaults, (with the warm start, from scratch), of every flag left unset:
+#: ``--warm-start clone`` fine-tunes a cloned demonstrator briefly; ``--warm-start none`` learns
+#: from scratch on the native vector env with the on-path reward and shaping (docs/humans.md).
+RECIPES: dict[str, tuple[float, float]] = {
+    "steps": (10_000, 2_000_000),
+    "vector_envs": (0, 32),
+    "tracking_weight": (20.0, 0.0),
+    "lost_penalty": (10.0, 0.0),
+    "on_path_reward": (0.0, 1.0),
+    "on_path_radius": (0.25, 0.5),
+    "shaping_weight": (0.0, 10.0),
+    "learning_rate": (3e-5, 3e-4),
+    "n_steps": (256, 128),
+    "batch_size": (128, 1024),
+    "log_std_init": (-1.0, -1.5),
+    "eval_freq": (2_000, 100_000),
+}
+
+
 def reward_terms(config: dict[str, Any]) -> dict[str, float]:
     """The limb's reward terms a run's config sets (older configs lack the newer terms)."""
     from dataclasses import fields
@@ -360,38 +379,39 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--resolvers", default=None,
                         help="comma-separated presets: train one operator per resolver")
     parser.add_argument("--algo", default="ppo", choices=ALGORITHMS)
-    parser.add_argument("--steps", type=int, default=10_000,
+    parser.add_argument("--steps", type=int, default=None,
                         help="PPO steps (decisions) after the warm start")
     parser.add_argument("--n-envs", type=int, default=2, help="parallel envs (processes)")
-    parser.add_argument("--vector-envs", type=int, default=0,
+    parser.add_argument("--vector-envs", type=int, default=None,
                         help="train on the native vector env with this many people in one process "
                              "(0: --n-envs single envs)")
     parser.add_argument("--warm-start", default="clone", choices=("clone", "none"),
-                        help="clone the spring-damper demonstrator before PPO, or start from scratch")
+                        help="clone the spring-damper demonstrator before PPO, or learn from scratch "
+                             "(each sets the defaults of the flags below it leaves unset: RECIPES)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--effort-weight", type=float, default=0.1)
-    parser.add_argument("--tracking-weight", type=float, default=20.0)
-    parser.add_argument("--lost-penalty", type=float, default=10.0)
-    parser.add_argument("--on-path-reward", type=float, default=0.0,
+    parser.add_argument("--tracking-weight", type=float, default=None)
+    parser.add_argument("--lost-penalty", type=float, default=None)
+    parser.add_argument("--on-path-reward", type=float, default=None,
                         help="reward per second on the path (falls to 0 at --on-path-radius)")
-    parser.add_argument("--on-path-radius", type=float, default=0.25, help="[m]")
-    parser.add_argument("--shaping-weight", type=float, default=0.0,
+    parser.add_argument("--on-path-radius", type=float, default=None, help="[m]")
+    parser.add_argument("--shaping-weight", type=float, default=None,
                         help="potential-based shaping on the position error [1/m]")
     parser.add_argument("--max-episode-steps", type=int, default=2500,
                         help="control steps an episode may last")
     parser.add_argument("--action-hold", type=int, default=5,
                         help="control steps each decision is held for (5: 20 decisions a second)")
-    parser.add_argument("--learning-rate", type=float, default=3e-5)
+    parser.add_argument("--learning-rate", type=float, default=None)
     parser.add_argument("--gamma", type=float, default=0.99)
-    parser.add_argument("--n-steps", type=int, default=256, help="PPO rollout length per env")
-    parser.add_argument("--batch-size", type=int, default=128, help="PPO minibatch size")
-    parser.add_argument("--log-std-init", type=float, default=-1.0,
+    parser.add_argument("--n-steps", type=int, default=None, help="PPO rollout length per env")
+    parser.add_argument("--batch-size", type=int, default=None, help="PPO minibatch size")
+    parser.add_argument("--log-std-init", type=float, default=None,
                         help="PPO's initial log standard deviation of the action")
     parser.add_argument("--warm-start-steps", type=int, default=10_000,
                         help="decisions of the spring-damper demonstrator cloned before PPO (0: none)")
     parser.add_argument("--sde", action="store_true",
                         help="PPO with state-dependent exploration (smooth exploratory pushes)")
-    parser.add_argument("--eval-freq", type=int, default=2_000, help="decisions between evaluations")
+    parser.add_argument("--eval-freq", type=int, default=None, help="decisions between evaluations")
     parser.add_argument("--eval-episodes", type=int, default=20)
     parser.add_argument("--heldout-episodes", type=int, default=100)
     parser.add_argument("--person", default=None,
@@ -405,6 +425,10 @@ def main(argv: list[str] | None = None) -> None:
                        help="train the run in --out --steps further (its own saved configuration)")
     again.add_argument("--overwrite", action="store_true", help="replace the run in --out")
     args = parser.parse_args(argv)
+    for name, (clone, scratch) in RECIPES.items():
+        if getattr(args, name) is None:
+            value = clone if args.warm_start == "clone" else scratch
+            setattr(args, name, value)
     mode = "resume" if args.resume else "overwrite" if args.overwrite else "new"
     resolvers = args.resolvers.split(",") if args.resolvers else [args.resolver]
     for r in resolvers:

@@ -18,6 +18,10 @@ CASES = [
                                  "base_model": {"kind": "lagged", "slip_std": 0.05}}),
     ("mm_phri_env/MobileUR10e-v0", {"task": "random-reach-3d", "sensor_noise": 1.0,
                                     "base_model": "swerve", "fast_path": False}),
+    # a task drawn per episode: each reset rebinds the drawn task's path and tolerances
+    ("mm_phri_env/PlanarMM-v0", {"task": "mix"}),
+    ("mm_phri_env/MobileUR10e-v0", {"task": "mix",
+                                    "task_kwargs": {"tasks": ["random-reach-3d", "random-path"]}}),
 ]
 
 

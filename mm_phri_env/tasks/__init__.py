@@ -8,6 +8,7 @@ from mm_phri_env.exceptions import InvalidParameterError, UnknownNameError
 from mm_phri_env.tasks.base import Task, TaskStatus
 from mm_phri_env.tasks.edge_and_back import EdgeAndBackTask
 from mm_phri_env.tasks.path import PaperRectangleTask
+from mm_phri_env.tasks.random_path import RandomPathTask, TaskMix
 from mm_phri_env.tasks.reach import RandomReachTask
 from mm_phri_env.tasks.reach_3d import RandomReach3DTask
 from mm_phri_env.tasks.trajectories import (
@@ -25,6 +26,8 @@ TASKS: dict[str, type[Task]] = {
     EdgeAndBackTask.name: EdgeAndBackTask,
     RandomReach3DTask.name: RandomReach3DTask,
     WaypointsTask.name: WaypointsTask,
+    RandomPathTask.name: RandomPathTask,
+    TaskMix.name: TaskMix,
 }
 
 
@@ -32,7 +35,9 @@ def make_task(task: str | Task, **kwargs: Any) -> Task:
     """A task from its name or an instance (returned as is).
 
     Names: ``paper-rectangle``, ``random-reach`` (planar), ``edge-and-back``, ``random-reach-3d``
-    (spatial), ``waypoints`` (either; needs ``points=``).
+    (spatial), ``waypoints`` (either; needs ``points=``), ``random-path`` (either: random
+    segments with corners), ``mix`` (either: a task drawn per episode from ``tasks=``, by
+    default random-reach and random-path).
 
     Raises:
         UnknownNameError: on an unknown name (the message lists the valid ones).
@@ -54,9 +59,11 @@ __all__ = [
     "EdgeAndBackTask",
     "PaperRectangleTask",
     "RandomReach3DTask",
+    "RandomPathTask",
     "RandomReachTask",
     "Reference",
     "Task",
+    "TaskMix",
     "TaskStatus",
     "WaypointsTask",
     "make_task",

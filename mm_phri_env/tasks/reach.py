@@ -11,6 +11,19 @@ from mm_phri_env.tasks.base import Task
 from mm_phri_env.tasks.trajectories import PAPER_ACCEL, PAPER_SPEED, Reference, waypoint_path
 
 
+def planar_start(robot: Robot, heading: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """A start configuration drawn around the paper's start, and its wrist position.
+
+    The wrist lies 1.0–2.1 m from the arm's base (inside its [0.3, 2.3] m), in the quarter-turns
+    either side of +y, elbow up or down at random; the platform is at the origin.
+    """
+    r0 = rng.uniform(1.0, 2.1)
+    a0 = rng.uniform(np.pi / 4, 3 * np.pi / 4)
+    start = np.array([r0 * np.cos(a0), r0 * np.sin(a0) + 0.7])
+    q0 = planar_arm_ik(robot, start, heading, elbow="up" if rng.random() < 0.5 else "down")
+    return q0, start
+
+
 class RandomReachTask(Task):
     """Bring the end effector to a random target, heading held; the path is a straight trapezoid.
 
@@ -45,10 +58,7 @@ class RandomReachTask(Task):
     def _draw(self, robot: Robot, control_dt: float,
               rng: np.random.Generator) -> tuple[np.ndarray, Reference]:
         heading = np.pi / 2
-        r0 = rng.uniform(1.0, 2.1)  # wrist distance from the base, inside [0.3, 2.3] m
-        a0 = rng.uniform(np.pi / 4, 3 * np.pi / 4)
-        start = np.array([r0 * np.cos(a0), r0 * np.sin(a0) + 0.7])
-        q0 = planar_arm_ik(robot, start, heading, elbow="up" if rng.random() < 0.5 else "down")
+        q0, start = planar_start(robot, heading, rng)
         r = rng.uniform(self.min_radius, self.max_radius)
         a = rng.uniform(-np.pi, np.pi)
         self.target = np.array([r * np.cos(a), r * np.sin(a)])
