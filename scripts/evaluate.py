@@ -36,6 +36,14 @@ def _names(text: str | None) -> list[str] | None:
     return None if text is None else [t for t in text.split(",") if t]
 
 
+def _policy(arg: str) -> dict[str, str]:
+    """``--policy NAME=PATH`` (or ``PATH``, named after its folder) as a study's policy entry."""
+    name, sep, path = arg.partition("=")
+    if not sep:
+        return {"path": arg, "name": Path(arg).name}
+    return {"path": path, "name": name}
+
+
 def main(argv: list[str] | None = None) -> None:
     """Parse the study, run it, write the summary and figures."""
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -46,7 +54,8 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--profiles", default=None, help="comma-separated profiles ('' for none)")
     p.add_argument("--users", type=int, default=None, help="people per profile")
     p.add_argument("--seeds", default=None, help="comma-separated env seeds")
-    p.add_argument("--policy", action="append", default=[], help="a trained operator's run folder")
+    p.add_argument("--policy", action="append", default=[],
+                   help="a trained operator: NAME=RUN_FOLDER (or RUN_FOLDER, named after its folder)")
     p.add_argument("--env", default=None, help="environment id")
     p.add_argument("--backend", default="local", choices=BACKENDS)
     p.add_argument("--address", default=None, help="address of an existing Ray cluster")
@@ -61,7 +70,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.seeds is not None:
         data["seeds"] = [int(s) for s in args.seeds.split(",")]
     if args.policy:
-        data["policies"] = [{"path": path, "name": Path(path).name} for path in args.policy]
+        data["policies"] = [_policy(arg) for arg in args.policy]
     config = StudyConfig.from_mapping(data)
     start = time.perf_counter()
     rows = run_study(config, args.out, backend=args.backend, workers=args.workers,

@@ -78,6 +78,7 @@ RECIPES: dict[str, tuple[float, float]] = {
     "batch_size": (128, 1024),
     "log_std_init": (-1.0, -1.5),
     "eval_freq": (2_000, 100_000),
+    "max_episode_steps": (2500, 4000),
 }
 
 
@@ -208,15 +209,29 @@ def warm_start(model: Any, venv: Any, config: dict[str, Any]) -> dict[str, float
             "demonstrator_episodes": ends}
 
 
-def heldout_success(model: Path, config: dict[str, Any], episodes: int) -> dict[str, Any]:
-    """The saved policy ``model`` on held-out seeds, acting through PolicyOperator.
+#: The tasks a run is also evaluated on, per robot layout: the paths it carries over to.
+CARRY_OVER = {"planar": ("random-reach", "random-path", "paper-rectangle"),
+              "spatial": ("random-reach-3d", "random-path", "edge-and-back")}
+#: Held-out episodes of a task with a fixed path (only the person's noise varies).
+FIXED_PATH_EPISODES = 5
 
-    Per episode: success, time, RMS path error (``info["path_error"]``) and effort (∫‖F‖dt of
-    the limb's force on the linear axes); the summary has their means (time over successes).
+
+def heldout_success(model: Path, config: dict[str, Any], episodes: int,
+                    task: str | None = None) -> dict[str, Any]:
+    """The saved policy ``model`` on held-out seeds of ``task`` (default: the run's), through PolicyOperator.
+
+    Each episode runs to the task's own time limit (as in a study), or ``heldout_max_steps``
+    control steps where the config sets it. Per episode: success, time,
+    RMS path error (``info["path_error"]``) and effort (∫‖F‖dt of the limb's force on the linear
+    axes); the summary has their means (time over successes).
     """
     op = PolicyOperator.load(model)
-    env = gym.make(config["env_id"], resolver=config["resolver"], task=config["task"],
-                   max_episode_steps=config["max_episode_steps"], **config["env_kwargs"])
+    task = config["task"] if task is None else task
+    kwargs = dict(config["env_kwargs"])
+    if task != config["task"]:
+        kwargs.pop("task_kwargs", None)
+    env = gym.make(config["env_id"], resolver=config["resolver"], task=task,
+                   max_episode_steps=config.get("heldout_max_steps"), **kwargs)
     wins, lengths, times, errors, efforts = 0, [], [], [], []
     for i in range(episodes):
         seed = HELDOUT_SEED + i
@@ -237,11 +252,57 @@ def heldout_success(model: Path, config: dict[str, Any], episodes: int) -> dict[
         errors.append(float(np.sqrt(err2 / n)))
         efforts.append(effort)
     env.close()
-    return {"model": model.name, "episodes": episodes, "successes": wins,
+    return {"model": model.name, "task": task, "episodes": episodes, "successes": wins,
             "success_rate": wins / episodes, "mean_steps": float(np.mean(lengths)),
             "mean_time_s": float(np.mean(times)) if times else None,
             "path_error_rms_m": float(np.mean(errors)), "effort_Ns": float(np.mean(efforts)),
             "first_seed": HELDOUT_SEED}
+
+
+def carry_over(model: Path, config: dict[str, Any]) -> dict[str, Any]:
+    """``model`` on held-out seeds: the run's own task at the top level (unless it is a mix) and,
+    under ``tasks``, that task and each one the run should carry over to (``carry_over`` in the
+    config, by default :data:`CARRY_OVER` of the robot's layout; fixed paths get
+    :data:`FIXED_PATH_EPISODES` episodes)."""
+    n = config["heldout_episodes"]
+    own = config["task"]
+    tasks = [t for t in ([own] if own != "mix" else []) + list(config.get("carry_over", []))]
+    results = {t: heldout_success(model, config, FIXED_PATH_EPISODES
+                                  if t in ("paper-rectangle", "edge-and-back") else n, t)
+               for t in dict.fromkeys(tasks)}
+    result = dict(results[own]) if own in results else {"task": own}
+    result["tasks"] = results
+    return result
+
+
+def parse_seeds(option: str) -> list[int]:
+    """The seeds of ``--seeds`` (distinct non-negative integers)."""
+    try:
+        seeds = [int(v) for v in option.split(",")]
+    except ValueError as err:
+        raise InvalidParameterError(f"--seeds must be comma-separated integers, got {option!r}") from err
+    if not seeds or len(set(seeds)) != len(seeds) or min(seeds) < 0:
+        raise InvalidParameterError(f"--seeds must be distinct integers >= 0, got {option!r}")
+    return seeds
+
+
+def carry_over_tasks(option: str | None, env_id: str) -> list[str]:
+    """The tasks of ``--carry-over`` (checked against the registry), or the layout's default."""
+    from mm_phri_env.tasks import TASKS
+
+    if option is None:
+        env = gym.make(env_id)
+        layout = env.unwrapped.robot.pose_layout
+        env.close()
+        return list(CARRY_OVER[layout])
+    if option == "none":
+        return []
+    tasks = [t for t in option.split(",") if t]
+    for t in tasks:
+        if t not in TASKS or t in ("mix", "waypoints"):
+            valid = [k for k in TASKS if k not in ("mix", "waypoints")]
+            raise InvalidParameterError(f"unknown --carry-over task {t!r}; valid: {', '.join(valid)}")
+    return tasks
 
 
 #: What marks a folder as holding a run.
@@ -359,12 +420,11 @@ def train_one(config: dict[str, Any], out: Path, progress_bar: bool,
     save_normalizer(venv, out / NORMALIZE_NAME)
     venv.close()
     eval_env.close()
-    result = heldout_success(out / "model.zip", config, config["heldout_episodes"])
+    result = carry_over(out / "model.zip", config)
     result.update(train_steps=config["steps"], train_wall_s=wall, warm_start=warm)
     if (out / "warm_start.zip").is_file():
         # the same seeds for the policy before any PPO update: what PPO added, or took away
-        result["before_ppo"] = heldout_success(out / "warm_start.zip", config,
-                                               config["heldout_episodes"])
+        result["before_ppo"] = carry_over(out / "warm_start.zip", config)
     (out / "heldout.json").write_text(json.dumps(result, indent=1) + "\n", encoding="utf-8")
     return result
 
@@ -389,6 +449,9 @@ def main(argv: list[str] | None = None) -> None:
                         help="clone the spring-damper demonstrator before PPO, or learn from scratch "
                              "(each sets the defaults of the flags below it leaves unset: RECIPES)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seeds", default=None,
+                        help="comma-separated training seeds: one run per seed (and resolver), "
+                             "in seed<k> sub-folders")
     parser.add_argument("--effort-weight", type=float, default=0.1)
     parser.add_argument("--tracking-weight", type=float, default=None)
     parser.add_argument("--lost-penalty", type=float, default=None)
@@ -397,8 +460,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--on-path-radius", type=float, default=None, help="[m]")
     parser.add_argument("--shaping-weight", type=float, default=None,
                         help="potential-based shaping on the position error [1/m]")
-    parser.add_argument("--max-episode-steps", type=int, default=2500,
-                        help="control steps an episode may last")
+    parser.add_argument("--max-episode-steps", type=int, default=None,
+                        help="control steps a training episode may last (held-out evaluations "
+                             "run to the task's own time limit)")
     parser.add_argument("--action-hold", type=int, default=5,
                         help="control steps each decision is held for (5: 20 decisions a second)")
     parser.add_argument("--learning-rate", type=float, default=None)
@@ -414,6 +478,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--eval-freq", type=int, default=None, help="decisions between evaluations")
     parser.add_argument("--eval-episodes", type=int, default=20)
     parser.add_argument("--heldout-episodes", type=int, default=100)
+    parser.add_argument("--heldout-max-steps", type=int, default=None,
+                        help="cap the held-out episodes at this many control steps (default: "
+                             "each task's own time limit)")
+    parser.add_argument("--carry-over", default=None,
+                        help="comma-separated tasks the run is also evaluated on, or 'none' "
+                             "(default: random-reach, random-path and paper-rectangle on the planar "
+                             "robot; random-reach-3d, random-path and edge-and-back on the UR10e)")
     parser.add_argument("--person", default=None,
                         help="a population JSON file (agents.save_population) whose first user is the "
                              "person's limb; default: HumanModel() defaults")
@@ -445,24 +516,29 @@ def main(argv: list[str] | None = None) -> None:
         raise InvalidParameterError(f"--env-kwargs is not JSON: {err}") from err
     if not isinstance(env_kwargs, dict):
         raise InvalidParameterError(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
-    outs = {r: args.out / r if len(resolvers) > 1 else args.out for r in resolvers}
+    carry_tasks = carry_over_tasks(args.carry_over, args.env)
+    seeds = parse_seeds(args.seeds) if args.seeds is not None else [args.seed]
+    # one folder per resolver and training seed: out/<resolver>/seed<k>, each level only where
+    # there are several
+    outs = {(r, k): args.out / (r if len(resolvers) > 1 else "") / (f"seed{k}" if len(seeds) > 1 else "")
+            for r in resolvers for k in seeds}
     for out in outs.values():  # every folder is checked before any training starts
         prepare_folder(out, mode)
     results = {}
-    for resolver in resolvers:
-        out = outs[resolver]
+    for (resolver, seed), out in outs.items():
+        label = resolver if len(seeds) == 1 else f"{resolver} seed {seed}"
         if mode == "resume":
             config = json.loads((out / CONFIG_NAME).read_text(encoding="utf-8"))
             config["trained_steps"] = int(config.get("trained_steps", config["steps"])) + args.steps
             config["steps"] = args.steps
-            results[resolver] = train_one(config, out, not args.no_progress_bar, resume=True)
-            _report(resolver, results[resolver], out)
+            results[label] = train_one(config, out, not args.no_progress_bar, resume=True)
+            _report(label, results[label], out)
             continue
         config = {
             "algorithm": args.algo, "env_id": args.env, "task": args.task, "resolver": resolver,
             "env_kwargs": env_kwargs, "human": human.to_dict(),
             "acting_features": acting_features(human), "steps": args.steps,
-            "n_envs": args.n_envs, "seed": args.seed, "gamma": args.gamma, "n_steps": args.n_steps,
+            "n_envs": args.n_envs, "seed": seed, "gamma": args.gamma, "n_steps": args.n_steps,
             "batch_size": args.batch_size, "policy_arch": [], "value_arch": [128, 128],
             "log_std_init": args.log_std_init,
             "learning_rate": args.learning_rate, "use_sde": bool(args.sde),
@@ -474,16 +550,18 @@ def main(argv: list[str] | None = None) -> None:
             "shaping_weight": args.shaping_weight,
             "action_hold": args.action_hold,
             "eval_freq": args.eval_freq, "eval_episodes": args.eval_episodes,
-            "heldout_episodes": args.heldout_episodes, "package_version": mm_phri_env.__version__,
+            "heldout_episodes": args.heldout_episodes, "heldout_max_steps": args.heldout_max_steps,
+            "carry_over": carry_tasks, "package_version": mm_phri_env.__version__,
         }
         config["trained_steps"] = args.steps
-        results[resolver] = train_one(config, out, not args.no_progress_bar)
-        _report(resolver, results[resolver], out)
+        results[label] = train_one(config, out, not args.no_progress_bar)
+        _report(label, results[label], out)
 
 
 def _report(resolver: str, r: dict[str, Any], out: Path) -> None:
-    print(f"{resolver}: success {r['successes']}/{r['episodes']} on held-out seeds after "
-          f"{r['train_steps']:,} steps in {r['train_wall_s'] / 60:.1f} min -> {out}")
+    tasks = ", ".join(f"{t} {v['successes']}/{v['episodes']}" for t, v in r["tasks"].items())
+    print(f"{resolver}: held-out success {tasks} after {r['train_steps']:,} steps in "
+          f"{r['train_wall_s'] / 60:.1f} min -> {out}")
 
 
 if __name__ == "__main__":

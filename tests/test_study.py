@@ -124,13 +124,40 @@ def test_learned_operators_get_a_transfer_table(tmp_path):
     spec.loader.exec_module(mod)
     mod.main(["--steps", "256", "--n-envs", "1", "--eval-freq", "100000", "--heldout-episodes", "1",
               "--max-episode-steps", "100", "--warm-start-steps", "2000", "--no-progress-bar",
+              "--heldout-max-steps", "100", "--carry-over", "none", "--seeds", "0,1",
               "--resolvers", "mpp,pg-exp1", "--out", str(tmp_path / "runs")])
+    runs = [(r, k) for r in ("mpp", "pg-exp1") for k in (0, 1)]
     config = StudyConfig(tasks=("random-reach",), profiles=(), trajectory=False, max_seconds=10.0,
-                         policies=tuple({"path": str(tmp_path / "runs" / r), "name": r}
-                                        for r in ("mpp", "pg-exp1")))
+                         policies=tuple({"path": str(tmp_path / "runs" / r / f"seed{k}"),
+                                         "name": f"{r}-{k}"} for r, k in runs))
     rows = run_study(config, tmp_path / "study", workers=1, progress=False)
-    assert len(rows) == 4  # 2 policies × 2 resolvers
+    assert len(rows) == 8  # 4 policies × 2 resolvers
     assert {(r["trained_under"], r["resolver"]) for r in rows} == {
         ("mpp", "mpp"), ("mpp", "pg-exp1"), ("pg-exp1", "mpp"), ("pg-exp1", "pg-exp1")}
     text = summary_markdown(rows)
-    assert "## Transfer" in text and "| mpp | pg-exp1 | 1 |" in text
+    assert "## Transfer" in text and "| random-reach | mpp | pg-exp1 | 2 | 2 |" in text
+
+
+def test_the_transfer_table_counts_training_runs_as_units():
+    from scipy import stats
+
+    from mm_phri_env.study.summary import transfer_table, wilson
+
+    def row(run, success, track):
+        return {"task": "random-reach", "trained_under": "mpp", "resolver": "pg-exp1",
+                "profile": f"learned:{run}", "success": str(success), "tracking_rms": str(track)}
+
+    rows = [row("a", True, 0.01), row("a", True, 0.03), row("b", False, 0.05), row("b", True, 0.07)]
+    line = [x for x in transfer_table(rows) if x.startswith("| random-reach")][0]
+    # across runs: a = 1, b = 0.5 -> mean 0.75 with a t-interval on one degree of freedom
+    # (sem 0.25); tracking: a = 0.02, b = 0.06 m -> 0.04 (sem 0.02)
+    t = stats.t.ppf(0.975, 1)
+    lo, hi = wilson(3, 4)[1:]
+    assert line == (f"| random-reach | mpp | pg-exp1 | 2 | 4 | 0.75 [{0.75 - t * 0.25:.3g}, "
+                    f"{0.75 + t * 0.25:.3g}] | 0.75 [{lo:.3g}, {hi:.3g}] | 0.04 [{0.04 - t * 0.02:.3g}, "
+                    f"{0.04 + t * 0.02:.3g}] |")
+    # Wilson at the edges: never beyond [0, 1], and not degenerate at 0 of n
+    rate, lo, hi = wilson(0, 8)
+    assert rate == 0 and lo == 0 and hi == pytest.approx(0.3244, abs=1e-4)
+    rate, lo, hi = wilson(8, 8)
+    assert rate == 1 and hi == 1 and lo == pytest.approx(1 - 0.3244, abs=1e-4)

@@ -100,6 +100,12 @@ class StudyConfig:
             if not Path(p["path"]).exists():
                 raise InvalidParameterError(f"policy path {p['path']!r} does not exist")
             pols.append({"path": str(p["path"]), "name": str(p.get("name", Path(p["path"]).name))})
+        names = [p["name"] for p in pols]
+        for name in dict.fromkeys(n for n in names if names.count(n) > 1):
+            paths = [p["path"] for p in pols if p["name"] == name]
+            raise InvalidParameterError(
+                f"policy name {name!r} is given to {len(paths)} policies ({', '.join(paths)}); "
+                f"name each one (--policy NAME=PATH, or name = ... in the study file)")
         object.__setattr__(self, "policies", tuple(pols))
         if not self.profiles and not self.trajectory and not self.policies:
             raise InvalidParameterError("a study needs at least one operator")

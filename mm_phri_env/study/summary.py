@@ -83,6 +83,53 @@ def _fmt(v: float) -> str:
     return f"{v:.3g}"
 
 
+def wilson(successes: int, n: int) -> tuple[float, float, float]:
+    """The success rate and its 95 % Wilson score interval (valid at 0 and n successes too)."""
+    if n < 1:
+        raise InvalidParameterError(f"a success rate needs at least one episode, got n = {n}")
+    ci = stats.binomtest(int(successes), int(n)).proportion_ci(0.95, method="wilson")
+    return successes / n, float(ci.low), float(ci.high)
+
+
+def transfer_table(rows: list[dict[str, str]]) -> list[str]:
+    """The transfer table of learned operators' rows, per task: trained under × evaluated under.
+
+    Each training run (a learned operator, its ``profile``) is one unit: its episodes' mean is
+    its value, and the cell's mean and 95 % t-interval are across runs (the training seeds), so
+    the interval says how much a person's result depends on the training run. Beside it the
+    pooled success over every episode with its Wilson interval.
+    """
+    lines = ["", "## Transfer: learned operators trained under one resolver, evaluated under another",
+             "", "Per task. Runs: training runs (seeds) in the cell, each one unit; the mean and its "
+             "95 % t-interval are across runs (– where there is one run). Pooled: every episode, "
+             "with the Wilson score interval.", "",
+             "| task | trained under | evaluated under | runs | episodes | success across runs "
+             "[95 % CI] | success pooled [95 % Wilson] | tracking error RMS [m] across runs [95 % CI] |",
+             "|---|---|---|---|---|---|---|---|"]
+    cells: dict[tuple[str, str, str], dict[str, list[dict[str, str]]]] = defaultdict(
+        lambda: defaultdict(list))
+    for r in rows:
+        cells[(r["task"], r["trained_under"], r["resolver"])][r["profile"]].append(r)
+
+    def across(values: list[float]) -> str:
+        mc = mean_ci(np.array(values))
+        if mc is None:
+            return "–"
+        return _fmt(mc[0]) if len(values) < 2 else f"{_fmt(mc[0])} [{_fmt(mc[1])}, {_fmt(mc[2])}]"
+
+    for (task, trained, evaluated), runs in sorted(cells.items()):
+        episodes = [r for group in runs.values() for r in group]
+        wins = int(_values(episodes, "success").sum())
+        rate, lo, hi = wilson(wins, len(episodes))
+        success = [float(_values(g, "success").mean()) for g in runs.values()]
+        track = [float(np.nanmean(t)) for g in runs.values()
+                 if np.isfinite(t := _values(g, "tracking_rms")).any()]
+        lines.append(f"| {task} | {trained} | {evaluated} | {len(runs)} | {len(episodes)} | "
+                     f"{across(success)} | {_fmt(rate)} [{_fmt(lo)}, {_fmt(hi)}] | "
+                     f"{across(track)} |")
+    return lines
+
+
 def summary_markdown(rows: list[dict[str, str]], baseline: str = "mpp",
                      header: str = "") -> str:
     """The study's summary as Markdown."""
@@ -138,17 +185,7 @@ def summary_markdown(rows: list[dict[str, str]], baseline: str = "mpp",
                              f"| {pr['p']:.2g} | {_fmt(pr['dz'])} |")
     learned = [r for r in rows if r.get("trained_under")]
     if learned:
-        lines += ["", "## Transfer: learned operators trained under one resolver, evaluated under another",
-                  "", "| trained under | evaluated under | n | success | tracking error RMS [m] |",
-                  "|---|---|---|---|---|"]
-        transfer: dict[tuple[str, str], list[dict[str, str]]] = defaultdict(list)
-        for r in learned:
-            transfer[(r["trained_under"], r["resolver"])].append(r)
-        for (trained, evaluated), group in sorted(transfer.items()):
-            s = mean_ci(_values(group, "success"))
-            t = mean_ci(_values(group, "tracking_rms"))
-            lines.append(f"| {trained} | {evaluated} | {len(group)} | "
-                         f"{'–' if s is None else _fmt(s[0])} | {'–' if t is None else _fmt(t[0])} |")
+        lines += transfer_table(learned)
     return "\n".join(lines) + "\n"
 
 
