@@ -1,7 +1,7 @@
 """Draw a training run's learning curves from its TensorBoard logs.
 
     python scripts/learning_curves.py runs/scratch --out docs/figures/learning_curves.png
-    python scripts/learning_curves.py runs/a runs/b --labels "lr 3e-4,lr 1e-3" --out curves.png
+    python scripts/learning_curves.py runs/a runs/b --label "lr 3e-4" --label "lr 1e-3" --out curves.png
 
 Two panels against the decisions taken (SB3's timesteps: one per person per decision): success
 (SB3's deterministic evaluations on their own seeds, and the rate among the training episodes
@@ -49,10 +49,11 @@ def main(argv: list[str] | None = None) -> None:
     """Parse arguments and draw."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", nargs="+", type=Path, help="run folders (train_operator.py --out)")
-    parser.add_argument("--labels", default=None, help="comma-separated labels, one per run")
+    parser.add_argument("--label", action="append", default=None,
+                        help="a run's label (once per run, in order; default: the folder names)")
     parser.add_argument("--out", type=Path, default=Path("learning_curves.png"))
     args = parser.parse_args(argv)
-    labels = args.labels.split(",") if args.labels else [r.name for r in args.runs]
+    labels = args.label if args.label else [r.name for r in args.runs]
     if len(labels) != len(args.runs):
         raise InvalidParameterError(f"{len(labels)} labels for {len(args.runs)} runs")
     import matplotlib
@@ -61,6 +62,8 @@ def main(argv: list[str] | None = None) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
+    fig.suptitle("learning curves (a decision is held for the run's action_hold control steps)",
+                 fontsize=9)
     for k, (run, label) in enumerate(zip(args.runs, labels, strict=True)):
         scalars = read_scalars(run)
         colour = f"C{k}"
@@ -70,14 +73,14 @@ def main(argv: list[str] | None = None) -> None:
             ax = axes[0 if panel == "success" else 1]
             steps, values = scalars[tag]
             evaluation = tag.startswith("eval/")
-            ax.plot(steps, values, color=colour, ls="-" if evaluation else ":",
+            ax.plot(steps / 1e6, values, color=colour, ls="-" if evaluation else ":",
                     marker="o" if evaluation else None, ms=3,
                     label=f"{label}: {'evaluation' if evaluation else 'training episodes'}")
     axes[0].set_ylabel("success rate")
     axes[0].set_ylim(-0.03, 1.03)
     axes[1].set_ylabel("return per episode")
     for ax in axes:
-        ax.set_xlabel("decisions (each held for the run's action_hold control steps)")
+        ax.set_xlabel("decisions [millions]")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7, loc="best")
     fig.tight_layout()

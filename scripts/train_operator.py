@@ -1,30 +1,42 @@
 """Train a learned simulated person with stable-baselines3, acting through a human limb.
 
-    python scripts/train_operator.py --out runs/ppo-reach                  # PPO on random-reach, pg-exp1
-    python scripts/train_operator.py --resolvers mpp,pg-exp1 --out runs/x  # one operator per resolver
-    python scripts/train_operator.py --algo sac --steps 200000 --out runs/sac-reach
+    python scripts/train_operator.py --out runs/ppo-reach                     # the default run
+    python scripts/train_operator.py --warm-start none --out runs/scratch     # PPO from scratch
+    python scripts/train_operator.py --resolvers mpp,pg-exp1 --seeds 0,1,2 --out runs/x  # per resolver and seed
+    python scripts/train_operator.py --env mm_phri_env/MobileUR10e-v0 --out runs/ur10e
 
-The policy is the person: its action is the force it means, which goes through
-``agents.HumanLimb`` (the perception delay and the body of the scripted person, the same code:
+The policy is the person: its action is the force it means, which goes through the limb
+(``agents.limb``: the perception delay and the body of the scripted person, the same code:
 voluntary ceiling, fatigue, motor noise and activation, tremor, the hard ceiling;
-``config.json``'s ``acting_features`` lists which act), and its reward is the environment's
-plus the limb's effort cost. The learning problem is posed so that a policy can learn it in
-minutes: the person decides 20 times a second (``--action-hold 5``: each action is held for five
-control steps); the limb's observation adds its own intention (the reference's pose error and
-velocity now) and its own force; the reward adds a tracking term and a penalty for getting lost
-(``--tracking-weight``, ``--lost-penalty``, written into the config); observations and rewards
-are normalised (``VecNormalize``); PPO's policy is linear in the normalised observation (the
-person's feedback and feed-forward gains; the value function keeps two hidden layers) and starts
-exploring with forces of about a third of the cap.
+``config.json``'s ``acting_features`` lists which act). How the learning problem is posed
+(docs/humans.md has the why and the measurements):
 
-Each run folder gets ``model.zip`` (the policy that did best in SB3's ``EvalCallback``
-evaluations, on their own seeds; ``final_model.zip`` is the last one), ``normalizer.npz`` (the
-normaliser's statistics as plain arrays) and ``config.json`` (load them with
-``agents.PolicyOperator.load(folder)``), ``warm_start.zip`` (the cloned policy before any PPO
-update), ``evaluations.npz``, TensorBoard logs under ``tb/``, and ``heldout.json``: success, time,
-path error and effort on held-out seeds (from 1_000_000 on, never seen in training) through
-``PolicyOperator``, of ``model.zip`` and (``before_ppo``) of ``warm_start.zip``.
-With ``--resolvers`` each resolver gets its own sub-folder.
+* the person decides 20 times a second (``--action-hold 5``: each action is held for five
+  control steps); its observation adds its own intention (the reference's pose error, velocity
+  and acceleration now) and its own force;
+* the reward is the env's (progress, a completion bonus, platform motion, manipulability,
+  effort) plus the limb's terms (``agents.limb.LimbReward``): the effort cost, a reward for
+  staying on the path and potential-based shaping on the position error, so that getting lost
+  never pays and finishing pays most;
+* it trains on the native vector env (``--vector-envs 32`` people in one process), on a mix of
+  random reaches and random paths with corners (``--task mix``), observations and rewards
+  normalised (``VecNormalize``), PPO's policy linear in the normalised observation (the
+  person's feedback and feed-forward gains; the value function has two hidden layers).
+
+Two recipes set the defaults of the flags left unset (``RECIPES``): ``--warm-start clone`` (the
+default) clones a spring-damper demonstrator into the policy, freezes the normaliser and
+fine-tunes it with PPO (about 6 minutes here); ``--warm-start none`` learns from scratch
+(2 M decisions, about 20 minutes here).
+
+Each run folder gets ``model.zip`` (with a warm start, the policy that did best in SB3's
+``EvalCallback`` evaluations on their own seeds; from scratch, the last one), ``final_model.zip``
+(the last), ``normalizer.npz`` (the normaliser's statistics as plain arrays) and
+``config.json`` (load them with ``agents.PolicyOperator.load(folder)``), ``warm_start.zip`` (the
+cloned policy before any PPO update), ``evaluations.npz``, TensorBoard logs under ``tb/``, and
+``heldout.json``: success, time, path error and effort through ``PolicyOperator`` on held-out
+seeds (from 1_000_000 on, never seen in training), on the run's task and on those it should
+carry over to (``--carry-over``), of ``model.zip`` and (``before_ppo``) of ``warm_start.zip``.
+With ``--resolvers`` and ``--seeds`` each resolver and seed gets its own sub-folder.
 
 A folder that already holds a run is refused: ``--resume`` trains it ``--steps`` further (with
 its own saved configuration and normaliser; the last policy, ``final_model.zip``, goes on), and
@@ -64,21 +76,24 @@ HELDOUT_SEED = 1_000_000
 
 #: The two recipes' defaults, (with the warm start, from scratch), of every flag left unset:
 #: ``--warm-start clone`` fine-tunes a cloned demonstrator briefly; ``--warm-start none`` learns
-#: from scratch on the native vector env with the on-path reward and shaping (docs/humans.md).
-RECIPES: dict[str, tuple[float, float]] = {
-    "steps": (10_000, 2_000_000),
-    "vector_envs": (0, 32),
-    "tracking_weight": (20.0, 0.0),
-    "lost_penalty": (10.0, 0.0),
-    "on_path_reward": (0.0, 1.0),
-    "on_path_radius": (0.25, 0.5),
-    "shaping_weight": (0.0, 10.0),
-    "learning_rate": (3e-5, 3e-4),
-    "n_steps": (256, 128),
-    "batch_size": (128, 1024),
-    "log_std_init": (-1.0, -1.5),
-    "eval_freq": (2_000, 100_000),
-    "max_episode_steps": (2500, 4000),
+#: from scratch. Both train on the native vector env, on the task mix, with the on-path reward
+#: and shaping (docs/humans.md).
+RECIPES: dict[str, tuple[Any, Any]] = {
+    "task": ("mix", "mix"),
+    "steps": (300_000, 2_000_000),
+    "vector_envs": (32, 32),
+    "warm_start_steps": (20_000, 0),
+    "tracking_weight": (0.0, 0.0),
+    "lost_penalty": (0.0, 0.0),
+    "on_path_reward": (1.0, 1.0),
+    "on_path_radius": (0.5, 0.5),
+    "shaping_weight": (10.0, 10.0),
+    "learning_rate": (1e-4, 3e-4),
+    "n_steps": (128, 128),
+    "batch_size": (1024, 1024),
+    "log_std_init": (-1.5, -1.5),
+    "eval_freq": (50_000, 100_000),
+    "max_episode_steps": (4000, 4000),
 }
 
 
@@ -434,7 +449,8 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=Path("runs/operator"), help="run folder")
     parser.add_argument("--env", default="mm_phri_env/PlanarMM-v0", help="environment id")
-    parser.add_argument("--task", default="random-reach", help="task name")
+    parser.add_argument("--task", default=None,
+                        help="task name (default: mix, random reaches and random paths)")
     parser.add_argument("--resolver", default="pg-exp1", help="resolver preset")
     parser.add_argument("--resolvers", default=None,
                         help="comma-separated presets: train one operator per resolver")
@@ -471,7 +487,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--batch-size", type=int, default=None, help="PPO minibatch size")
     parser.add_argument("--log-std-init", type=float, default=None,
                         help="PPO's initial log standard deviation of the action")
-    parser.add_argument("--warm-start-steps", type=int, default=10_000,
+    parser.add_argument("--warm-start-steps", type=int, default=None,
                         help="decisions of the spring-damper demonstrator cloned before PPO (0: none)")
     parser.add_argument("--sde", action="store_true",
                         help="PPO with state-dependent exploration (smooth exploratory pushes)")

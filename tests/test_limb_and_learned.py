@@ -124,7 +124,9 @@ def tiny_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("runs")
     mod.main(["--steps", "256", "--n-envs", "1", "--eval-freq", "128", "--eval-episodes", "1",
               "--heldout-episodes", "2", "--max-episode-steps", "200", "--no-progress-bar",
-              "--heldout-max-steps", "200", "--carry-over", "none",
+              "--heldout-max-steps", "200", "--carry-over", "none", "--task", "random-reach",
+              "--vector-envs", "0", "--tracking-weight", "20", "--lost-penalty", "10",
+              "--n-steps", "128", "--batch-size", "64",
               "--warm-start-steps", "4000",
               "--resolvers", "mpp,pg-exp1", "--out", str(out)])
     return out
@@ -242,7 +244,8 @@ def test_a_run_folder_is_never_overwritten_silently_and_resumes(tmp_path):
     out = tmp_path / "run"
     base = ["--steps", "256", "--n-envs", "1", "--eval-freq", "256", "--eval-episodes", "1",
             "--heldout-episodes", "1", "--max-episode-steps", "100", "--no-progress-bar",
-            "--heldout-max-steps", "100", "--carry-over", "none",
+            "--heldout-max-steps", "100", "--carry-over", "none", "--task", "random-reach",
+            "--vector-envs", "2", "--n-steps", "64", "--batch-size", "64",
             "--warm-start-steps", "512", "--out", str(out)]
     mod.main(base)
     config = (out / "config.json").read_text()

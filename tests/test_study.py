@@ -125,6 +125,7 @@ def test_learned_operators_get_a_transfer_table(tmp_path):
     mod.main(["--steps", "256", "--n-envs", "1", "--eval-freq", "100000", "--heldout-episodes", "1",
               "--max-episode-steps", "100", "--warm-start-steps", "2000", "--no-progress-bar",
               "--heldout-max-steps", "100", "--carry-over", "none", "--seeds", "0,1",
+              "--task", "random-reach", "--vector-envs", "2", "--n-steps", "64", "--batch-size", "64",
               "--resolvers", "mpp,pg-exp1", "--out", str(tmp_path / "runs")])
     runs = [(r, k) for r in ("mpp", "pg-exp1") for k in (0, 1)]
     config = StudyConfig(tasks=("random-reach",), profiles=(), trajectory=False, max_seconds=10.0,
