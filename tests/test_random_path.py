@@ -44,16 +44,18 @@ def test_random_paths_have_the_documented_segments_and_turns(env_id, dim):
     np.testing.assert_array_equal(a, env.reset(seed=5)[1]["reference"]["pose"])
 
 
-def test_a_mix_draws_each_member_with_its_own_tolerances():
-    env = gym.make("mm_phri_env/MobileUR10e-v0", task="mix",
-                   task_kwargs={"tasks": ["random-reach-3d", "random-path"]})
+@pytest.mark.parametrize(("env_id", "members"), [
+    ("mm_phri_env/PlanarMM-v0", {"random-reach", "random-path"}),
+    ("mm_phri_env/MobileUR10e-v0", {"random-reach-3d", "random-path"})])
+def test_a_mix_draws_each_member_with_its_own_tolerances(env_id, members):
+    env = gym.make(env_id, task="mix")  # the default members follow the robot's layout
     drawn = set()
     for seed in range(10):
         env.reset(seed=seed)
         task = env.unwrapped.task
         drawn.add(task.current.name)
-        assert task.lost_distance == task.current.lost_distance == 0.75
-    assert drawn == {"random-reach-3d", "random-path"}
+        assert task.lost_distance == task.current.lost_distance
+    assert drawn == members
 
 
 def test_bad_random_path_and_mix_arguments():

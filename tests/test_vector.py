@@ -20,8 +20,7 @@ CASES = [
                                     "base_model": "swerve", "fast_path": False}),
     # a task drawn per episode: each reset rebinds the drawn task's path and tolerances
     ("mm_phri_env/PlanarMM-v0", {"task": "mix"}),
-    ("mm_phri_env/MobileUR10e-v0", {"task": "mix",
-                                    "task_kwargs": {"tasks": ["random-reach-3d", "random-path"]}}),
+    ("mm_phri_env/MobileUR10e-v0", {"task": "mix"}),
 ]
 
 

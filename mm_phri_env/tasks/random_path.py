@@ -83,14 +83,20 @@ class RandomPathTask(Task):
         return q0, ref
 
 
+#: The default members of a task mix per pose layout: reaches and paths with corners.
+DEFAULT_MIX = {"planar": ("random-reach", "random-path"), "spatial": ("random-reach-3d", "random-path")}
+
+
 class TaskMix(Task):
     """A task drawn per episode from several (uniformly, from the episode's generator).
 
-    For training a person that carries over: e.g. ``TaskMix(("random-reach", "random-path"))``.
-    Tolerance and lost distance are each drawn task's own.
+    For training a person that carries over: by default random reaches and random paths with
+    corners (:data:`DEFAULT_MIX`: ``random-reach`` or ``random-reach-3d`` by the robot's layout,
+    and ``random-path``). Tolerance and lost distance are each drawn task's own.
 
     Args:
-        tasks: Names of registered tasks (at least one; see :func:`~mm_phri_env.tasks.make_task`).
+        tasks: Names of registered tasks (at least one; see :func:`~mm_phri_env.tasks.make_task`),
+            or None for the default of the robot's layout.
 
     Raises:
         UnknownNameError: on an unknown task name.
@@ -99,27 +105,38 @@ class TaskMix(Task):
 
     name = "mix"
 
-    def __init__(self, tasks: Sequence[str] = ("random-reach", "random-path")) -> None:
+    def __init__(self, tasks: Sequence[str] | None = None) -> None:
+        super().__init__()
+        self.current: Task | None = None
+        self._given = tasks is not None
+        self.members: list[Task] = []
+        if tasks is None:
+            self.layouts = ("planar", "spatial")
+            return
+        self.members = self._build([tasks] if isinstance(tasks, str) else list(tasks))
+        layouts = tuple(lay for lay in ("planar", "spatial")
+                        if all(lay in m.layouts for m in self.members))
+        if not layouts:
+            raise InvalidParameterError(f"the tasks {list(tasks)} share no pose layout")
+        self.layouts = layouts
+
+    def _build(self, names: list[str]) -> list[Task]:
         from mm_phri_env.tasks import TASKS
 
-        names = [tasks] if isinstance(tasks, str) else list(tasks)
         if not names:
             raise InvalidParameterError("a task mix needs at least one task")
         for n in names:
             if not isinstance(n, str) or n not in TASKS or n == self.name:
                 raise UnknownNameError("task", n, [t for t in TASKS if t != self.name])
-        self.members = [TASKS[n]() for n in names]
-        layouts = tuple(lay for lay in ("planar", "spatial")
-                        if all(lay in m.layouts for m in self.members))
-        if not layouts:
-            raise InvalidParameterError(f"the tasks {names} share no pose layout")
-        self.layouts = layouts
-        super().__init__()
-        self.current: Task | None = None
+        return [TASKS[n]() for n in names]
 
     def check_robot(self, robot: Robot) -> None:
-        """Refuse a robot every member does not support."""
+        """Refuse a robot every member does not support (the default members follow its layout)."""
         super().check_robot(robot)
+        if not self._given:
+            names = list(DEFAULT_MIX[robot.pose_layout])
+            if [m.name for m in self.members] != names:
+                self.members = self._build(names)
         for m in self.members:
             m.check_robot(robot)
 
@@ -131,4 +148,3 @@ class TaskMix(Task):
         self.tolerance, self.lost_distance = task.tolerance, task.lost_distance
         self.speed, self.accel = task.speed, task.accel
         return q0, ref
-
