@@ -295,3 +295,78 @@ def convert_legacy_normalizer(folder: str | PathLike[str]) -> Path:
     out = folder / NORMALIZE_NAME
     save_normalizer(vn, out)
     return out
+
+
+def evaluate_rows(operator: PolicyOperator, env_id: str, seeds: list[int],
+                  max_episode_steps: int | None = None, rows: int = 32,
+                  **env_kwargs: Any) -> list[dict[str, Any]]:
+    """One episode per seed of a trained person, in batches of ``rows`` on the native vector env.
+
+    Episode i runs sub-env seed ``seeds[i]`` with the limb's noise drawn as :class:`~agents.limb.HumanLimb`
+    draws it (from the sub-env's generator), deciding every ``action_hold`` control steps on
+    the normalised delayed observation, deterministically: each episode is the one the policy
+    has on that seed through ``HumanLimb`` (tested; up to the float32 rounding of torch's batched
+    inference, which differs from one row at a time in the last bits), at a fraction of one
+    env's cost per step. A row whose episode has ended stands still until its batch is done.
+
+    Returns:
+        Per episode: ``seed``, ``success``, ``steps``, ``time_s`` (steps × control period),
+        ``path_error_rms_m`` (of ``info["path_error"]``) and ``effort_Ns`` (∫‖F‖dt of the limb's
+        force on the linear axes).
+    """
+    import gymnasium as gym
+
+    from agents.limb import LimbRows
+
+    if not seeds:
+        raise InvalidParameterError("evaluate_rows needs at least one seed")
+    n = min(len(seeds), int(rows))
+    vec = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point",
+                       max_episode_steps=max_episode_steps, **env_kwargs).unwrapped
+    n_task = vec.single_action_space.shape[0]
+    dt = vec.envs[0].control_dt
+    limb = LimbRows(operator.human, n, n_task, dt)
+    hold = operator.action_hold
+    results: list[dict[str, Any]] = []
+    try:
+        for start in range(0, len(seeds), n):
+            batch = list(seeds[start: start + n])
+            used = len(batch)
+            padded = batch + [batch[-1]] * (n - used)  # spare rows stand still from the start
+            obs, infos = vec.reset(seed=padded)
+            keys = ("reference", "wrench_scale", "control_dt", "target", "ee_pose")
+            limb.reset_rows(np.arange(n), [{k: infos[k][i] for k in keys} for i in range(n)],
+                            [np.random.default_rng(vec.envs[i].np_random.integers(2**63))
+                             for i in range(n)])
+            seen = limb.observe(obs, infos["ee_pose"])
+            active = np.arange(n) < used
+            steps = np.zeros(n, dtype=np.int64)
+            err2 = np.zeros(n)
+            effort = np.zeros(n)
+            success = np.zeros(n, dtype=bool)
+            action = np.zeros((n, n_task))
+            k = 0
+            while active.any():
+                if k % hold == 0:
+                    x = seen if operator._normalizer is None else operator._normalizer.normalize(seen)
+                    action = np.asarray(operator.policy.predict(x, deterministic=True)[0],
+                                        dtype=np.float64)
+                env_action, force = limb.act(action)
+                obs, _, terminated, truncated, info = vec.step(env_action, active=active)
+                idx = np.flatnonzero(active)
+                seen[idx] = limb.observe(obs[idx], info["ee_pose"][idx], rows=idx)
+                steps[idx] += 1
+                err2[idx] += info["path_error"][idx] ** 2
+                effort[idx] += np.sqrt(np.sum(force[idx][:, limb.linear] ** 2, axis=1)) * dt
+                ended = (terminated | truncated) & active
+                success[ended] = info["is_success"][ended]
+                active &= ~ended
+                k += 1
+            for j, seed in enumerate(batch):
+                results.append({"seed": int(seed), "success": bool(success[j]), "steps": int(steps[j]),
+                                "time_s": float(steps[j] * dt),
+                                "path_error_rms_m": float(np.sqrt(err2[j] / max(steps[j], 1))),
+                                "effort_Ns": float(effort[j])})
+    finally:
+        vec.close()
+    return results

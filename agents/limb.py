@@ -204,7 +204,7 @@ class LimbRows:
         self.body.reset_rows(rows, gens, np.array(phases), np.array(wanders))
 
     def observe(self, obs: np.ndarray, ee: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
-        """The observations of ``rows`` (default: all): the delayed env observation, then (in units of the limb).
+        """The observations of ``rows`` (default: all): the delayed env observation, then the limb's.
 
         ``pose_error(reference now, perceived end effector) / 0.5 m``, ``reference velocity now``,
         ``reference acceleration now`` and ``own force / max_force`` (each n_task long). ``obs``

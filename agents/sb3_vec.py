@@ -120,7 +120,7 @@ class LimbVecEnv(VecEnv):
 
     def __init__(self, vec: Any, model: Any = None, action_hold: int = 1,
                  **reward_terms: float) -> None:
-        from agents.limb import LimbRows, LimbReward, check_limb_args, limb_observation_space
+        from agents.limb import LimbReward, LimbRows, check_limb_args, limb_observation_space
 
         check_instance("vec", getattr(vec, "unwrapped", vec), MMPhriVectorEnv,
                        "an mm-phri-env vector env (gym.make_vec(..., "

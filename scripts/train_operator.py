@@ -2,7 +2,7 @@
 
     python scripts/train_operator.py --out runs/ppo-reach                     # the default run
     python scripts/train_operator.py --warm-start none --out runs/scratch     # PPO from scratch
-    python scripts/train_operator.py --resolvers mpp,pg-exp1 --seeds 0,1,2 --out runs/x  # per resolver and seed
+    python scripts/train_operator.py --resolvers mpp,pg-exp1 --seeds 0,1,2 --out runs/x  # transfer
     python scripts/train_operator.py --env mm_phri_env/MobileUR10e-v0 --out runs/ur10e
 
 The policy is the person: its action is the force it means, which goes through the limb
@@ -62,6 +62,7 @@ from agents.learned import (
     CONFIG_NAME,
     LEGACY_NORMALIZE_NAME,
     NORMALIZE_NAME,
+    evaluate_rows,
     load_model,
     restore_normalizer,
     save_normalizer,
@@ -123,7 +124,7 @@ def make_env(config: dict[str, Any], rank: int):
 
 
 def make_vector(config: dict[str, Any]) -> Any:
-    """The training envs on the native vector env: ``vector_envs`` people, one per sub-env, in this process."""
+    """The training envs on the native vector env: ``vector_envs`` people in this process."""
     from stable_baselines3.common.vec_env import VecMonitor
 
     from agents.sb3_vec import LimbVecEnv
@@ -233,52 +234,40 @@ FIXED_PATH_EPISODES = 5
 
 def heldout_success(model: Path, config: dict[str, Any], episodes: int,
                     task: str | None = None) -> dict[str, Any]:
-    """The saved policy ``model`` on held-out seeds of ``task`` (default: the run's), through PolicyOperator.
+    """The saved policy ``model`` on held-out seeds of ``task`` (default: the run's).
 
-    Each episode runs to the task's own time limit (as in a study), or ``heldout_max_steps``
-    control steps where the config sets it. Per episode: success, time,
-    RMS path error (``info["path_error"]``) and effort (∫‖F‖dt of the limb's force on the linear
-    axes); the summary has their means (time over successes).
+    Through ``PolicyOperator.load`` and :func:`agents.learned.evaluate_rows` (episode i on seed
+    ``HELDOUT_SEED + i``, exactly as the policy acts through the limb on that seed, batched on
+    the vector env). Each episode runs to the task's own time limit (as in a study), or
+    ``heldout_max_steps`` control steps where the config sets it. The summary has the means of
+    time (over successes), RMS path error and effort (∫‖F‖dt of the limb's force, linear axes).
     """
     op = PolicyOperator.load(model)
     task = config["task"] if task is None else task
     kwargs = dict(config["env_kwargs"])
     if task != config["task"]:
         kwargs.pop("task_kwargs", None)
-    env = gym.make(config["env_id"], resolver=config["resolver"], task=task,
-                   max_episode_steps=config.get("heldout_max_steps"), **kwargs)
-    wins, lengths, times, errors, efforts = 0, [], [], [], []
-    for i in range(episodes):
-        seed = HELDOUT_SEED + i
-        obs, info = env.reset(seed=seed)
-        dt = float(info["control_dt"])
-        op.reset(info, np.random.default_rng(seed))
-        done, n, err2, effort = False, 0, 0.0, 0.0
-        while not done:
-            obs, _, term, trunc, info = env.step(op.act(obs, info))
-            done, n = term or trunc, n + 1
-            err2 += float(info["path_error"]) ** 2
-            force = op.last_force
-            effort += float(np.linalg.norm(force[op.linear])) * dt
-        wins += bool(info["is_success"])
-        lengths.append(n)
-        if info["is_success"]:
-            times.append(n * dt)
-        errors.append(float(np.sqrt(err2 / n)))
-        efforts.append(effort)
-    env.close()
-    return {"model": model.name, "task": task, "episodes": episodes, "successes": wins,
-            "success_rate": wins / episodes, "mean_steps": float(np.mean(lengths)),
-            "mean_time_s": float(np.mean(times)) if times else None,
-            "path_error_rms_m": float(np.mean(errors)), "effort_Ns": float(np.mean(efforts)),
+    episodes_ = evaluate_rows(op, config["env_id"], [HELDOUT_SEED + i for i in range(episodes)],
+                              max_episode_steps=config.get("heldout_max_steps"),
+                              resolver=config["resolver"], task=task, **kwargs)
+    wins = [e for e in episodes_ if e["success"]]
+    return {"model": model.name, "task": task, "episodes": episodes, "successes": len(wins),
+            "success_rate": len(wins) / episodes,
+            "mean_steps": float(np.mean([e["steps"] for e in episodes_])),
+            "mean_time_s": float(np.mean([e["time_s"] for e in wins])) if wins else None,
+            "path_error_rms_m": float(np.mean([e["path_error_rms_m"] for e in episodes_])),
+            "effort_Ns": float(np.mean([e["effort_Ns"] for e in episodes_])),
             "first_seed": HELDOUT_SEED}
 
 
 def carry_over(model: Path, config: dict[str, Any]) -> dict[str, Any]:
-    """``model`` on held-out seeds: the run's own task at the top level (unless it is a mix) and,
-    under ``tasks``, that task and each one the run should carry over to (``carry_over`` in the
-    config, by default :data:`CARRY_OVER` of the robot's layout; fixed paths get
-    :data:`FIXED_PATH_EPISODES` episodes)."""
+    """``model`` on held-out seeds of the run's task and of those it should carry over to.
+
+    The run's own task is at the top level (unless it is a mix); under ``tasks`` are that task
+    and each one the run should carry over to (``carry_over`` in the config, by default
+    :data:`CARRY_OVER` of the robot's layout; fixed paths get :data:`FIXED_PATH_EPISODES`
+    episodes).
+    """
     n = config["heldout_episodes"]
     own = config["task"]
     tasks = [t for t in ([own] if own != "mix" else []) + list(config.get("carry_over", []))]
@@ -359,11 +348,10 @@ def train_one(config: dict[str, Any], out: Path, progress_bar: bool,
     With ``resume`` the run in ``out`` goes on from its last policy and normaliser for
     ``config["steps"]`` more steps.
     """
+    import torch
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import EvalCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
-
-    import torch
 
     # the networks are small and the envs are the cost: more torch threads only contend for the cores
     torch.set_num_threads(1)

@@ -353,7 +353,7 @@ def test_the_on_path_reward_is_a_tent_on_the_position_error():
         _wrapped(on_path_radius=0.0)
     with pytest.raises(InvalidParameterError, match="on_path_reward"):
         _wrapped(on_path_reward=-1.0)
-    with pytest.raises(InvalidParameterError, match="unknown limb reward term.*valid: effort_weight"):
+    with pytest.raises(InvalidParameterError, match=r"unknown limb reward term.*valid: effort_weight"):
         _wrapped(tracking=1.0)
 
 
@@ -401,3 +401,36 @@ def test_the_vector_envs_active_mask_stands_rows_still():
     assert not vec.unwrapped._autoreset[0] and r[0] == 0.0 and not (term[0] or trunc[0])
     with pytest.raises(InvalidParameterError, match="active"):
         vec.step(a, active=np.array([1, 0]))
+
+
+def test_batched_evaluation_is_the_policy_through_the_single_limb(tiny_run):
+    """evaluate_rows' episode on seed s == the policy deciding every action_hold steps through
+    HumanLimb on seed s: steps, success, path error and effort (up to float32 rounding)."""
+    from agents.learned import evaluate_rows
+
+    op = PolicyOperator.load(tiny_run / "pg-exp1")
+    hold = op.action_hold
+    seeds = [21, 22, 23]
+    rows = evaluate_rows(op, ENV_ID, seeds, max_episode_steps=60, rows=2, resolver="pg-exp1",
+                         task="random-reach")  # two batches, the second half empty
+    assert [r["seed"] for r in rows] == seeds
+    for r in rows:
+        env = HumanLimb(gym.make(ENV_ID, resolver="pg-exp1", task="random-reach",
+                                 max_episode_steps=60), op.human)  # one control step a call
+        obs, info = env.reset(seed=r["seed"])
+        dt = float(info["control_dt"])
+        k, err2, effort, done = 0, 0.0, 0.0, False
+        while not done:
+            if k % hold == 0:
+                action, _ = op.policy.predict(op._normalizer.normalize(obs), deterministic=True)
+            obs, _, term, trunc, info = env.step(action)
+            err2 += float(info["path_error"]) ** 2
+            effort += float(np.linalg.norm(info["limb_force"][:2])) * dt
+            k, done = k + 1, term or trunc
+        assert (r["steps"], r["success"]) == (k, bool(info["is_success"]))
+        # torch's batched float32 inference rounds differently from one row at a time: the same
+        # episode up to that rounding
+        assert r["path_error_rms_m"] == pytest.approx(np.sqrt(err2 / k), rel=1e-5)
+        assert r["effort_Ns"] == pytest.approx(effort, rel=1e-5)
+    with pytest.raises(InvalidParameterError, match="at least one seed"):
+        evaluate_rows(op, ENV_ID, [])

@@ -149,7 +149,7 @@ def test_the_transfer_table_counts_training_runs_as_units():
                 "profile": f"learned:{run}", "success": str(success), "tracking_rms": str(track)}
 
     rows = [row("a", True, 0.01), row("a", True, 0.03), row("b", False, 0.05), row("b", True, 0.07)]
-    line = [x for x in transfer_table(rows) if x.startswith("| random-reach")][0]
+    line = next(x for x in transfer_table(rows) if x.startswith("| random-reach"))
     # across runs: a = 1, b = 0.5 -> mean 0.75 with a t-interval on one degree of freedom
     # (sem 0.25); tracking: a = 0.02, b = 0.06 m -> 0.04 (sem 0.02)
     t = stats.t.ppf(0.975, 1)
