@@ -22,7 +22,42 @@ from mm_phri_env.envs.vector import MMPhriVectorEnv
 from mm_phri_env.exceptions import check_instance
 
 
-class SB3VectorEnv(VecEnv):
+class _OverVectorEnv(VecEnv):
+    """What both SB3 views of the native vector env share: seeding and the sub-envs' attributes."""
+
+    vec: MMPhriVectorEnv
+    _seeds: list[int | None]
+
+    def close(self) -> None:
+        """Close the vector env."""
+        self.vec.close()
+
+    def seed(self, seed: int | None = None) -> Sequence[int | None]:
+        """Seed the next reset: sub-env i gets ``seed + i``."""
+        self._seeds = [None if seed is None else seed + i for i in range(self.num_envs)]
+        return self._seeds
+
+    def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+        """An attribute of each chosen sub-env."""
+        return [getattr(self.vec.envs[i], attr_name) for i in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+        """Set an attribute of each chosen sub-env."""
+        for i in self._get_indices(indices):
+            setattr(self.vec.envs[i], attr_name, value)
+
+    def env_method(self, method_name: str, *method_args: Any, indices: Any = None,
+                   **method_kwargs: Any) -> list[Any]:
+        """Call a method of each chosen sub-env."""
+        return [getattr(self.vec.envs[i], method_name)(*method_args, **method_kwargs)
+                for i in self._get_indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
+        """Sub-envs are never wrapped."""
+        return [False for _ in self._get_indices(indices)]
+
+
+class SB3VectorEnv(_OverVectorEnv):
     """An SB3 ``VecEnv`` over a :class:`~mm_phri_env.envs.vector.MMPhriVectorEnv`.
 
     Args:
@@ -69,36 +104,9 @@ class SB3VectorEnv(VecEnv):
             obs = np.where(done[:, None], reset_obs, obs)
         return obs, rewards.astype(np.float32), done, infos
 
-    def close(self) -> None:
-        """Close the vector env."""
-        self.vec.close()
-
-    def seed(self, seed: int | None = None) -> Sequence[int | None]:
-        """Seed the next reset: sub-env i gets ``seed + i``."""
-        self._seeds = [None if seed is None else seed + i for i in range(self.num_envs)]
-        return self._seeds
-
-    def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
-        """An attribute of each chosen sub-env."""
-        return [getattr(self.vec.envs[i], attr_name) for i in self._get_indices(indices)]
-
-    def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
-        """Set an attribute of each chosen sub-env."""
-        for i in self._get_indices(indices):
-            setattr(self.vec.envs[i], attr_name, value)
-
-    def env_method(self, method_name: str, *method_args: Any, indices: Any = None,
-                   **method_kwargs: Any) -> list[Any]:
-        """Call a method of each chosen sub-env."""
-        return [getattr(self.vec.envs[i], method_name)(*method_args, **method_kwargs)
-                for i in self._get_indices(indices)]
-
-    def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
-        """Sub-envs are never wrapped."""
-        return [False for _ in self._get_indices(indices)]
 
 
-class LimbVecEnv(VecEnv):
+class LimbVecEnv(_OverVectorEnv):
     """N learned people on the native vector env, for SB3: each acts through its own limb.
 
     The vector twin of :class:`~agents.limb.HumanLimb` (SB3's ``VecEnv`` API, same-step
@@ -198,30 +206,3 @@ class LimbVecEnv(VecEnv):
             self._start(rows, obs, reset_infos)
         return self._seen.copy(), total.astype(np.float32), done, infos
 
-    def close(self) -> None:
-        """Close the vector env."""
-        self.vec.close()
-
-    def seed(self, seed: int | None = None) -> Sequence[int | None]:
-        """Seed the next reset: sub-env i gets ``seed + i``."""
-        self._seeds = [None if seed is None else seed + i for i in range(self.num_envs)]
-        return self._seeds
-
-    def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
-        """An attribute of each chosen sub-env."""
-        return [getattr(self.vec.envs[i], attr_name) for i in self._get_indices(indices)]
-
-    def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
-        """Set an attribute of each chosen sub-env."""
-        for i in self._get_indices(indices):
-            setattr(self.vec.envs[i], attr_name, value)
-
-    def env_method(self, method_name: str, *method_args: Any, indices: Any = None,
-                   **method_kwargs: Any) -> list[Any]:
-        """Call a method of each chosen sub-env."""
-        return [getattr(self.vec.envs[i], method_name)(*method_args, **method_kwargs)
-                for i in self._get_indices(indices)]
-
-    def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
-        """Sub-envs are never wrapped."""
-        return [False for _ in self._get_indices(indices)]
