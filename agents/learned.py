@@ -321,8 +321,8 @@ def evaluate_rows(operator: PolicyOperator, env_id: str, seeds: list[int],
     if not seeds:
         raise InvalidParameterError("evaluate_rows needs at least one seed")
     n = min(len(seeds), int(rows))
-    vec = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point",
-                       max_episode_steps=max_episode_steps, **env_kwargs).unwrapped
+    vec: Any = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point",
+                            max_episode_steps=max_episode_steps, **env_kwargs).unwrapped
     n_task = vec.single_action_space.shape[0]
     dt = vec.envs[0].control_dt
     limb = LimbRows(operator.human, n, n_task, dt)

@@ -349,8 +349,8 @@ class HumanLimb(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     def __init__(self, env: gym.Env, model: HumanModel | None = None, action_hold: int = 1,
                  **reward_terms: float) -> None:
-        gym.utils.RecordConstructorArgs.__init__(self, model=model, action_hold=action_hold,
-                                                 **reward_terms)
+        recorded: dict[str, Any] = {"model": model, "action_hold": action_hold, **reward_terms}
+        gym.utils.RecordConstructorArgs.__init__(self, **recorded)
         gym.Wrapper.__init__(self, env)
         self.model, self.action_hold = check_limb_args(model, action_hold)
         #: The reward's terms beyond the env's.

@@ -136,7 +136,7 @@ class LimbVecEnv(_OverVectorEnv):
         self.vec: MMPhriVectorEnv = vec.unwrapped
         self.model, self.action_hold = check_limb_args(model, action_hold)
         self.terms = LimbReward.of(reward_terms)
-        n_task = self.vec.single_action_space.shape[0]  # type: ignore[index]
+        n_task = self.vec.single_action_space.shape[0]
         import gymnasium as gym
 
         super().__init__(self.vec.num_envs,
