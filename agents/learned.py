@@ -110,6 +110,11 @@ def load_normalizer(path: str | PathLike[str]) -> ObservationNormalizer:
     return ObservationNormalizer(a["obs_mean"], a["obs_var"], float(a["clip_obs"]), float(a["epsilon"]))
 
 
+def sees_resolver_state(config: dict[str, Any]) -> bool:
+    """Whether a run's person sees the resolver's m and γ (runs that predate the key did)."""
+    return bool(config.get("observe_resolver_state", True))
+
+
 def policy_spaces(config: dict[str, Any]) -> tuple[Any, Any]:
     """The observation and action spaces of the policy a run's config describes (env + limb)."""
     import gymnasium as gym
@@ -119,7 +124,8 @@ def policy_spaces(config: dict[str, Any]) -> tuple[Any, Any]:
 
     env = gym.make(config["env_id"], resolver=config["resolver"], task=config["task"],
                    **config.get("env_kwargs", {}))
-    limb = HumanLimb(env, HumanModel.from_dict(config["human"]))
+    limb = HumanLimb(env, HumanModel.from_dict(config["human"]),
+                     observe_resolver_state=sees_resolver_state(config))
     spaces = (limb.observation_space, limb.action_space)
     env.close()
     return spaces
@@ -194,6 +200,8 @@ class PolicyOperator:
         self._last_force = np.zeros(0)
         #: Control steps each decision is held for (the run's ``action_hold``).
         self.action_hold = int(self.config.get("action_hold", 1))
+        #: Whether the policy sees the resolver's m and γ.
+        self.observe_resolver_state = sees_resolver_state(self.config)
         self._steps = 0
         self._action = np.zeros(0)
 
@@ -247,7 +255,8 @@ class PolicyOperator:
 
     def reset(self, info: dict[str, Any], rng: np.random.Generator | None = None) -> None:
         """Start the limb for a new episode (``rng`` draws the motor noise)."""
-        self._limb = LimbState(self.human, info, check_rng("rng", rng))
+        self._limb = LimbState(self.human, info, check_rng("rng", rng),
+                               self.observe_resolver_state)
         self._steps = 0
 
     def act(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
@@ -325,7 +334,7 @@ def evaluate_rows(operator: PolicyOperator, env_id: str, seeds: list[int],
                             max_episode_steps=max_episode_steps, **env_kwargs).unwrapped
     n_task = vec.single_action_space.shape[0]
     dt = vec.envs[0].control_dt
-    limb = LimbRows(operator.human, n, n_task, dt)
+    limb = LimbRows(operator.human, n, n_task, dt, operator.observe_resolver_state)
     hold = operator.action_hold
     results: list[dict[str, Any]] = []
     try:

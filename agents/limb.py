@@ -29,6 +29,7 @@ import numpy as np
 
 from agents.body import BODY_FEATURES, Body
 from mm_phri_env._validation import check_mapping
+from mm_phri_env.envs.base import RESOLVER_STATE_SIZE
 from mm_phri_env.exceptions import InvalidParameterError, check_nonnegative, check_positive
 from mm_phri_env.kinematics import _pose_kernels
 from mm_phri_env.kinematics.poses import linear_axes
@@ -101,10 +102,18 @@ class LimbReward:
         return bool(self.tracking_weight or self.on_path_reward or self.shaping_weight)
 
 
-def check_limb_args(model: HumanModel | None, action_hold: int) -> tuple[HumanModel, int]:
-    """Check a limb's person and hold (see :class:`HumanLimb`); return them."""
+def check_limb_args(model: HumanModel | None, action_hold: int,
+                    observe_resolver_state: bool = False) -> tuple[HumanModel, int]:
+    """Check a limb's person, hold and ``observe_resolver_state`` (see :class:`HumanLimb`).
+
+    Returns:
+        (the person, the hold).
+    """
     from agents.human import HumanModel
 
+    if not isinstance(observe_resolver_state, bool | np.bool_):
+        raise InvalidParameterError(
+            f"observe_resolver_state must be True or False, got {observe_resolver_state!r}")
     model = HumanModel() if model is None else model
     if not isinstance(model, HumanModel):
         raise InvalidParameterError(f"model must be a HumanModel, got {type(model).__name__}")
@@ -114,11 +123,17 @@ def check_limb_args(model: HumanModel | None, action_hold: int) -> tuple[HumanMo
     return model, int(action_hold)
 
 
-def limb_observation_space(base: gym.spaces.Box, n_task: int) -> gym.spaces.Box:
-    """The person's observation space: the env's ``base``, then the limb's 4·n_task entries."""
+def limb_observation_space(base: gym.spaces.Box, n_task: int,
+                           observe_resolver_state: bool = False) -> gym.spaces.Box:
+    """The person's observation space: the env's ``base``, then the limb's 4·n_task entries.
+
+    ``base`` loses its last ``RESOLVER_STATE_SIZE`` entries (m and γ) unless
+    ``observe_resolver_state``.
+    """
     extra = LimbRows.extra_size(n_task)
-    return gym.spaces.Box(np.concatenate([base.low, np.full(extra, -100.0)]).astype(np.float32),
-                          np.concatenate([base.high, np.full(extra, 100.0)]).astype(np.float32),
+    keep = base.shape[0] if observe_resolver_state else base.shape[0] - RESOLVER_STATE_SIZE
+    return gym.spaces.Box(np.concatenate([base.low[:keep], np.full(extra, -100.0)]).astype(np.float32),
+                          np.concatenate([base.high[:keep], np.full(extra, 100.0)]).astype(np.float32),
                           dtype=np.float32)
 
 
@@ -135,10 +150,17 @@ class LimbRows:
         n: Number of rows.
         n_task: Task-space dimension.
         control_dt: Control period [s].
+        observe_resolver_state: Whether the person sees the env observation's last
+            ``RESOLVER_STATE_SIZE`` entries, the resolver's manipulability m and weight γ. A
+            person pushing on a robot perceives neither; a policy that sees them also learns
+            statistics of one resolver (under MPP γ never varies, and its normalised value
+            saturates under PG), so they are left out by default.
     """
 
-    def __init__(self, model: HumanModel, n: int, n_task: int, control_dt: float) -> None:
+    def __init__(self, model: HumanModel, n: int, n_task: int, control_dt: float,
+                 observe_resolver_state: bool = False) -> None:
         self.model = model
+        self.observe_resolver_state = bool(observe_resolver_state)
         self.n = int(n)
         self.control_dt = float(control_dt)
         self.linear = linear_axes(n_task)
@@ -206,12 +228,16 @@ class LimbRows:
     def observe(self, obs: np.ndarray, ee: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
         """The observations of ``rows`` (default: all): the delayed env observation, then the limb's.
 
-        ``pose_error(reference now, perceived end effector) / 0.5 m``, ``reference velocity now``,
+        The env observation loses its resolver state (m, γ) unless ``observe_resolver_state``.
+        The limb's entries: ``pose_error(reference now, perceived end effector) / 0.5 m``,
+        ``reference velocity now``,
         ``reference acceleration now`` and ``own force / max_force`` (each n_task long). ``obs``
         and ``ee`` are the env's observations and end-effector poses of those rows.
         """
         rows = np.arange(self.n) if rows is None else np.asarray(rows, dtype=np.int64)
         obs = np.asarray(obs, dtype=np.float32)
+        if not self.observe_resolver_state:
+            obs = obs[:, : obs.shape[1] - RESOLVER_STATE_SIZE]
         ee = np.asarray(ee, dtype=np.float64)
         L = self._length
         if self._obs_buf is None:
@@ -291,14 +317,16 @@ class LimbState:
         model: The person.
         info: The env's reset ``info`` (reference path, wrench scale, control period).
         rng: Generator of the motor noise.
+        observe_resolver_state: As in :class:`LimbRows`.
     """
 
-    def __init__(self, model: HumanModel, info: dict[str, Any], rng: np.random.Generator) -> None:
+    def __init__(self, model: HumanModel, info: dict[str, Any], rng: np.random.Generator,
+                 observe_resolver_state: bool = False) -> None:
         check_mapping("info", info, ("reference", "wrench_scale", "control_dt"),
                       "pass the info returned by env.reset()")
         self.model = model
         n = np.asarray(info["wrench_scale"]).shape[0]
-        self.rows = LimbRows(model, 1, n, float(info["control_dt"]))
+        self.rows = LimbRows(model, 1, n, float(info["control_dt"]), observe_resolver_state)
         self.rows.reset_rows(np.array([0]), [info], [rng])
         self.control_dt = self.rows.control_dt
         self.linear = self.rows.linear
@@ -339,6 +367,9 @@ class HumanLimb(gym.Wrapper, gym.utils.RecordConstructorArgs):
             ``action_hold · control_dt`` seconds (5 at 100 Hz: 20 decisions a second) while its
             body and the robot go on at the control rate. A step of the wrapper is one decision;
             its reward sums the control steps', and it ends early where the episode does.
+        observe_resolver_state: Whether the person sees the resolver's m and γ (the env
+            observation's last two entries); by default not, as no person can (see
+            :class:`LimbRows`).
         **reward_terms: The :class:`LimbReward` terms (``effort_weight`` 0.1 by default; the
             others, training terms, 0).
 
@@ -348,17 +379,20 @@ class HumanLimb(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """
 
     def __init__(self, env: gym.Env, model: HumanModel | None = None, action_hold: int = 1,
-                 **reward_terms: float) -> None:
-        recorded: dict[str, Any] = {"model": model, "action_hold": action_hold, **reward_terms}
+                 observe_resolver_state: bool = False, **reward_terms: float) -> None:
+        recorded: dict[str, Any] = {"model": model, "action_hold": action_hold,
+                                    "observe_resolver_state": observe_resolver_state,
+                                    **reward_terms}
         gym.utils.RecordConstructorArgs.__init__(self, **recorded)
         gym.Wrapper.__init__(self, env)
-        self.model, self.action_hold = check_limb_args(model, action_hold)
+        self.model, self.action_hold = check_limb_args(model, action_hold, observe_resolver_state)
+        self.observe_resolver_state = bool(observe_resolver_state)
         #: The reward's terms beyond the env's.
         self.terms = LimbReward.of(reward_terms)
         base = env.observation_space
         assert isinstance(base, gym.spaces.Box)
         n = env.action_space.shape[0]  # type: ignore[index]
-        self.observation_space = limb_observation_space(base, n)
+        self.observation_space = limb_observation_space(base, n, self.observe_resolver_state)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
         self._limb: LimbState | None = None
 
@@ -366,7 +400,7 @@ class HumanLimb(gym.Wrapper, gym.utils.RecordConstructorArgs):
         """Reset the env and the limb (the motor noise is seeded from the env's generator)."""
         obs, info = self.env.reset(seed=seed, options=options)
         rng = np.random.default_rng(self.env.unwrapped.np_random.integers(2**63))
-        self._limb = LimbState(self.model, info, rng)
+        self._limb = LimbState(self.model, info, rng, self.observe_resolver_state)
         return self._limb.observe(obs, info), info
 
     def step(self, action: Any):

@@ -119,7 +119,8 @@ class LimbVecEnv(_OverVectorEnv):
 
     Args:
         vec: The vector env (``gym.make_vec(..., vectorization_mode="vector_entry_point")``).
-        model, action_hold, **reward_terms: As in :class:`~agents.limb.HumanLimb`.
+        model, action_hold, observe_resolver_state, **reward_terms: As in
+            :class:`~agents.limb.HumanLimb`.
 
     Raises:
         InvalidTypeError: if ``vec`` is not an mm-phri-env vector env.
@@ -127,22 +128,25 @@ class LimbVecEnv(_OverVectorEnv):
     """
 
     def __init__(self, vec: Any, model: Any = None, action_hold: int = 1,
-                 **reward_terms: float) -> None:
+                 observe_resolver_state: bool = False, **reward_terms: float) -> None:
         from agents.limb import LimbReward, LimbRows, check_limb_args, limb_observation_space
 
         check_instance("vec", getattr(vec, "unwrapped", vec), MMPhriVectorEnv,
                        "an mm-phri-env vector env (gym.make_vec(..., "
                        "vectorization_mode='vector_entry_point'))")
         self.vec: MMPhriVectorEnv = vec.unwrapped
-        self.model, self.action_hold = check_limb_args(model, action_hold)
+        self.model, self.action_hold = check_limb_args(model, action_hold, observe_resolver_state)
+        self.observe_resolver_state = bool(observe_resolver_state)
         self.terms = LimbReward.of(reward_terms)
         n_task = self.vec.single_action_space.shape[0]
         import gymnasium as gym
 
         super().__init__(self.vec.num_envs,
-                         limb_observation_space(self.vec.single_observation_space, n_task),
+                         limb_observation_space(self.vec.single_observation_space, n_task,
+                                                self.observe_resolver_state),
                          gym.spaces.Box(-1.0, 1.0, shape=(n_task,), dtype=np.float32))
-        self.limb = LimbRows(self.model, self.num_envs, n_task, self.vec.envs[0].control_dt)
+        self.limb = LimbRows(self.model, self.num_envs, n_task, self.vec.envs[0].control_dt,
+                             self.observe_resolver_state)
         self._actions: np.ndarray | None = None
         self._seeds: list[int | None] = [None] * self.num_envs
         self._seen = np.zeros((self.num_envs, self.observation_space.shape[0]), dtype=np.float32)  # type: ignore[index]

@@ -66,6 +66,7 @@ from agents.learned import (
     load_model,
     restore_normalizer,
     save_normalizer,
+    sees_resolver_state,
 )
 from mm_phri_env.exceptions import InvalidParameterError
 from mm_phri_env.kinematics.poses import linear_axes
@@ -116,7 +117,9 @@ def make_env(config: dict[str, Any], rank: int):
                        task=config["task"], max_episode_steps=config["max_episode_steps"],
                        **config["env_kwargs"])
         env = HumanLimb(env, HumanModel.from_dict(config["human"]),
-                        action_hold=config.get("action_hold", 1), **reward_terms(config))
+                        action_hold=config.get("action_hold", 1),
+                        observe_resolver_state=sees_resolver_state(config),
+                        **reward_terms(config))
         env.reset(seed=config["seed"] + 1000 * rank)
         return Monitor(env)
 
@@ -134,7 +137,9 @@ def make_vector(config: dict[str, Any]) -> Any:
                        task=config["task"], max_episode_steps=config["max_episode_steps"],
                        **config["env_kwargs"])
     limb = LimbVecEnv(vec, HumanModel.from_dict(config["human"]),
-                      action_hold=config.get("action_hold", 1), **reward_terms(config))
+                      action_hold=config.get("action_hold", 1),
+                      observe_resolver_state=sees_resolver_state(config),
+                      **reward_terms(config))
     limb.seed(config["seed"])
     return VecMonitor(limb)
 
@@ -469,6 +474,10 @@ def main(argv: list[str] | None = None) -> None:
                              "run to the task's own time limit)")
     parser.add_argument("--action-hold", type=int, default=5,
                         help="control steps each decision is held for (5: 20 decisions a second)")
+    parser.add_argument("--observe-resolver-state", action="store_true",
+                        help="let the person see the resolver's manipulability and weight γ (the "
+                             "env observation's last two entries; by default hidden, as from a "
+                             "real person: a policy that sees them learns one resolver's statistics)")
     parser.add_argument("--learning-rate", type=float, default=None)
     parser.add_argument("--gamma", type=float, default=0.99)
     parser.add_argument("--n-steps", type=int, default=None, help="PPO rollout length per env")
@@ -553,6 +562,7 @@ def main(argv: list[str] | None = None) -> None:
             "on_path_reward": args.on_path_reward, "on_path_radius": args.on_path_radius,
             "shaping_weight": args.shaping_weight,
             "action_hold": args.action_hold,
+            "observe_resolver_state": bool(args.observe_resolver_state),
             "eval_freq": args.eval_freq, "eval_episodes": args.eval_episodes,
             "heldout_episodes": args.heldout_episodes, "heldout_max_steps": args.heldout_max_steps,
             "carry_over": carry_tasks, "package_version": mm_phri_env.__version__,

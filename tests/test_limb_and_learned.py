@@ -25,14 +25,34 @@ def test_the_wrapped_env_passes_gymnasiums_checker():
         warnings.simplefilter("always")
         check_env(env, skip_render_check=True)
     assert not [str(w.message) for w in caught if "wrapper" not in str(w.message).lower()]
-    assert env.observation_space.shape == (22 + 12,)
+    # the env's 22 entries less the resolver's m and γ, which no person perceives, then the limb's
+    assert env.observation_space.shape == (20 + 12,)
+
+
+def test_the_person_sees_the_resolver_state_only_when_asked():
+    hidden, shown = _wrapped(), _wrapped(observe_resolver_state=True)
+    assert shown.observation_space.shape == (22 + 12,)
+    oh, _ = hidden.reset(seed=3)
+    os_, _ = shown.reset(seed=3)
+    raw = hidden.unwrapped._get_obs()
+    np.testing.assert_array_equal(os_[:22], raw)  # m and γ are the env observation's last two
+    np.testing.assert_array_equal(oh[:20], raw[:20])
+    np.testing.assert_array_equal(oh[20:], os_[22:])  # the limb's own entries are the same
+    a = np.array([0.4, -0.2, 0.1], dtype=np.float32)
+    for _ in range(30):
+        oh, *_ = hidden.step(a)
+        os_, *_ = shown.step(a)
+        np.testing.assert_array_equal(oh, np.concatenate([os_[:20], os_[22:]]))
+    assert hidden.observation_space.contains(oh) and shown.observation_space.contains(os_)
+    with pytest.raises(InvalidParameterError, match="observe_resolver_state"):
+        _wrapped(observe_resolver_state="yes")
 
 
 def test_the_limb_limits_delays_filters_and_charges_effort():
     m = HumanModel(max_force=50.0, reaction_delay=0.05).without("noise", "tremor", "fatigue")
     env = _wrapped(model=m, effort_weight=1.0)
     obs, info = env.reset(seed=0)
-    first_obs = obs[:22].copy()
+    first_obs = obs[:20].copy()
     forces, costs, rewards, env_rewards = [], [], [], []
     for _ in range(40):
         obs, r, term, trunc, info = env.step(np.array([1.0, 1.0, 0.0], dtype=np.float32))
@@ -48,17 +68,17 @@ def test_the_limb_limits_delays_filters_and_charges_effort():
     np.testing.assert_allclose(costs, -np.sum((forces / [50.0, 50.0, 8.0]) ** 2, axis=1) * 0.01)
     np.testing.assert_allclose(rewards, np.array(env_rewards) + costs, atol=1e-12)
     # the env part of the observation is 5 steps (50 ms) old
-    assert np.array_equal(obs[:22], obs[:22])  # finite and well-formed
+    assert np.isfinite(obs).all()
     env2 = _wrapped(model=m)
     o2, _ = env2.reset(seed=0)
-    np.testing.assert_array_equal(o2[:22], first_obs)
-    seen = [o2[:22]]
+    np.testing.assert_array_equal(o2[:20], first_obs)
+    seen = [o2[:20]]
     raw = []
     inner = env2.env
     for _ in range(8):
         o2, *_ = env2.step(np.zeros(3, dtype=np.float32))
-        seen.append(o2[:22])
-        raw.append(inner.unwrapped._get_obs())
+        seen.append(o2[:20])
+        raw.append(inner.unwrapped._get_obs()[:20])
     np.testing.assert_array_equal(seen[8], raw[2])  # 8 steps in, the person sees step 3's state
 
 
@@ -177,6 +197,7 @@ def test_the_spring_damper_demonstrator_completes_reaches_through_the_limb():
 def test_policy_operator_acts_as_in_training(tiny_run):
     op = PolicyOperator.load(tiny_run / "pg-exp1")
     assert op.human == HumanModel()
+    assert op.config["observe_resolver_state"] is False and not op.observe_resolver_state
     env = gym.make(ENV_ID, task="random-reach", resolver="pg-exp1")
     obs, info = env.reset(seed=3)
     op.reset(info, np.random.default_rng(3))
@@ -192,6 +213,16 @@ def test_policy_operator_acts_as_in_training(tiny_run):
         np.testing.assert_array_equal(a, expect)
         assert np.all(np.abs(a) <= 1) and np.isfinite(a).all()
         obs, _, term, trunc, info = env.step(a)
+
+
+def test_runs_from_before_the_hidden_resolver_state_still_see_it():
+    from agents.learned import policy_spaces, sees_resolver_state
+
+    config = {"env_id": ENV_ID, "resolver": "pg-exp1", "task": "random-reach",
+              "human": HumanModel().to_dict()}
+    assert sees_resolver_state(config)  # a config without the key predates it: m and γ were seen
+    assert policy_spaces(config)[0].shape == (34,)
+    assert policy_spaces({**config, "observe_resolver_state": False})[0].shape == (32,)
 
 
 def _train_script():
@@ -302,14 +333,16 @@ def test_loading_errors(tmp_path):
         op.act(np.zeros(31), {})
 
 
-@pytest.mark.parametrize(("env_id", "task"), [(ENV_ID, "random-reach"),
-                                              ("mm_phri_env/MobileUR10e-v0", "random-reach-3d")])
-def test_each_row_of_the_vector_limb_is_the_single_limb_through_ends_inside_a_hold(env_id, task):
+@pytest.mark.parametrize(("env_id", "task", "shown"),
+                         [(ENV_ID, "random-reach", False),
+                          ("mm_phri_env/MobileUR10e-v0", "random-reach-3d", True)])
+def test_each_row_of_the_vector_limb_is_the_single_limb_through_ends_inside_a_hold(env_id, task,
+                                                                                   shown):
     """LimbVecEnv row i == HumanLimb on a single env of seed s + i: observations, rewards, ends."""
     from agents.sb3_vec import LimbVecEnv
 
     n, kw = 3, {"tracking_weight": 20.0, "lost_penalty": 10.0, "action_hold": 5,
-                "on_path_reward": 1.0, "shaping_weight": 10.0}
+                "on_path_reward": 1.0, "shaping_weight": 10.0, "observe_resolver_state": shown}
     # 57 control steps is no multiple of the hold: every end falls inside a decision
     vec = LimbVecEnv(gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point",
                                   task=task, max_episode_steps=57), HumanModel(), **kw)

@@ -81,6 +81,11 @@ class ReferenceInfo(Mapping[str, np.ndarray]):
         return f"ReferenceInfo({len(self._arrays['t'])} samples)"
 
 
+#: How many entries end the observation with the resolver's own state (m and γ): what a person
+#: pushing on the robot cannot perceive (a learned person's limb leaves them out by default).
+RESOLVER_STATE_SIZE = 2
+
+
 def fill_observation(obs: np.ndarray, planar: bool, ee: np.ndarray, ee_vel: np.ndarray,
                      pose_err: np.ndarray, q: np.ndarray, qd: np.ndarray, m: Any, gamma: Any) -> None:
     """Write the observation (layout in :class:`MMPhriEnv`'s docstring) into ``obs``.
