@@ -49,7 +49,11 @@ def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--config", type=Path, default=None, help="a study TOML file")
     p.add_argument("--out", type=Path, default=Path("results/study"), help="output folder")
-    p.add_argument("--resolvers", default=None, help="comma-separated presets")
+    p.add_argument("--resolvers", default=None,
+                   help="comma-separated resolver names (presets, or registered by an --import)")
+    p.add_argument("--import", dest="imports", action="append", default=[], metavar="MODULE",
+                   help="a module imported here and in every worker first (e.g. one that "
+                        "registers a resolver with register_resolver); repeat for several")
     p.add_argument("--tasks", default=None, help="comma-separated task names")
     p.add_argument("--profiles", default=None, help="comma-separated profiles ('' for none)")
     p.add_argument("--users", type=int, default=None, help="people per profile")
@@ -71,6 +75,8 @@ def main(argv: list[str] | None = None) -> None:
         data["seeds"] = [int(s) for s in args.seeds.split(",")]
     if args.policy:
         data["policies"] = [_policy(arg) for arg in args.policy]
+    if args.imports:
+        data["imports"] = [*data.get("imports", []), *args.imports]
     config = StudyConfig.from_mapping(data)
     start = time.perf_counter()
     rows = run_study(config, args.out, backend=args.backend, workers=args.workers,

@@ -70,7 +70,7 @@ from agents.learned import (
 )
 from mm_phri_env.exceptions import InvalidParameterError
 from mm_phri_env.kinematics.poses import linear_axes
-from mm_phri_env.redundancy import preset_names
+from mm_phri_env.redundancy import resolver_names
 
 #: Seeds of the held-out evaluation start here; training and EvalCallback seeds stay below.
 HELDOUT_SEED = 1_000_000
@@ -516,8 +516,8 @@ def main(argv: list[str] | None = None) -> None:
     mode = "resume" if args.resume else "overwrite" if args.overwrite else "new"
     resolvers = args.resolvers.split(",") if args.resolvers else [args.resolver]
     for r in resolvers:
-        if r not in preset_names():
-            raise InvalidParameterError(f"unknown resolver {r!r}; valid: {', '.join(preset_names())}")
+        if r not in resolver_names():
+            raise InvalidParameterError(f"unknown resolver {r!r}; valid: {', '.join(resolver_names())}")
     if args.steps < 1 or args.n_envs < 1:
         raise InvalidParameterError("--steps and --n-envs must be >= 1")
     if args.vector_envs < 0:

@@ -184,11 +184,8 @@ def test_bad_actions_get_the_same_errors_and_draw_nothing(env_id):
 class _OwnResolver(Resolver):
     name = "own"
 
-    def _configure(self, params, opts):
-        """No kernel parameters: this resolver overrides solve()."""
-
-    def solve(self, q, xdot):
-        return make_resolver("mpp", self.robot).solve(q, xdot)
+    def solve_rows(self, q, xdot):
+        return make_resolver("mpp", self.robot).solve_rows(q, xdot)
 
 
 class _OwnTask(RandomReachTask):

@@ -190,7 +190,7 @@ class MMPhriEnv(gym.Env):
                 raise InvalidParameterError(f"{label} must be a dict or None, got {kw!r}")
         if isinstance(resolver, Resolver):
             if resolver_kwargs:
-                raise InvalidParameterError("resolver_kwargs only apply to a preset name")
+                raise InvalidParameterError("resolver_kwargs only apply to a resolver name")
             r = resolver.robot
             if (r.n, r.n_platform, r.task_rows) != (robot.n, robot.n_platform, robot.task_rows):
                 raise InvalidParameterError(

@@ -39,7 +39,7 @@ from numba import njit
 from mm_phri_env._validation import as_real_array
 from mm_phri_env.exceptions import InvalidShapeError, NonFiniteInputError
 from mm_phri_env.kinematics._pose_kernels import last_within, nearest_within, planar_error, spatial_error
-from mm_phri_env.redundancy import Resolver
+from mm_phri_env.redundancy import KernelResolver
 from mm_phri_env.redundancy import _kernels as K
 from mm_phri_env.redundancy.base import UNFIT_MESSAGE
 from mm_phri_env.rewards import HUGE_SPEED
@@ -83,9 +83,12 @@ def fast_path_refusal(env: MMPhriEnv) -> str | None:
             and bm.n_modules != len(plant._steer_act)):
         return (f"the swerve base has {bm.n_modules} modules and the drawn robot "
                 f"{len(plant._steer_act)}")
-    solve = type(env.resolver).solve
-    if solve is not Resolver.solve:
-        return f"the resolver {type(env.resolver).__name__} overrides solve()"
+    res = type(env.resolver)
+    if not issubclass(res, KernelResolver):
+        return f"the resolver {res.__name__} has no compiled kernel (it is no KernelResolver)"
+    if any(getattr(res, m) is not getattr(KernelResolver, m)
+           for m in ("solve", "solve_rows", "_rows", "_kernel_rows")):
+        return f"the resolver {res.__name__} overrides how the kernel is called"
     task_cls = type(env.task)
     if task_cls.update is not Task.update or task_cls.status is not Task.status:
         return f"the task {task_cls.__name__} overrides update() or status()"

@@ -8,12 +8,12 @@ from mm_phri_env.exceptions import InvalidParameterError, check_nonnegative, che
 from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.redundancy import _kernels as K
 from mm_phri_env.redundancy.activation import GAMMA_MIN, M_A, check_activation_params
-from mm_phri_env.redundancy.base import Resolver
+from mm_phri_env.redundancy.base import KernelResolver
 
 SECONDARY_MODES = {"simple": K.SECONDARY_SIMPLE, "dynamic": K.SECONDARY_DYNAMIC}
 
 
-class ProjectedGradient(Resolver):
+class ProjectedGradient(KernelResolver):
     """q̇ = J_w⁺ ẋ + (I − J_wm⁺ J) k₀ ∇m with manipulability-driven weights.
 
     The primary weights W = diag((1 − γ) I_np, γ I_nm) keep the platform still while the arm's

@@ -6,7 +6,7 @@ import numpy as np
 
 from mm_phri_env.exceptions import InvalidParameterError, InvalidShapeError, NonFiniteInputError
 from mm_phri_env.redundancy import _kernels as K
-from mm_phri_env.redundancy.base import Resolver
+from mm_phri_env.redundancy.base import KernelResolver
 
 
 def weighted_pinv(J: object, weights: object, rcond: float = 1e-12) -> np.ndarray:
@@ -40,7 +40,7 @@ def weighted_pinv(J: object, weights: object, rcond: float = 1e-12) -> np.ndarra
     return s[..., :, None] * np.linalg.pinv(Ja * s[..., None, :], rcond=rcond)
 
 
-class Pseudoinverse(Resolver):
+class Pseudoinverse(KernelResolver):
     """MPP: the minimum-norm solution q̇ = J⁺ ẋ, with no null-space term (the paper's baseline).
 
     Every joint costs the same, so the platform moves whenever that shortens ‖q̇‖, however well the

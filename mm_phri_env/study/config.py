@@ -5,7 +5,8 @@ A study is a TOML file or command-line flags (``scripts/evaluate.py``). Its keys
 | key | default | meaning |
 |---|---|---|
 | ``env`` | ``"mm_phri_env/PlanarMM-v0"`` | environment id |
-| ``resolvers`` | ``["mpp", "pg-exp1"]`` | resolver presets; ``mpp`` is the baseline of the paired tests |
+| ``resolvers`` | ``["mpp", "pg-exp1"]`` | resolver names (see ``imports``); ``mpp`` is the baseline |
+| ``imports`` | ``[]`` | modules imported first, here and in every worker (``register_resolver``) |
 | ``tasks`` | ``["paper-rectangle"]`` | task names the env accepts |
 | ``profiles`` | ``["expert", "novice", "elderly", "impaired"]`` | synthetic user profiles |
 | ``users`` | ``8`` | people drawn per profile |
@@ -31,11 +32,51 @@ import gymnasium as gym
 
 from mm_phri_env._validation import check_mapping, check_path
 from mm_phri_env.exceptions import InvalidParameterError, UnknownNameError
-from mm_phri_env.redundancy import preset_names
+from mm_phri_env.redundancy import resolver_names
 from mm_phri_env.tasks import TASKS
 
 ENVS = ("mm_phri_env/PlanarMM-v0", "mm_phri_env/MobileUR10e-v0")
 PROFILE_NAMES = ("expert", "novice", "elderly", "impaired")
+
+
+def import_modules(names: tuple[str, ...] | list[str]) -> None:
+    """Import the modules a study names (``imports``), e.g. one that registers a resolver.
+
+    A name ending in ``.py`` is a file, imported once per process under its stem's name; any other
+    name is a module on the path.
+
+    Raises:
+        InvalidParameterError: naming a module that cannot be imported, and why.
+    """
+    import hashlib
+    import importlib
+    import importlib.util
+    import sys
+
+    for name in names:
+        try:
+            if name.endswith(".py"):
+                path = Path(name).resolve()
+                digest = hashlib.sha1(str(path).encode()).hexdigest()[:12]
+                key = f"_mm_phri_study_import_{path.stem}_{digest}"
+                if key in sys.modules:
+                    continue
+                if not path.is_file():
+                    raise FileNotFoundError(f"no file {str(path)!r}")
+                spec = importlib.util.spec_from_file_location(key, path)
+                assert spec is not None and spec.loader is not None
+                module = importlib.util.module_from_spec(spec)
+                sys.modules[key] = module
+                try:
+                    spec.loader.exec_module(module)
+                except BaseException:
+                    del sys.modules[key]
+                    raise
+            else:
+                importlib.import_module(name)
+        except Exception as err:  # any failure of a user's module is reported as one named error
+            raise InvalidParameterError(
+                f"study import {name!r} failed: {type(err).__name__}: {err}") from err
 
 
 @dataclass(frozen=True)
@@ -59,11 +100,18 @@ class StudyConfig:
     max_seconds: float | None = None
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     save_episodes: int = 1
+    imports: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.env not in ENVS:
             raise UnknownNameError("env", self.env, ENVS)
-        for name, values, valid in (("resolver", self.resolvers, preset_names()),
+        if isinstance(self.imports, str) or not isinstance(self.imports, list | tuple) \
+                or not all(isinstance(m, str) and m for m in self.imports):
+            raise InvalidParameterError(f"imports must be a list of module names, got {self.imports!r}")
+        object.__setattr__(self, "imports", tuple(  # files by absolute path: workers may start elsewhere
+            str(Path(m).resolve()) if m.endswith(".py") else m for m in self.imports))
+        import_modules(self.imports)
+        for name, values, valid in (("resolver", self.resolvers, resolver_names()),
                                     ("task", self.tasks, tuple(TASKS)),
                                     ("profile", self.profiles, PROFILE_NAMES)):
             if isinstance(values, str) or not all(isinstance(v, str) for v in values):

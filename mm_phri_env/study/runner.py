@@ -59,8 +59,13 @@ def jobs(config: StudyConfig, out: Path) -> list[dict[str, Any]]:
                 for seed in config.seeds:
                     out_jobs.append({"resolver": resolver, "task": task, "seed": seed, **op,
                                      "env": config.env, "env_kwargs": config.env_kwargs,
-                                     "max_seconds": config.max_seconds})
+                                     "max_seconds": config.max_seconds,
+                                     "imports": list(config.imports)})
     return out_jobs
+
+
+#: Study keys added after studies were first written, with the value an older study meant.
+LATER_KEYS: dict[str, Any] = {"imports": []}
 
 
 def job_key(row: dict[str, Any]) -> tuple[str, ...]:
@@ -83,6 +88,9 @@ def run_job(job: dict[str, Any], episode_path: str | None = None) -> dict[str, A
 
     import mm_phri_env  # noqa: F401  (registers the envs in a worker)
     from agents import PolicyOperator, ScriptedOperator, TrajectoryOperator, load_population
+    from mm_phri_env.study.config import import_modules
+
+    import_modules(job.get("imports", ()))  # a worker's fresh interpreter: the user's resolvers
     from mm_phri_env.metrics import episode_metrics
     from mm_phri_env.study.episode_log import record_episode
 
@@ -194,7 +202,8 @@ def run_study(config: StudyConfig, out: str | os.PathLike[str], backend: str = "
     record = {"config": config.to_dict(), "package_version": mm_phri_env.__version__}
     if cfg_path.is_file():
         old = json.loads(cfg_path.read_text(encoding="utf-8"))
-        if old.get("config") != record["config"]:
+        # keys added since a study was written read as their defaults
+        if {**LATER_KEYS, **old.get("config", {})} != record["config"]:
             raise InvalidParameterError(
                 f"{str(out)!r} holds a study of another configuration; use a new folder")
     else:
