@@ -15,6 +15,7 @@ from typing import Any, TypeVar, cast
 import numpy as np
 
 from mm_phri_env._validation import as_real_array
+from mm_phri_env.episode_log import EpisodeLog
 from mm_phri_env.exceptions import (
     InvalidParameterError,
     check_instance,
@@ -22,7 +23,6 @@ from mm_phri_env.exceptions import (
     check_open_unit,
     check_positive,
 )
-from mm_phri_env.study.episode_log import EpisodeLog
 
 _F = TypeVar("_F", bound=Callable[..., Any])
 

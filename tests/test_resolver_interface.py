@@ -162,7 +162,7 @@ def test_registration_is_checked_where_it_enters():
     finally:
         unregister_resolver("not-a-resolver")
         unregister_resolver("wrong-robot")
-    with pytest.raises(UnknownNameError, match="valid choices: .*mpp"):
+    with pytest.raises(UnknownNameError, match=r"valid choices: .*mpp"):
         make_resolver("dls-typo", robot)
     with pytest.raises(InvalidParameterError, match="takes no option"):
         make_resolver("mpp", robot, beta=0.3)

@@ -276,7 +276,7 @@ class MMPhriEnv(gym.Env):
         #: Why a step takes the general path (None: the compiled fast path runs); looked at again
         #: at each reset, so a component swapped between episodes is seen.
         self.fast_path_refusal: str | None = (
-            fast_path_refusal(self) if fast_path else "fast_path=False was given")
+            fast_path_refusal(self, MMPhriEnv) if fast_path else "fast_path=False was given")
         self._fast = FastPath(self) if self.fast_path_refusal is None else None
 
     @property
@@ -359,7 +359,7 @@ class MMPhriEnv(gym.Env):
         self.time_limit_steps = max(1, math.ceil(self.time_limit / self.control_dt - 1e-9))
         info["time_limit"] = self.time_limit
         if self._fast_wanted:
-            refusal = fast_path_refusal(self)
+            refusal = fast_path_refusal(self, MMPhriEnv)
             if (refusal is None) != (self._fast is not None):
                 self._fast = FastPath(self) if refusal is None else None
             self.fast_path_refusal = refusal

@@ -71,8 +71,12 @@ _SITE = mujoco.mjtObj.mjOBJ_SITE
 OK, NONFINITE_ACTION, UNFIT = -1, -4, -3
 
 
-def fast_path_refusal(env: MMPhriEnv) -> str | None:
-    """Why ``env`` must take the general path, or None when the compiled one reproduces it."""
+def fast_path_refusal(env: MMPhriEnv, base_class: type[MMPhriEnv]) -> str | None:
+    """Why ``env`` must take the general path, or None when the compiled one reproduces it.
+
+    ``base_class`` is the env base class whose state reads and info the compiled path reproduces
+    (passed in, so this lower module never imports the env's).
+    """
     plant = env.plant
     if type(plant) not in FAST_PLANTS:
         return f"the plant is a {type(plant).__name__}, not one of this package's MuJoCo plants"
@@ -92,10 +96,8 @@ def fast_path_refusal(env: MMPhriEnv) -> str | None:
     task_cls = type(env.task)
     if task_cls.update is not Task.update or task_cls.status is not Task.status:
         return f"the task {task_cls.__name__} overrides update() or status()"
-    from mm_phri_env.envs.base import MMPhriEnv
-
     for name in ("_info", "_get_obs", "_read_plant"):
-        if getattr(type(env), name) is not getattr(MMPhriEnv, name):
+        if getattr(type(env), name) is not getattr(base_class, name):
             return f"{type(env).__name__} overrides {name}()"
     return None
 

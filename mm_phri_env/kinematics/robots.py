@@ -196,12 +196,14 @@ def _manipulability_scale(robot: Robot, known: dict[tuple[int, ...], float]) -> 
     if rows in known:
         scale = known[rows]
     else:  # explicit rows: the best of a seeded random sample of arm configurations
-        from mm_phri_env.redundancy.manipulability import manipulability
-
         rng = np.random.default_rng(0)
         Q = rng.uniform(-PI, PI, size=(20000, robot.n))
         Q[:, : robot.n_platform] = 0.0
-        scale = float(np.max(manipulability(robot, Q)))
+        # Yoshikawa's index √det(J_a J_aᵀ) of the arm's rows, from the chain alone (the
+        # resolvers' compiled form of it lives a layer up, in mm_phri_env.redundancy)
+        Ja = robot.chain.jacobian(Q)[:, list(rows), robot.n_platform:]
+        det = np.linalg.det(Ja @ np.swapaxes(Ja, 1, 2))
+        scale = float(np.sqrt(np.max(np.maximum(det, 0.0))))
         if scale <= 0.0:
             raise InvalidParameterError(
                 f"manipulability_rows {rows} give zero manipulability everywhere")

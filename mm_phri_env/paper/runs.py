@@ -12,9 +12,9 @@ from typing import Any, NamedTuple, Protocol
 import gymnasium as gym
 import numpy as np
 
+from mm_phri_env.episode_log import record_episode
 from mm_phri_env.exceptions import InvalidParameterError
 from mm_phri_env.paper.logs import RunLog
-from mm_phri_env.study.episode_log import record_episode
 
 
 class _Operator(Protocol):  # the shape of agents.Operator, without importing agents

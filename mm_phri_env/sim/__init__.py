@@ -1,12 +1,7 @@
 """The plants: the protocol, MuJoCo and kinematic plants, MJCF models and platform base models."""
 
-from mm_phri_env.sim.base_models import (
-    BASE_MODELS,
-    BaseModel,
-    IdealBase,
-    LaggedBase,
-    make_base_model,
-)
+from mm_phri_env.sim.base_models import BaseModel, IdealBase, LaggedBase
+from mm_phri_env.sim.base_registry import BASE_MODELS, make_base_model
 from mm_phri_env.sim.kinematic_plant import KinematicPlant
 from mm_phri_env.sim.mobile_ur10e_plant import MobileUR10ePlant
 from mm_phri_env.sim.mujoco_plant import ASSETS_DIR, MujocoPlant, PlanarPlant

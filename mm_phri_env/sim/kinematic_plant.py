@@ -9,7 +9,8 @@ import numpy as np
 from mm_phri_env._validation import as_fixed, check_rng
 from mm_phri_env.exceptions import InvalidParameterError, check_positive
 from mm_phri_env.kinematics.robots import Robot
-from mm_phri_env.sim.base_models import BaseModel, BaseModelSpec, make_base_model
+from mm_phri_env.sim.base_models import BaseModel, BaseModelSpec
+from mm_phri_env.sim.base_registry import make_base_model
 from mm_phri_env.sim.plant import Plant
 
 

@@ -6,6 +6,6 @@ configuration, runner and summary live in :mod:`mm_phri_env.study.config`,
 drives them), imported from their modules.
 """
 
-from mm_phri_env.study.episode_log import FIELDS, EpisodeLog, record_episode
+from mm_phri_env.episode_log import FIELDS, EpisodeLog, record_episode
 
 __all__ = ["FIELDS", "EpisodeLog", "record_episode"]

@@ -88,11 +88,11 @@ def run_job(job: dict[str, Any], episode_path: str | None = None) -> dict[str, A
 
     import mm_phri_env  # noqa: F401  (registers the envs in a worker)
     from agents import PolicyOperator, ScriptedOperator, TrajectoryOperator, load_population
+    from mm_phri_env.episode_log import record_episode
+    from mm_phri_env.metrics import episode_metrics
     from mm_phri_env.study.config import import_modules
 
     import_modules(job.get("imports", ()))  # a worker's fresh interpreter: the user's resolvers
-    from mm_phri_env.metrics import episode_metrics
-    from mm_phri_env.study.episode_log import record_episode
 
     env = gym.make(job["env"], resolver=job["resolver"], task=job["task"], **job["env_kwargs"])
     if job["max_seconds"] is not None:  # cut short; otherwise the env's own time limit applies

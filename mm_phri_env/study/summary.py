@@ -241,7 +241,7 @@ def velocity_scatter(episode_paths: list[Path], path: str | PathLike[str]) -> Pa
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    from mm_phri_env.study.episode_log import EpisodeLog
+    from mm_phri_env.episode_log import EpisodeLog
 
     if not isinstance(episode_paths, list | tuple):
         raise InvalidTypeError(f"episode_paths must be a list of paths, got {episode_paths!r:.80}")
