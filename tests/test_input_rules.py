@@ -34,6 +34,44 @@ def test_the_wrong_kind_of_object_gets_a_named_error():
     assert issubclass(InvalidTypeError, TypeError) and issubclass(InvalidTypeError, MMPhriError)
 
 
+@pytest.mark.parametrize(("make", "error", "message"), [
+    (lambda: make_resolver("pg-exp1", planar_2p3r(), secondary=["simple"]), InvalidParameterError,
+     "secondary must be one of simple, dynamic"),
+    (lambda: _sensor(seed=-1), InvalidParameterError, "seed must be an integer >= 0"),
+    (lambda: _sensor(seed="a"), InvalidTypeError, "seed must be an integer"),
+    (lambda: _sensor(seed=1.5), InvalidTypeError, "seed must be an integer"),
+    (lambda: planar_2p3r(manipulability_rows=[[0]]), InvalidTypeError,
+     "manipulability_rows must be one of"),
+    (lambda: planar_2p3r(platform_speed="fast"), InvalidTypeError, "platform_speed must be a real"),
+    (lambda: planar_2p3r(arm_speed=-1.0), InvalidParameterError, "arm_speed"),
+    (lambda: _ur10e(yaw="yes"), InvalidTypeError, "yaw must be True or False"),
+    (lambda: _ur10e(yaw_speed=float("nan")), InvalidParameterError, "yaw_speed"),
+    (lambda: _task("edge-and-back", repeats="a"), InvalidTypeError, "repeats must be an integer"),
+    (lambda: _task("edge-and-back", repeats=float("nan")), InvalidTypeError, "repeats"),
+])
+def test_helpers_outside_the_env_refuse_junk_with_named_errors(make, error, message):
+    with pytest.raises(error, match=message):
+        make()
+
+
+def _sensor(**kw):
+    from mm_phri_env.control import ForceTorqueSensor
+
+    return ForceTorqueSensor(3, 0.01, **kw)
+
+
+def _ur10e(**kw):
+    from mm_phri_env.kinematics import mobile_ur10e
+
+    return mobile_ur10e(**kw)
+
+
+def _task(name, **kw):
+    from mm_phri_env.tasks import make_task
+
+    return make_task(name, **kw)
+
+
 def test_values_outside_their_domain_are_refused():
     with pytest.raises(InvalidParameterError, match=r"gamma must lie in \[0, 1\]"):
         primary_weights(2.0, 2, 3)

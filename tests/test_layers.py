@@ -103,7 +103,7 @@ def test_no_import_cycles():
         state[m] = 1
         path.append(m)
         for n in sorted(g[m]):
-            assert state.get(n) != 1, "import cycle: " + " -> ".join(path[path.index(n):] + [n])
+            assert state.get(n) != 1, "import cycle: " + " -> ".join([*path[path.index(n):], n])
             if n not in state:
                 visit(n)
         path.pop()

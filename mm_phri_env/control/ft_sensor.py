@@ -9,13 +9,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from mm_phri_env._validation import as_fixed, check_rng
+from mm_phri_env._validation import as_fixed, check_int, check_rng
 from mm_phri_env.exceptions import InvalidParameterError, check_positive
 
 
 def low_pass(state: np.ndarray, u: np.ndarray, alpha: float) -> np.ndarray:
     """One step of the filter, ``y + α (u − y)``, for one wrench (n,) or a batch (N, n)."""
     return state + alpha * (u - state)
+
+
+def _check_seed(seed: object) -> int | None:
+    """A generator seed: None or an integer >= 0 (named errors, not numpy's)."""
+    return None if seed is None else check_int("seed", seed, 0)
 
 
 class ForceTorqueSensor:
@@ -57,7 +62,7 @@ class ForceTorqueSensor:
         else:
             self.cutoff_hz = check_positive("cutoff_hz", cutoff_hz)
             self.alpha = float(1.0 - np.exp(-2.0 * np.pi * self.cutoff_hz * self.control_dt))
-        self._rng = np.random.default_rng(seed)
+        self._rng = np.random.default_rng(_check_seed(seed))
         self._noisy = bool(np.any(self.noise_std > 0))
         self._state: np.ndarray | None = None
 
@@ -66,7 +71,7 @@ class ForceTorqueSensor:
         if rng is not None:
             self._rng = check_rng("rng", rng)
         elif seed is not None:
-            self._rng = np.random.default_rng(seed)
+            self._rng = np.random.default_rng(_check_seed(seed))
         self._state = None
 
     def sense(self, wrench: object) -> np.ndarray:

@@ -14,7 +14,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mm_phri_env.exceptions import InvalidParameterError, UnknownNameError, check_nonnegative
+from mm_phri_env.exceptions import (
+    InvalidParameterError,
+    InvalidTypeError,
+    UnknownNameError,
+    check_nonnegative,
+    check_positive,
+)
 from mm_phri_env.kinematics.chain import DHChain, DHJoint
 from mm_phri_env.kinematics.poses import TASK_LAYOUTS, pose_from_transform
 
@@ -215,6 +221,11 @@ def _rows(choice: str | Sequence[int], table: dict[str, tuple[int, ...]]) -> tup
         if choice not in table:
             raise UnknownNameError("manipulability_rows", choice, table)
         return table[choice]
+    if not isinstance(choice, Sequence | np.ndarray) or not all(
+            isinstance(r, int | np.integer) and not isinstance(r, bool) for r in choice):
+        raise InvalidTypeError(
+            f"manipulability_rows must be one of {', '.join(table)} or a sequence of row indices "
+            f"(integers 0-5), got {choice!r:.80}")
     return tuple(int(r) for r in choice)
 
 
@@ -238,6 +249,8 @@ def planar_2p3r(
     Returns:
         The robot, n = 5, n_platform = 2.
     """
+    check_positive("platform_speed", platform_speed)
+    check_positive("arm_speed", arm_speed)
     joints = (
         DHJoint("prismatic", theta=-PI / 2, alpha=-PI / 2, name="platform_y"),
         DHJoint("prismatic", theta=-PI / 2, alpha=-PI / 2, name="platform_x"),
@@ -306,7 +319,11 @@ def mobile_ur10e(
     Returns:
         The robot, n = 8 (9 with yaw), n_platform = 2 (3 with yaw).
     """
+    if not isinstance(yaw, bool | np.bool_):
+        raise InvalidTypeError(f"yaw must be True or False, got {yaw!r:.80}")
     check_nonnegative("mount_height", mount_height)
+    check_positive("platform_speed", platform_speed)
+    check_positive("yaw_speed", yaw_speed)
     # Base rotation with z0 = world x; the two prismatic links then end with world orientation.
     base = np.array([[0, 0, 1, 0], [1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 0, 1.0]])
     joints = [

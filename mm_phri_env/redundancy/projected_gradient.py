@@ -59,7 +59,7 @@ class ProjectedGradient(KernelResolver):
         rcond: float = 1e-12,
     ) -> None:
         check_activation_params(beta, tau, m_a, gamma_min)
-        if secondary not in SECONDARY_MODES:
+        if not isinstance(secondary, str) or secondary not in SECONDARY_MODES:
             raise InvalidParameterError(
                 f"secondary must be one of {', '.join(SECONDARY_MODES)}, got {secondary!r}"
             )

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from mm_phri_env.exceptions import InvalidParameterError, UnknownNameError
+from mm_phri_env.exceptions import InvalidParameterError, InvalidTypeError, UnknownNameError
 from mm_phri_env.tasks.base import Task, TaskStatus
 from mm_phri_env.tasks.edge_and_back import EdgeAndBackTask
 from mm_phri_env.tasks.path import PaperRectangleTask
@@ -49,6 +49,8 @@ def make_task(task: str | Task, **kwargs: Any) -> Task:
         raise UnknownNameError("task", task, TASKS)
     try:
         return TASKS[task](**kwargs)
+    except InvalidTypeError:  # a value of the wrong kind, already named
+        raise
     except TypeError as exc:  # unexpected or missing keyword arguments
         raise InvalidParameterError(f"bad arguments for task {task!r}: {exc}") from exc
 

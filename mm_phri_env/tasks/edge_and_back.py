@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mm_phri_env._validation import as_real_array
+from mm_phri_env._validation import as_real_array, check_int
 from mm_phri_env.exceptions import InvalidParameterError, InvalidShapeError, check_positive
 from mm_phri_env.kinematics.robots import Robot
 from mm_phri_env.tasks.base import Task
@@ -51,9 +51,7 @@ class EdgeAndBackTask(Task):
                  tolerance: float = 0.05, lost_distance: float = 0.75) -> None:
         super().__init__(tolerance, lost_distance, speed, accel)
         self.distance = check_positive("distance", distance)
-        if isinstance(repeats, bool) or int(repeats) != repeats or repeats < 1:
-            raise InvalidParameterError(f"repeats must be an integer >= 1, got {repeats!r}")
-        self.repeats = int(repeats)
+        self.repeats = check_int("repeats", repeats, 1)
         if isinstance(rest, bool) or not isinstance(rest, int | float) or not 0 <= rest < 1e4:
             raise InvalidParameterError(f"rest must be a number of seconds in [0, 1e4), got {rest!r}")
         self.rest = float(rest)
