@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 
 import mm_phri_env  # noqa: F401
+from mm_phri_env.control import ForceTorqueSensor
 from mm_phri_env.envs.vector import MMPhriVectorEnv
-from mm_phri_env.exceptions import MMPhriError
+from mm_phri_env.exceptions import InvalidTypeError, MMPhriError
 
 CASES = [
     ("mm_phri_env/PlanarMM-v0", {"task": "random-reach", "sensor_noise": 1.0, "sensor_cutoff_hz": 20.0,
@@ -139,3 +140,42 @@ def test_one_sub_env_beyond_the_kernels_range_does_not_change_the_others():
         np.testing.assert_array_equal(info["qdot"][0], inf["qdot"])
         np.testing.assert_array_equal(obs[0], o)
         assert rew[0] == r
+
+
+def test_the_sub_envs_sensor_and_admittance_never_go_stale():
+    import copy
+
+    vec = gym.make_vec("mm_phri_env/PlanarMM-v0", num_envs=3,
+                       vectorization_mode="vector_entry_point", task="random-reach",
+                       sensor_noise=0.5, sensor_cutoff_hz=20.0).unwrapped
+    vec.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        _, _, _, _, info = vec.step(rng.uniform(-1, 1, (3, 3)))
+    for i, e in enumerate(vec.envs):
+        np.testing.assert_array_equal(e.admittance.velocity, info["xdot"][i])
+        np.testing.assert_array_equal(e.sensor._state, info["sensed_wrench"][i])
+    twin = copy.deepcopy(vec)  # a copy's sub-envs are bound to the copy's rows
+    _, _, _, _, info2 = twin.step(np.ones((3, 3)) * 0.3)
+    for i, e in enumerate(twin.envs):
+        np.testing.assert_array_equal(e.admittance.velocity, info2["xdot"][i])
+    np.testing.assert_array_equal(vec.envs[0].admittance.velocity, info["xdot"][0])  # untouched
+
+
+class _DoublingSensor(ForceTorqueSensor):
+    def sense_unchecked(self, wrench):
+        return 2.0 * super().sense_unchecked(wrench)
+
+
+def test_a_sensor_of_your_own_is_used_by_the_single_env_and_refused_by_the_vector_env():
+    env = gym.make("mm_phri_env/PlanarMM-v0", task="random-reach").unwrapped
+    env.sensor = _DoublingSensor(3, env.control_dt)
+    env.reset(seed=0)
+    assert "sensor is a _DoublingSensor" in env.fast_path_refusal and env._fast is None
+    _, _, _, _, info = env.step(np.array([0.5, 0.0, 0.0]))
+    np.testing.assert_allclose(info["sensed_wrench"], 2.0 * info["measured_wrench"], rtol=1e-12)
+    vec = gym.make_vec("mm_phri_env/PlanarMM-v0", num_envs=2,
+                       vectorization_mode="vector_entry_point", task="random-reach").unwrapped
+    vec.envs[1].sensor = _DoublingSensor(3, env.control_dt)
+    with pytest.raises(InvalidTypeError, match=r"sub-env 1's sensor is a _DoublingSensor"):
+        vec.reset(seed=0)

@@ -37,6 +37,8 @@ import numpy as np
 from numba import njit
 
 from mm_phri_env._validation import as_real_array
+from mm_phri_env.control.admittance import AdmittanceController
+from mm_phri_env.control.ft_sensor import ForceTorqueSensor
 from mm_phri_env.exceptions import InvalidShapeError, NonFiniteInputError
 from mm_phri_env.kinematics._pose_kernels import last_within, nearest_within, planar_error, spatial_error
 from mm_phri_env.redundancy import KernelResolver
@@ -87,6 +89,10 @@ def fast_path_refusal(env: MMPhriEnv, base_class: type[MMPhriEnv]) -> str | None
             and bm.n_modules != len(plant._steer_act)):
         return (f"the swerve base has {bm.n_modules} modules and the drawn robot "
                 f"{len(plant._steer_act)}")
+    for what, obj, cls in (("sensor", env.sensor, ForceTorqueSensor),
+                           ("admittance", env.admittance, AdmittanceController)):
+        if type(obj) is not cls:
+            return f"the {what} is a {type(obj).__name__}, not this package's {cls.__name__}"
     res = type(env.resolver)
     if not issubclass(res, KernelResolver):
         return f"the resolver {res.__name__} has no compiled kernel (it is no KernelResolver)"

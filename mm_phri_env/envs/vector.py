@@ -29,13 +29,14 @@ from gymnasium.vector.utils import batch_space
 
 from mm_phri_env import rewards as R
 from mm_phri_env._validation import as_real_array, check_int
-from mm_phri_env.control.admittance import advance
-from mm_phri_env.control.ft_sensor import low_pass
+from mm_phri_env.control.admittance import AdmittanceController, advance
+from mm_phri_env.control.ft_sensor import ForceTorqueSensor, low_pass
 from mm_phri_env.envs.base import REWARD_NAMES, MMPhriEnv, fill_observation
 from mm_phri_env.envs.fast_path import FastPath, FastRows
 from mm_phri_env.exceptions import (
     InvalidParameterError,
     InvalidShapeError,
+    InvalidTypeError,
     MMPhriError,
     NonFiniteInputError,
 )
@@ -107,8 +108,9 @@ class MMPhriVectorEnv(VectorEnv):
         self._bias, self._alpha, self._noisy = s.bias, s.alpha, s.noisy
         self._coefficients = e0.admittance.coefficients
         N, t, n = self.num_envs, self._t, self._n
+        # the F/T filter's and the admittance's states; each sub-env's sensor and admittance hold
+        # views of their rows (bound at reset), so they never go stale
         self._sensor_state = np.zeros((N, t))
-        self._sensor_fresh = np.ones(N, dtype=bool)
         self._adm_x = np.zeros((N, t))
         self._adm_v = np.zeros((N, t))
         self._q = np.zeros((N, n))
@@ -172,9 +174,12 @@ class MMPhriVectorEnv(VectorEnv):
         elif self._fast_rows is not None:
             self._fast_rows.rebind(i)  # the task's new path
         self._obs[i] = obs
-        self._sensor_fresh[i] = True
+        self._check_components(i)
+        # a fresh filter starts from the bias (ForceTorqueSensor.sense_unchecked's first step)
+        self._sensor_state[i] = self._bias
         self._adm_x[i] = env.admittance.position
         self._adm_v[i] = env.admittance.velocity
+        self._bind(i)
         self._q[i], self._qd[i], self._ee[i], self._ee_vel[i] = env._q, env._qd, env._ee, env._ee_vel
         self._target[i] = env._status.target
         self._m[i], self._gamma[i] = env._last["manipulability"], env._last["gamma"]
@@ -184,6 +189,38 @@ class MMPhriVectorEnv(VectorEnv):
         self._limits[i] = env.time_limit_steps
         self._autoreset[i] = False
         return info
+
+    def _check_components(self, i: int) -> None:
+        """Refuse a sub-env whose F/T signal model or admittance the batched step would ignore.
+
+        Raises:
+            InvalidTypeError: naming the sub-env and the component (use the single env for it).
+        """
+        env = self.envs[i]
+        e0 = self.envs[0]
+        for what, obj, cls in (("sensor", env.sensor, ForceTorqueSensor),
+                               ("admittance", env.admittance, AdmittanceController)):
+            if type(obj) is not cls:
+                raise InvalidTypeError(
+                    f"sub-env {i}'s {what} is a {type(obj).__name__}; the vector env steps the "
+                    f"{cls.__name__} of the env's settings itself, so a {what} of your own would "
+                    f"be ignored: use it with the single env (gym.make)")
+        s, s0 = env.sensor, e0.sensor
+        if not (np.array_equal(s.bias, s0.bias) and s.alpha == s0.alpha
+                and np.array_equal(s.noise_std, s0.noise_std)
+                and all(np.array_equal(a, b) for a, b in zip(env.admittance.coefficients,
+                                                             e0.admittance.coefficients,
+                                                             strict=True))):
+            raise InvalidParameterError(
+                f"sub-env {i}'s sensor or admittance settings differ from sub-env 0's; the vector "
+                f"env steps one setting for all")
+
+    def _bind(self, i: int) -> None:
+        """Point sub-env i's sensor and admittance state at its rows of the batched state."""
+        env = self.envs[i]
+        env.sensor._state = self._sensor_state[i]
+        env.admittance.position = self._adm_x[i]
+        env.admittance.velocity = self._adm_v[i]
 
     # -- step -------------------------------------------------------------------------------------
     def step(self, actions: Any, active: np.ndarray | None = None
@@ -255,13 +292,8 @@ class MMPhriVectorEnv(VectorEnv):
             for k, i in enumerate(idx):
                 noise[k] = envs[i].sensor.draw_noise()
             u = u + noise
-        state = self._sensor_state[rows]
-        fresh = self._sensor_fresh[rows]
-        if fresh.any():
-            state[fresh] = self._bias
-        state = low_pass(state, u, self._alpha)
-        self._sensor_state[rows] = state
-        self._sensor_fresh[rows] = False
+        state = low_pass(self._sensor_state[rows], u, self._alpha)
+        self._sensor_state[rows] = state  # in place: the sub-envs' sensors see it
         sensed = state.copy()
         # the admittance (AdmittanceController.step_unchecked, row by row)
         x_new, xdot = advance(self._coefficients, self._adm_x[rows], self._adm_v[rows], sensed)
@@ -410,8 +442,11 @@ class MMPhriVectorEnv(VectorEnv):
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        """Restore what :meth:`__getstate__` kept."""
+        """Restore what :meth:`__getstate__` kept (and the sub-envs' views of the batched state)."""
         self.__dict__.update(state)
+        if self._ready:
+            for i in range(self.num_envs):
+                self._bind(i)
 
     # -- rendering and closing ----------------------------------------------------------------------
     def render(self) -> tuple[np.ndarray, ...] | None:
