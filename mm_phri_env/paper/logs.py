@@ -26,7 +26,8 @@ from mm_phri_env.exceptions import (
 )
 from mm_phri_env.kinematics.robots import planar_2p3r
 
-#: Methods a log may belong to: the MPP baseline and the paper's PG experiments.
+#: The paper's methods: the MPP baseline and its PG experiments (the built-in presets). A log
+#: may also belong to a resolver registered with ``register_resolver``.
 METHODS = ("mpp", "pg-exp1", "pg-exp2", "pg-exp3-simple", "pg-exp3-dynamic", "pg-physical")
 #: Default joint order of ``q``/``qdot`` (the planar robot): two platform translations, then the
 #: three arm revolutes.
@@ -58,7 +59,7 @@ class RunLog:
     """One episode of one method, T control steps.
 
     Attributes:
-        method: One of :data:`METHODS`.
+        method: A resolver name: one of :data:`METHODS` or a registered resolver's.
         t: Time of each step (T,) [s], non-decreasing.
         m: Arm manipulability at each step (T,) [m² for the default translational rows].
         gamma: Activation γ at each step (T,) [-].
@@ -76,7 +77,7 @@ class RunLog:
     The arrays are stored as read-only float64 copies (``segment`` as int64).
 
     Raises:
-        UnknownNameError: if ``method`` is not one of :data:`METHODS`.
+        UnknownNameError: if ``method`` names no resolver.
         InvalidShapeError: if an array has the wrong shape, the lengths differ or T = 0.
         NonFiniteInputError: if an array contains NaN or inf.
         InvalidParameterError: if ``t`` decreases or ``segment`` holds a non-integer or out-of-range
@@ -98,8 +99,10 @@ class RunLog:
     n_segments: int = N_SEGMENTS
 
     def __post_init__(self) -> None:
-        if self.method not in METHODS:
-            raise UnknownNameError("method", self.method, METHODS)
+        from mm_phri_env.redundancy import resolver_names
+
+        if self.method not in resolver_names():
+            raise UnknownNameError("method", self.method, resolver_names())
         names = tuple(str(j) for j in self.joint_names)
         object.__setattr__(self, "joint_names", names)
         n = len(names)
