@@ -26,7 +26,7 @@ voluntary ceiling, fatigue, motor noise and activation, tremor, the hard ceiling
 Two recipes set the defaults of the flags left unset (``RECIPES``): ``--warm-start clone`` (the
 default) clones a spring-damper demonstrator into the policy, freezes the normaliser and
 fine-tunes it with PPO (6–8 minutes here); ``--warm-start none`` learns from scratch
-(2 M decisions, about 20 minutes here).
+(2 M decisions, 20–35 minutes here).
 
 Each run folder gets ``model.zip`` (with a warm start, the policy that did best in SB3's
 ``EvalCallback`` evaluations on their own seeds; from scratch, the last one), ``final_model.zip``
