@@ -531,7 +531,9 @@ class ScriptedOperator:
         target_acc = np.zeros((N, k))
         target_acc[:, :d] = a
         for r in np.flatnonzero(~on["intention"]):
-            ref_pose, ref_vel = self._refs[r]
+            ref = self._refs[r]
+            assert ref is not None, "reset() sets every row's reference"
+            ref_pose, ref_vel = ref
             i = min(int(self._step[r]) + 1, ref_pose.shape[0] - 1)
             target[r], target_vel[r], target_acc[r] = ref_pose[i], ref_vel[i], 0.0
         self._int_pose[ar, w] = target

@@ -562,6 +562,7 @@ class FastPath:
         plant: Any = env.plant  # one of FAST_PLANTS, whose internals this path reproduces
         model, data = plant.model, plant.data
         res = env.resolver
+        assert isinstance(res, KernelResolver)  # fast_path_refusal let no other resolver in
         bm: Any = plant.base_model
         npf = self._np
         empty_i = np.zeros(0, dtype=np.int64)

@@ -63,12 +63,14 @@ class Solution(NamedTuple):
         scale: The joint-speed scale s ∈ (0, 1] (...); 1 when limiting is off or not needed.
     """
 
+    # None only in what a resolver's solve_rows returns: Resolver.solve fills every field, so
+    # the type says what callers of solve get
     qdot: np.ndarray
-    primary: np.ndarray | None = None
-    secondary: np.ndarray | None = None
-    manipulability: np.ndarray | float | None = None
-    gamma: np.ndarray | float | None = None
-    scale: np.ndarray | float | None = None
+    primary: np.ndarray = None  # type: ignore[assignment]
+    secondary: np.ndarray = None  # type: ignore[assignment]
+    manipulability: np.ndarray | float = None  # type: ignore[assignment]
+    gamma: np.ndarray | float = None  # type: ignore[assignment]
+    scale: np.ndarray | float = None  # type: ignore[assignment]
 
 
 def limit_speeds(qdot: np.ndarray, primary: np.ndarray, secondary: np.ndarray,

@@ -83,7 +83,7 @@ def unregister_resolver(name: str) -> None:
 
 def _option_names(fn: Callable[..., Any]) -> tuple[tuple[str, ...], bool]:
     """The keyword options ``fn(robot, ...)`` takes, and whether it takes any (``**kwargs``)."""
-    target = fn.__init__ if inspect.isclass(fn) else fn  # type: ignore[misc]
+    target = fn.__init__ if inspect.isclass(fn) else fn
     try:
         params = list(inspect.signature(target).parameters.values())
     except (TypeError, ValueError):  # a builtin without a signature: let it decide
