@@ -28,8 +28,9 @@ default) clones a spring-damper demonstrator into the policy, freezes the normal
 fine-tunes it with PPO (6–8 minutes here); ``--warm-start none`` learns from scratch
 (2 M decisions, 20–35 minutes here).
 
-Each run folder gets ``model.zip`` (with a warm start, the policy that did best in SB3's
-``EvalCallback`` evaluations on their own seeds; from scratch, the last one), ``final_model.zip``
+Each run folder gets ``model.zip`` (with a warm start, the evaluated policy that did best in SB3's
+``EvalCallback`` evaluations on their own seeds, by ``--select``: success first, then reward, by
+default; every evaluated policy is kept in ``checkpoints/``; from scratch, the last one), ``final_model.zip``
 (the last), ``normalizer.npz`` (the normaliser's statistics as plain arrays) and
 ``config.json`` (load them with ``agents.PolicyOperator.load(folder)``), ``warm_start.zip`` (the
 cloned policy before any PPO update), ``evaluations.npz``, TensorBoard logs under ``tb/``, and
@@ -71,6 +72,13 @@ from agents.learned import (
 from mm_phri_env.exceptions import InvalidParameterError
 from mm_phri_env.kinematics.poses import linear_axes
 from mm_phri_env.redundancy import resolver_names
+
+#: Sub-folder of a run that keeps every evaluated policy (with a warm start), named by its step.
+CHECKPOINTS = "checkpoints"
+#: How model.zip is picked from SB3's evaluations: ``success`` (the highest success rate, then
+#: the highest mean reward among those) or ``reward`` (the highest mean reward, SB3's own rule).
+SELECTION_RULES = ("success", "reward")
+
 
 #: Seeds of the held-out evaluation start here; training and EvalCallback seeds stay below.
 HELDOUT_SEED = 1_000_000
@@ -344,6 +352,39 @@ def prepare_folder(out: Path, mode: str) -> None:
         for name in (*RUN_FILES, "best_model.zip", "evaluations.npz", "heldout.json"):
             (out / name).unlink(missing_ok=True)
         shutil.rmtree(out / "tb", ignore_errors=True)
+        shutil.rmtree(out / CHECKPOINTS, ignore_errors=True)
+
+
+def select_checkpoint(evaluations: Path, rule: str) -> dict[str, Any]:
+    """The evaluation whose policy becomes model.zip under ``rule`` (see :data:`SELECTION_RULES`).
+
+    Returns:
+        ``rule``, ``timesteps`` (the checkpoint's name), its evaluation ``success`` and ``reward``.
+    """
+    if rule not in SELECTION_RULES:
+        raise InvalidParameterError(f"selection must be one of {', '.join(SELECTION_RULES)}, "
+                                    f"got {rule!r}")
+    with np.load(evaluations) as e:
+        steps = e["timesteps"]
+        reward = e["results"].mean(axis=1)
+        success = e["successes"].mean(axis=1)
+    keys = [(success[i], reward[i]) if rule == "success" else (reward[i],) for i in range(len(steps))]
+    best = max(range(len(steps)), key=lambda i: keys[i])  # the first of equals: the earliest
+    return {"rule": rule, "timesteps": int(steps[best]), "success": float(success[best]),
+            "reward": float(reward[best])}
+
+
+def _save_evaluated(folder: Path) -> Any:
+    """SB3's callback after each evaluation: keep the evaluated policy as ``folder/<step>.zip``."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class SaveEvaluated(BaseCallback):
+        def _on_step(self) -> bool:
+            folder.mkdir(parents=True, exist_ok=True)
+            self.model.save(folder / f"{self.num_timesteps}.zip")
+            return True
+
+    return SaveEvaluated()
 
 
 def train_one(config: dict[str, Any], out: Path, progress_bar: bool,
@@ -376,12 +417,13 @@ def train_one(config: dict[str, Any], out: Path, progress_bar: bool,
     else:
         eval_inner = DummyVecEnv([make_env(eval_config, 0)])
     eval_env = VecNormalize(eval_inner, norm_obs=True, norm_reward=False, training=False)
-    # the best evaluated policy is kept only where the normaliser is frozen (after a warm start):
-    # otherwise a best_model.zip would sit beside statistics it was not trained with
+    # evaluated policies are kept only where the normaliser is frozen (after a warm start):
+    # otherwise a checkpoint would sit beside statistics it was not trained with
     frozen = config["warm_start_steps"] > 0 and config["algorithm"] == "ppo"
+    checkpoints = out / CHECKPOINTS
     callback = EvalCallback(eval_env, n_eval_episodes=config["eval_episodes"],
                             eval_freq=max(config["eval_freq"] // n, 1), log_path=str(out),
-                            best_model_save_path=str(out) if frozen else None,
+                            callback_after_eval=_save_evaluated(checkpoints) if frozen else None,
                             deterministic=True, verbose=0)
     algo = {"ppo": PPO, "sac": SAC}[config["algorithm"]]
     kwargs: dict[str, Any] = {"gamma": config["gamma"], "seed": config["seed"], "verbose": 0,
@@ -421,15 +463,19 @@ def train_one(config: dict[str, Any], out: Path, progress_bar: bool,
                 reset_num_timesteps=not resume)
     wall = time.perf_counter() - start
     model.save(out / "final_model.zip")
-    best = out / "best_model.zip"
-    # model.zip, what PolicyOperator loads: the policy that did best in SB3's evaluations (on their
-    # own seeds, not the held-out ones) when there is one, else the final policy
-    shutil.copyfile(best if best.is_file() else out / "final_model.zip", out / "model.zip")
+    # model.zip, what PolicyOperator loads: with a frozen normaliser, the evaluated policy the
+    # run's selection rule picks from SB3's evaluations (on their own seeds, not the held-out
+    # ones); else the final policy
+    selected = select_checkpoint(out / "evaluations.npz", config.get("selection", "reward")) \
+        if frozen else None
+    source = checkpoints / f"{selected['timesteps']}.zip" if selected else out / "final_model.zip"
+    shutil.copyfile(source, out / "model.zip")
     save_normalizer(venv, out / NORMALIZE_NAME)
     venv.close()
     eval_env.close()
     result = carry_over(out / "model.zip", config)
-    result.update(train_steps=config["steps"], train_wall_s=wall, warm_start=warm)
+    result.update(train_steps=config["steps"], train_wall_s=wall, warm_start=warm,
+                  selected=selected or {"rule": "final", "timesteps": int(model.num_timesteps)})
     if (out / "warm_start.zip").is_file():
         # the same seeds for the policy before any PPO update: what PPO added, or took away
         result["before_ppo"] = carry_over(out / "warm_start.zip", config)
@@ -490,6 +536,9 @@ def main(argv: list[str] | None = None) -> None:
                         help="PPO with state-dependent exploration (smooth exploratory pushes)")
     parser.add_argument("--eval-freq", type=int, default=None, help="decisions between evaluations")
     parser.add_argument("--eval-episodes", type=int, default=20)
+    parser.add_argument("--select", default="success", choices=SELECTION_RULES,
+                        help="which evaluated policy becomes model.zip (with a warm start): the "
+                             "highest evaluation success, then reward; or the highest reward")
     parser.add_argument("--heldout-episodes", type=int, default=100)
     parser.add_argument("--heldout-max-steps", type=int, default=None,
                         help="cap the held-out episodes at this many control steps (default: "
@@ -564,6 +613,7 @@ def main(argv: list[str] | None = None) -> None:
             "action_hold": args.action_hold,
             "observe_resolver_state": bool(args.observe_resolver_state),
             "eval_freq": args.eval_freq, "eval_episodes": args.eval_episodes,
+            "selection": args.select,
             "heldout_episodes": args.heldout_episodes, "heldout_max_steps": args.heldout_max_steps,
             "carry_over": carry_tasks, "package_version": mm_phri_env.__version__,
         }

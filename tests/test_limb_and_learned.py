@@ -169,6 +169,28 @@ def test_training_writes_a_loadable_operator_per_resolver(tiny_run):
         assert config["acting_features"] == ["delay", "activation", "noise", "tremor", "fatigue",
                                              "force_limit"]
         assert held["warm_start"]["bc_loss"] < 0.05  # the clone fits the demonstrator
+        # model.zip is the evaluated checkpoint the run's rule selected, byte for byte
+        sel = held["selected"]
+        assert config["selection"] == "success" and sel["rule"] == "success"
+        with np.load(run / "evaluations.npz") as e:
+            assert sel["timesteps"] in e["timesteps"].tolist()
+        assert sorted(p.stem for p in (run / "checkpoints").iterdir()) == sorted(
+            str(t) for t in np.load(run / "evaluations.npz")["timesteps"])
+        assert (run / "model.zip").read_bytes() == (
+            run / "checkpoints" / f"{sel['timesteps']}.zip").read_bytes()
+
+
+def test_the_selection_rule_prefers_success_then_reward(tmp_path):
+    mod = _train_script()
+    path = tmp_path / "evaluations.npz"
+    np.savez(path, timesteps=np.array([10, 20, 30, 40]),
+             results=np.array([[5.0, 5.0], [9.0, 9.0], [7.0, 7.0], [8.0, 6.0]]),
+             successes=np.array([[1, 1], [1, 0], [1, 1], [1, 1]], dtype=float))
+    by_success = mod.select_checkpoint(path, "success")
+    assert by_success == {"rule": "success", "timesteps": 30, "success": 1.0, "reward": 7.0}
+    assert mod.select_checkpoint(path, "reward")["timesteps"] == 20  # SB3's own rule
+    with pytest.raises(InvalidParameterError, match="success, reward"):
+        mod.select_checkpoint(path, "best")
 
 
 def test_the_spring_damper_demonstrator_completes_reaches_through_the_limb():
