@@ -466,8 +466,11 @@ def train_one(config: dict[str, Any], out: Path, progress_bar: bool,
     # model.zip, what PolicyOperator loads: with a frozen normaliser, the evaluated policy the
     # run's selection rule picks from SB3's evaluations (on their own seeds, not the held-out
     # ones); else the final policy
-    selected = select_checkpoint(out / "evaluations.npz", config.get("selection", "reward")) \
-        if frozen else None
+    evaluations = out / "evaluations.npz"  # none when no evaluation fell within the steps
+    selected = select_checkpoint(evaluations, config.get("selection", "reward")) \
+        if frozen and evaluations.is_file() else None
+    if selected and not (checkpoints / f"{selected['timesteps']}.zip").is_file():
+        selected = None  # an evaluation of a run from before checkpoints were kept
     source = checkpoints / f"{selected['timesteps']}.zip" if selected else out / "final_model.zip"
     shutil.copyfile(source, out / "model.zip")
     save_normalizer(venv, out / NORMALIZE_NAME)
