@@ -71,6 +71,7 @@ def _episodes(env_id, fast, kwargs, steps, actions=None, operator=False, horizon
         "filter": u.sensor._state, "adm_x": u.admittance.position, "adm_v": u.admittance.velocity,
         "task": np.array([u.task._reached, u.task._step]), "progress": u._progress,
         "ctrl": u.plant.data.ctrl.copy(), "qpos": u.plant.data.qpos.copy(),
+        "body_quat": u.plant.model.body_quat.copy(),
         "xfrc": u.plant.data.xfrc_applied.copy(), "trace": np.array(u._trace),
         "obs": u._get_obs(), "rng": np.array(list(str(u.np_random.bit_generator.state)), dtype="U1"),
     }

@@ -8,6 +8,7 @@ import pytest
 
 from mm_phri_env.kinematics import mobile_ur10e
 from mm_phri_env.redundancy import manipulability
+from mm_phri_env.sim.mobile_ur10e_plant import pose_wheels
 from mm_phri_env.sim.swerve import DEFAULT_MODULE_POSITIONS, SwerveBase
 
 ASSETS = Path(__file__).resolve().parents[1] / "mm_phri_env" / "sim" / "assets"
@@ -55,16 +56,14 @@ def test_names_order_and_types(model):
     np.testing.assert_array_equal(model.joint("platform_y").axis, [0, 1, 0])
     for name in ROBOT_JOINTS[2:]:
         assert model.jnt_type[model.joint(name).id] == mujoco.mjtJoint.mjJNT_HINGE
-    wheel_joints = [f"{kind}_{m}" for m in MODULES for kind in ("steer", "drive")]
-    assert model.njnt == 16
-    assert [model.joint(i).name for i in range(8, 16)] == wheel_joints
-    # Actuators: the eight robot servos first, then steering and drive.
+    # The drawn swerve modules have no joints (the plant poses them through body_quat).
+    assert model.njnt == 8
+    for m in MODULES:
+        for body in (f"module_{m}", f"wheel_{m}"):
+            assert model.body(body).jntnum[0] == 0
+    # Actuators: the eight robot servos, nothing else.
     names = [model.actuator(i).name for i in range(model.nu)]
-    assert names == (
-        [f"act_{j}" for j in ROBOT_JOINTS]
-        + [f"act_steer_{m}" for m in MODULES]
-        + [f"act_drive_{m}" for m in MODULES]
-    )
+    assert names == [f"act_{j}" for j in ROBOT_JOINTS]
     for i, name in enumerate(names):
         assert model.joint(model.actuator_trnid[i, 0]).name == name.removeprefix("act_")
     for name in ("ee_site", "base_site", "ft_site", "handle_site"):
@@ -127,7 +126,6 @@ def test_ee_site_matches_the_dh_chain(model):
         q = np.r_[rng.uniform(-3.0, 3.0, 2), rng.uniform(-np.pi, np.pi, 6)]
         d.qpos[:] = 0.0
         d.qpos[adr] = q
-        d.qpos[8:] = rng.uniform(-np.pi, np.pi, 8)  # the wheels do not matter
         mujoco.mj_kinematics(model, d)
         T = robot.fk(q)
         for site in (ee, ft):
@@ -301,40 +299,61 @@ def test_ft_sensor_relation_under_the_servos(model, data):
     np.testing.assert_allclose(joint_path.qpos, data.qpos, atol=1e-9)
 
 
-def test_wheel_modules_match_the_swerve_base(model, data):
+def _pose(model, rng):
+    """Random drawn steering and spin angles, written as the plant writes them."""
+    module_bodies = np.array([model.body(f"module_{m}").id for m in MODULES])
+    wheel_bodies = np.array([model.body(f"wheel_{m}").id for m in MODULES])
+    pose = np.r_[rng.uniform(-np.pi, np.pi, 4), np.zeros(4)]
+    spin = rng.uniform(-np.pi, np.pi, 4)
+    pose_wheels(model.body_quat, module_bodies, wheel_bodies, pose, spin, 1.0)
+    return pose
+
+
+def test_wheel_modules_match_the_swerve_base(data):
+    model = mujoco.MjModel.from_xml_path(str(SCENE))  # posed below: not the shared fixture
+    data = mujoco.MjData(model)
     swerve = SwerveBase()
     positions = np.array([model.body(f"module_{m}").pos[:2] for m in MODULES])
     np.testing.assert_allclose(positions, DEFAULT_MODULE_POSITIONS)
     np.testing.assert_allclose(positions, swerve.module_positions)
     for m in MODULES:
-        tyre = model.geom(f"tyre_{m}")
-        assert tyre.size[0] == pytest.approx(swerve.wheel_radius)
-        np.testing.assert_array_equal(model.joint(f"steer_{m}").axis, [0, 0, 1])
-        np.testing.assert_array_equal(model.joint(f"drive_{m}").axis, [0, 1, 0])
-    # Wheel bottoms touch the floor whatever the steering and spin.
+        assert model.geom(f"tyre_{m}").size[0] == pytest.approx(swerve.wheel_radius)
     rng = np.random.default_rng(1)
     for _ in range(5):
-        data.qpos[8:] = rng.uniform(-np.pi, np.pi, 8)
+        pose = _pose(model, rng)
         mujoco.mj_kinematics(model, data)
-        for m in MODULES:
+        for i, m in enumerate(MODULES):
+            # the module turns about the vertical by its steering angle ...
+            R = data.body(f"module_{m}").xmat.reshape(3, 3)
+            np.testing.assert_allclose(R[:, 0], [np.cos(pose[i]), np.sin(pose[i]), 0], atol=1e-12)
+            np.testing.assert_allclose(R[:, 2], [0, 0, 1], atol=1e-12)
+            # ... the wheel about its axle (horizontal, across the heading) by its spin
+            W = data.body(f"wheel_{m}").xmat.reshape(3, 3)
+            np.testing.assert_allclose(W[:, 1], R[:, 1], atol=1e-12)
+            assert np.arctan2(W[0, 2] * R[0, 0] + W[1, 2] * R[1, 0], W[2, 2]) == pytest.approx(
+                np.angle(np.exp(1j * pose[4 + i])), abs=1e-9)
+            # and its tyre touches the floor whatever the steering and spin
             assert data.geom(f"tyre_{m}").xpos[2] == pytest.approx(swerve.wheel_radius, abs=1e-12)
 
 
-def test_wheel_servos_steer_and_spin_without_contacts(model, data):
-    steer = [model.actuator(f"act_steer_{m}").id for m in MODULES]
-    drive = [model.actuator(f"act_drive_{m}").id for m in MODULES]
-    data.ctrl[steer] = np.pi / 4
-    data.ctrl[drive] = 10.0
-    home = data.qpos[:8].copy()
-    for _ in range(250):
-        mujoco.mj_step(model, data)
-        assert data.ncon == 0
-    for m in MODULES:
-        assert data.joint(f"steer_{m}").qpos[0] == pytest.approx(np.pi / 4, abs=1e-3)
-        assert data.joint(f"drive_{m}").qvel[0] == pytest.approx(10.0, rel=1e-3)
-    # Visual only: the platform and arm do not move.
-    np.testing.assert_allclose(data.qpos[:8], home, atol=1e-9)
-    assert [w.number for w in data.warning] == [0] * len(data.warning)
+def test_drawn_wheels_change_no_dynamics():
+    """Two models, one with the wheels posed at random: the same servo commands, the same motion."""
+    straight = mujoco.MjModel.from_xml_path(str(SCENE))
+    posed = mujoco.MjModel.from_xml_path(str(SCENE))
+    _pose(posed, np.random.default_rng(3))
+    runs = []
+    for model in (straight, posed):
+        d = mujoco.MjData(model)
+        mujoco.mj_resetDataKeyframe(model, d, model.key("home").id)
+        d.ctrl[:] = [0.4, -0.3, 0.2, -0.1, 0.3, 0.2, -0.2, 0.5]
+        d.xfrc_applied[model.body("tool").id] = [5.0, -3.0, 2.0, 0.1, 0.0, -0.2]
+        for _ in range(250):
+            mujoco.mj_step(model, d)
+            assert d.ncon == 0
+        runs.append((d.qpos.copy(), d.qvel.copy(), d.sensordata.copy()))
+        assert [w.number for w in d.warning] == [0] * len(d.warning)
+    for a, b in zip(*runs, strict=True):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-10)
 
 
 def test_renders_from_both_cameras(model, data):
@@ -344,3 +363,35 @@ def test_renders_from_both_cameras(model, data):
             renderer.update_scene(data, camera=camera)
             image = renderer.render()
             assert image.shape == (120, 160, 3) and image.std() > 5
+
+
+@pytest.mark.parametrize("base", ["swerve", None])
+def test_the_plant_poses_the_drawn_wheels_from_the_base_model(base):
+    from mm_phri_env.sim import MobileUR10ePlant
+
+    spec = {"kind": "swerve"} if base else None
+    plant = MobileUR10ePlant(base_model=spec)
+    plant.reset(plant.model.key_qpos[0].copy(), np.random.default_rng(0))
+    np.testing.assert_array_equal(plant.steering_angles, 0.0)
+    dt, spin = 0.01, np.zeros(4)
+    command = np.r_[0.3, 0.4, np.zeros(6)]
+    for _ in range(40):
+        executed = plant.drive(command, dt)
+        if base:
+            speeds = plant.base_model.wheel_speeds
+            np.testing.assert_array_equal(plant.steering_angles, plant.base_model.steering_angles)
+        else:  # pointed along the executed velocity, rolling at the ground speed
+            heading = np.arctan2(executed[1], executed[0])
+            np.testing.assert_allclose(np.cos(plant.steering_angles - heading), 1.0, atol=1e-12)
+            speeds = np.full(4, np.hypot(executed[0], executed[1]) / 0.1)
+        spin += speeds * dt
+        np.testing.assert_allclose(plant.spin_angles, spin, rtol=1e-12)
+        plant.step(5)
+    for i, m in enumerate(MODULES):  # the model's bodies show them
+        R = plant.data.body(f"module_{m}").xmat.reshape(3, 3)
+        a = plant.steering_angles[i]
+        np.testing.assert_allclose(R[:2, 0], [np.cos(a), np.sin(a)], atol=1e-12)
+    plant.reset(plant.model.key_qpos[0].copy())  # straight again
+    np.testing.assert_array_equal(plant.steering_angles, 0.0)
+    np.testing.assert_array_equal(plant.spin_angles, 0.0)
+    np.testing.assert_allclose(plant.data.body("module_fl").xmat, np.eye(3).ravel(), atol=1e-15)

@@ -46,7 +46,7 @@ from mm_phri_env.redundancy import _kernels as K
 from mm_phri_env.redundancy.base import UNFIT_MESSAGE
 from mm_phri_env.rewards import HUGE_SPEED
 from mm_phri_env.sim.base_models import IdealBase, LaggedBase
-from mm_phri_env.sim.mobile_ur10e_plant import MobileUR10ePlant, draw_wheels, ft_exchange
+from mm_phri_env.sim.mobile_ur10e_plant import MobileUR10ePlant, draw_wheels, ft_exchange, pose_wheels
 from mm_phri_env.sim.mujoco_plant import MujocoPlant, PlanarPlant
 from mm_phri_env.sim.swerve import SwerveBase, swerve_execute
 from mm_phri_env.tasks import Task
@@ -86,9 +86,9 @@ def fast_path_refusal(env: MMPhriEnv, base_class: type[MMPhriEnv]) -> str | None
         return f"the base model is a {type(plant.base_model).__name__}, not a built-in one"
     bm = plant.base_model
     if (isinstance(plant, MobileUR10ePlant) and isinstance(bm, SwerveBase)
-            and bm.n_modules != len(plant._steer_act)):
+            and bm.n_modules != len(plant._module_bodies)):
         return (f"the swerve base has {bm.n_modules} modules and the drawn robot "
-                f"{len(plant._steer_act)}")
+                f"{len(plant._module_bodies)}")
     for what, obj, cls in (("sensor", env.sensor, ForceTorqueSensor),
                            ("admittance", env.admittance, AdmittanceController)):
         if type(obj) is not cls:
@@ -111,7 +111,7 @@ def fast_path_refusal(env: MMPhriEnv, base_class: type[MMPhriEnv]) -> str | None
 @njit(cache=True, nogil=True)
 def control_step(
     action, noise, slip, tare, filt, adm_x, adm_v, q, lag_v, steer, wheel, heading, visual, out,
-    drive, fstat, istat, site_xpos, xipos, site_xmat, sensordata, xfrc_applied, ctrl,
+    drive, fstat, istat, site_xpos, xipos, site_xmat, sensordata, xfrc_applied, ctrl, body_quat,
     dh, prismatic, base, tool, task_rows, m_rows, params, opts, qdot_max, sw_rows,
 ):  # pragma: no cover - compiled
     """Everything of a step before MuJoCo's physics, into ``out`` and the components' states.
@@ -133,8 +133,8 @@ def control_step(
     ft, n_p, base_kind, wheels, nw = istat[0] != 0, istat[1], istat[2], istat[3] != 0, istat[4]
     ft_ids = istat[5:9]
     act_ids = istat[9:9 + n]
-    steer_act = istat[9 + n:9 + n + nw]
-    drive_act = istat[9 + n + nw:9 + n + 2 * nw]
+    module_bodies = istat[9 + n:9 + n + nw]
+    wheel_bodies = istat[9 + n + nw:9 + n + 2 * nw]
     wrench_scale = fstat[0:t]
     weight = fstat[t:t + 3]
     bias = fstat[t + 3:2 * t + 3]
@@ -200,15 +200,15 @@ def control_step(
     if drive:
         drive_stage(sol, n_p, base_kind, lag_alpha, slip_std, lag_v, slip, sw_rows, sw_params,
                     steer, wheel, heading, ctrl_lower, ctrl_upper, ctrl, act_ids, wheels,
-                    steer_act, drive_act, visual, wheel_radius, control_dt, cmd)
+                    module_bodies, wheel_bodies, visual, body_quat, wheel_radius, control_dt, cmd)
     return OK
 
 
 @njit(cache=True, nogil=True)
 def drive_stage(
     qdot, n_p, base_kind, lag_alpha, slip_std, lag_v, slip, sw_rows, sw_params, steer, wheel,
-    heading, ctrl_lower, ctrl_upper, ctrl, act_ids, wheels, steer_act, drive_act, visual,
-    wheel_radius, control_dt, cmd,
+    heading, ctrl_lower, ctrl_upper, ctrl, act_ids, wheels, module_bodies, wheel_bodies, visual,
+    body_quat, wheel_radius, control_dt, cmd,
 ):  # pragma: no cover - compiled
     """The plant's drive (MujocoPlant.drive_unchecked), into ``cmd`` (n,) and the controls.
 
@@ -240,15 +240,18 @@ def drive_stage(
         v = v if v <= ctrl_upper[i] else ctrl_upper[i]
         cmd[i] = v
         ctrl[act_ids[i]] = v
-    # the UR10e's drawn wheels (MobileUR10ePlant.drive_unchecked)
+    # the UR10e's drawn wheels (MobileUR10ePlant.drive_unchecked): ``visual`` is the plant's
+    # wheel pose (steering angles, spin angles), ``body_quat`` its model's
     if wheels:
+        nw = module_bodies.shape[0]
+        speeds = np.empty(nw)
         if base_kind == 2:
-            for i in range(steer_act.shape[0]):
-                ctrl[steer_act[i]] = steer[i]
-            for i in range(drive_act.shape[0]):
-                ctrl[drive_act[i]] = wheel[i]
+            for i in range(nw):
+                visual[i] = steer[i]
+                speeds[i] = wheel[i]
         else:
-            draw_wheels(ctrl, steer_act, drive_act, cmd[0], cmd[1], visual, wheel_radius)
+            draw_wheels(cmd[0], cmd[1], visual, wheel_radius, speeds)
+        pose_wheels(body_quat, module_bodies, wheel_bodies, visual, speeds, control_dt)
 
 
 @njit(cache=True, nogil=True)
@@ -441,8 +444,8 @@ def observe_step(
 @njit(cache=True, nogil=True)
 def drive_rows(
     idx, qdot, n_p, base_kind, lag_alpha, slip_std, lag_vs, slips, sw_rows, sw_params, steers,
-    wheels, headings, ctrl_lower, ctrl_upper, ctrls, act_ids, wheels_drawn, steer_act, drive_act,
-    visuals, wheel_radius, control_dt, cmd,
+    wheels, headings, ctrl_lower, ctrl_upper, ctrls, act_ids, wheels_drawn, module_bodies,
+    wheel_bodies, visuals, body_quats, wheel_radius, control_dt, cmd,
 ):  # pragma: no cover - compiled
     """drive_stage for the sub-envs ``idx`` of a vector env.
 
@@ -453,8 +456,8 @@ def drive_rows(
         i = idx[k]
         drive_stage(qdot[k], n_p, base_kind, lag_alpha, slip_std, lag_vs[i], slips[k], sw_rows,
                     sw_params, steers[i], wheels[i], headings[i], ctrl_lower, ctrl_upper,
-                    ctrls[i], act_ids, wheels_drawn, steer_act, drive_act, visuals[i],
-                    wheel_radius, control_dt, cmd[k])
+                    ctrls[i], act_ids, wheels_drawn, module_bodies, wheel_bodies, visuals[i],
+                    body_quats[i], wheel_radius, control_dt, cmd[k])
 
 
 @njit(cache=True, nogil=True)
@@ -571,8 +574,8 @@ class FastPath:
             ft_ids = np.array([plant._ft_site, plant._tool, plant._f_adr, plant._t_adr],
                               dtype=np.int64)
             weight = plant._weight
-            steer_act = plant._steer_act.astype(np.int64)
-            drive_act = plant._drive_act.astype(np.int64)
+            steer_act = plant._module_bodies.astype(np.int64)
+            drive_act = plant._wheel_bodies.astype(np.int64)
             wheel_radius = plant._wheel_radius
         else:
             ft_ids = np.zeros(4, dtype=np.int64)
@@ -611,7 +614,8 @@ class FastPath:
             (int(ur), int(n_p), kind, int(ur), steer_act.shape[0]), ft_ids, self._b_ctrl[3],
             steer_act, drive_act)
         self._b_control = (fstat, istat, data.site_xpos, data.xipos, data.site_xmat,
-                           data.sensordata, data.xfrc_applied, data.ctrl, dh, prismatic, base, tool,
+                           data.sensordata, data.xfrc_applied, data.ctrl, model.body_quat, dh, prismatic,
+                           base, tool,
                            task_rows, m_rows, *self._b_resolver_tail, sw_rows)
         task = env.task
         ref = task.reference
@@ -688,7 +692,7 @@ class FastPath:
             steer, wheel, heading = bm._steer, bm._wheel, bm._heading_cell
         adm = env.admittance
         if self._ur10e:
-            tare, visual = plant._tare, plant._steer_visual
+            tare, visual = plant._tare, plant._wheel_pose
         else:
             tare = visual = e
         ctl = np.empty(self._ctrl_size)
@@ -705,6 +709,7 @@ class FastPath:
             slip = bm._rng.standard_normal(self._np)
             drive_stage(ctl[self._in_control[4]], self._np, kind, *self._b_lag, lag_v, slip,
                         *self._b_sw, steer, wheel, heading, *self._b_ctrl, visual,
+                        self._b_model.body_quat,
                         self._b_wheel_radius, env.control_dt, ctl[self._in_cmd])
         plant.step_unchecked(env.frame_skip)  # MuJoCo's calls only
         if not self._planar:
@@ -827,7 +832,8 @@ class FastRows:
             self._xfrcs = typed([f._b_ft[2] for f in fasts])
             self._tares = typed([p._tare for p in self._plants])
             self._ft_ids, self._weight = f0._b_ft[3], f0._b_ft[4]
-        self._visuals = typed([p._steer_visual if self._ur10e else e for p in self._plants])
+        self._visuals = typed([p._wheel_pose if self._ur10e else e for p in self._plants])
+        self._body_quats = typed([p.model.body_quat for p in self._plants])
         swerve = self._kind == 2
         self._steers = typed([b._steer if swerve else e for b in self._bms])
         self._wheels = typed([b._wheel if swerve else e for b in self._bms])
@@ -901,7 +907,7 @@ class FastRows:
         limits, acts = self._ctrl
         drive_rows(idx, qdot, n_p, self._kind, *self._lag, self._lag_vs, slips, *self._sw,
                    self._steers, self._wheels, self._headings, *limits, self._ctrls, *acts,
-                   self._visuals, self._wheel_radius, self._dt, cmd)
+                   self._visuals, self._body_quats, self._wheel_radius, self._dt, cmd)
         calls, skip, site = self._calls, self._skip, self._site
         spatial = not self._planar
         objvel, SITE, mat2quat = _object_velocity, _SITE, mujoco.mju_mat2Quat

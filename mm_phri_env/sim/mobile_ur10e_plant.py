@@ -16,7 +16,11 @@ the change of its angular momentum, which are small at hand-guiding acceleration
 
 The swerve modules are drawn from the base model's state: with a
 :class:`~mm_phri_env.sim.swerve.SwerveBase` each module shows its own steering angle and wheel
-speed; with another base model the wheels point along the executed platform velocity.
+speed; with another base model the wheels point along the executed platform velocity. They have no
+joints: every control step the plant writes the module bodies' and wheel bodies' ``body_quat`` in
+its own MjModel (the steering angle, and the spin integrated over the period), so the drawn wheels
+cost the physics nothing and change nothing the slides feel (each module's centre of mass lies on
+its steering axis and its wheel's on the axle).
 """
 
 from __future__ import annotations
@@ -78,17 +82,13 @@ class MobileUR10ePlant(MujocoPlant):
         self._t_adr = int(m.sensor_adr[t_id])
         self._tool_mass = float(m.body_subtreemass[self._tool])
         self._weight = self._tool_mass * m.opt.gravity.copy()  # (3,) [N], world
-        self._steer_act = np.array([
-            object_id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"act_steer_{w}", "actuator", m.nu)
-            for w in MODULES])
-        self._drive_act = np.array([
-            object_id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"act_drive_{w}", "actuator", m.nu)
-            for w in MODULES])
-        self._steer_qpos = np.array([
-            m.jnt_qposadr[object_id(m, mujoco.mjtObj.mjOBJ_JOINT, f"steer_{w}", "joint", m.njnt)]
-            for w in MODULES])
+        self._module_bodies = np.array([
+            object_id(m, mujoco.mjtObj.mjOBJ_BODY, f"module_{w}", "body", m.nbody) for w in MODULES])
+        self._wheel_bodies = np.array([
+            object_id(m, mujoco.mjtObj.mjOBJ_BODY, f"wheel_{w}", "body", m.nbody) for w in MODULES])
         self._wheel_radius = float(getattr(self.base_model, "wheel_radius", 0.1))
-        self._steer_visual = np.zeros(len(MODULES))
+        #: the drawn modules' pose: steering angles (4) then wheel spin angles (4) [rad]
+        self._wheel_pose = np.zeros(2 * len(MODULES))
         self._tare = np.zeros(6)
         self._reading = np.zeros(6)
 
@@ -96,7 +96,10 @@ class MobileUR10ePlant(MujocoPlant):
     def reset(self, q: np.ndarray, rng: np.random.Generator | None = None) -> None:
         """Put the robot at rest at ``q``, the wheels straight, and tare the F/T sensor."""
         super().reset(q, rng)
-        self._steer_visual[:] = 0.0
+        self._wheel_pose[:] = 0.0
+        pose_wheels(self._model.body_quat, self._module_bodies, self._wheel_bodies,
+                    self._wheel_pose, np.zeros(len(MODULES)), 0.0)
+        mujoco.mj_kinematics(self._model, self._data)
         self._tare[:] = 0.0
         self._tare = self.apply_wrench_unchecked(np.zeros(6))
 
@@ -119,22 +122,29 @@ class MobileUR10ePlant(MujocoPlant):
 
     # -- driving, with the wheels drawn -------------------------------------------------------
     def drive_unchecked(self, qdot: np.ndarray, control_dt: float) -> np.ndarray:
-        """Like :meth:`drive`, for a validated command; also steers and spins the drawn wheels."""
+        """Like :meth:`drive`, for a validated command; also poses the drawn wheels."""
         ctrl = super().drive_unchecked(qdot, control_dt)
-        d = self._data
+        pose = self._wheel_pose
         steer = getattr(self.base_model, "steering_angles", None)
         if steer is not None:
-            d.ctrl[self._steer_act] = steer
-            d.ctrl[self._drive_act] = self.base_model.wheel_speeds  # type: ignore[attr-defined]
+            pose[:len(MODULES)] = steer
+            speeds = self.base_model.wheel_speeds  # type: ignore[attr-defined]
         else:  # no module state: the wheels point along the executed velocity
-            draw_wheels(d.ctrl, self._steer_act, self._drive_act, float(ctrl[0]), float(ctrl[1]),
-                        self._steer_visual, self._wheel_radius)
+            speeds = np.empty(len(MODULES))
+            draw_wheels(float(ctrl[0]), float(ctrl[1]), pose, self._wheel_radius, speeds)
+        pose_wheels(self._model.body_quat, self._module_bodies, self._wheel_bodies, pose, speeds,
+                    control_dt)
         return ctrl
 
     @property
     def steering_angles(self) -> np.ndarray:
         """The drawn modules' steering angles (4,) [rad], fl, fr, rl, rr."""
-        return self._data.qpos[self._steer_qpos].copy()
+        return self._wheel_pose[:len(MODULES)].copy()
+
+    @property
+    def spin_angles(self) -> np.ndarray:
+        """The drawn wheels' spin angles (4,) [rad], fl, fr, rl, rr (integrated wheel speed)."""
+        return self._wheel_pose[len(MODULES):].copy()
 
     @property
     def tool_mass(self) -> float:
@@ -181,25 +191,51 @@ def ft_exchange(site_xpos, xipos, site_xmat, sensordata, xfrc_applied, ft_site, 
 
 
 @njit(cache=True, nogil=True)
-def draw_wheels(ctrl, steer_act, drive_act, vx, vy, visual, radius):  # pragma: no cover - compiled
+def draw_wheels(vx, vy, pose, radius, speeds):  # pragma: no cover - compiled
     """Point the drawn wheels along the executed platform velocity (vx, vy), in place.
 
     Each module takes the shorter turn to the heading (a wheel may roll backwards rather than
     turn half round) and spins at the ground speed; below 1 µm/s the wheels keep their angles and
-    stop. ``visual`` (4,) holds the drawn steering angles. Shared by
+    stop. ``pose`` holds the drawn steering angles in its first entries (one per module);
+    ``speeds`` (one per module) receives the wheel speeds [rad/s]. Shared by
     :meth:`MobileUR10ePlant.drive_unchecked` and the environments' compiled step.
     """
+    nm = speeds.shape[0]
     speed = math.hypot(vx, vy)
     if speed > 1e-6:
         heading = math.atan2(vy, vx)
-        for i in range(visual.shape[0]):
-            delta = (heading - visual[i] + math.pi / 2) % math.pi - math.pi / 2
-            visual[i] = visual[i] + delta
-            s = math.cos(visual[i] - heading)
+        for i in range(nm):
+            delta = (heading - pose[i] + math.pi / 2) % math.pi - math.pi / 2
+            pose[i] = pose[i] + delta
+            s = math.cos(pose[i] - heading)
             sign = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
-            ctrl[drive_act[i]] = sign * speed / radius
+            speeds[i] = sign * speed / radius
     else:
-        for i in range(visual.shape[0]):
-            ctrl[drive_act[i]] = 0.0
-    for i in range(visual.shape[0]):
-        ctrl[steer_act[i]] = visual[i]
+        for i in range(nm):
+            speeds[i] = 0.0
+
+
+@njit(cache=True, nogil=True)
+def pose_wheels(body_quat, module_bodies, wheel_bodies, pose, speeds,
+                dt):  # pragma: no cover - compiled
+    """Advance the drawn wheels' spin by ``speeds · dt`` and write their bodies' quaternions.
+
+    ``pose`` = [steering angles (k) | spin angles (k)]; module i turns about its +z by its
+    steering angle, its wheel about its +y by its spin angle (``body_quat`` rows, in place).
+    """
+    k = module_bodies.shape[0]
+    for i in range(k):
+        spin = pose[k + i] + speeds[i] * dt
+        pose[k + i] = spin
+        h = 0.5 * pose[i]
+        q = body_quat[module_bodies[i]]
+        q[0] = math.cos(h)
+        q[1] = 0.0
+        q[2] = 0.0
+        q[3] = math.sin(h)
+        h = 0.5 * spin
+        q = body_quat[wheel_bodies[i]]
+        q[0] = math.cos(h)
+        q[1] = 0.0
+        q[2] = math.sin(h)
+        q[3] = 0.0

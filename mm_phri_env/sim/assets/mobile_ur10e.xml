@@ -45,14 +45,16 @@
   controller enforces them.
 
   Swerve modules. Four modules at the chassis corners (0.40, 0.25), (0.40, -0.25), (-0.40, 0.25),
-  (-0.40, -0.25) m in the base frame (fl, fr, rl, rr; front = +x, left = +y), each with a steering
-  hinge about +z (steer_*) and a drive hinge about the module's horizontal axle, its local +y
-  (drive_*). Wheel radius 0.1 m, wheel centre 0.1 m above the floor so the tyre touches z = 0. At
+  (-0.40, -0.25) m in the base frame (fl, fr, rl, rr; front = +x, left = +y): a module body
+  (column, fork) steered about its +z and a wheel body spinning about the module's horizontal axle,
+  its local +y. Wheel radius 0.1 m, wheel centre 0.1 m above the floor so the tyre touches z = 0. At
   steering angle theta a positive drive speed w rolls the wheel along (cos theta, sin theta) at
-  0.1 w m/s. They are drawn only (no contacts, no effect on the slides beyond their mass): position
-  servos steer them (act_steer_*) and velocity servos spin them (act_drive_*), driven by the plant
-  from mm_phri_env.sim.swerve.SwerveBase. A pointer on top of each steering column shows the
-  heading from above, a bar across each hub shows the spin.
+  0.1 w m/s. They are drawn only and have no joints: the plant poses them every control step by
+  writing the module's and the wheel's body_quat (steering angle and integrated spin) from
+  mm_phri_env.sim.swerve.SwerveBase, so they cost the physics nothing. Their masses ride on the
+  chassis; each centre of mass lies on its steering axis and its axle, so a pose changes no
+  dynamics the slides see. A pointer on top of each steering column shows the heading from above,
+  a bar across each hub shows the spin.
 
   Nothing in the robot makes contacts: the visual geoms are in group 2, the collision proxies
   (capsules and boxes for distance queries) in group 3, both with contype = conaffinity = 0. Every
@@ -128,15 +130,6 @@
         <default class="wheel_spoke">
           <geom type="box" size="0.05 0.039 0.01" material="wheel_marker"/>
         </default>
-      </default>
-      <!-- Wheel modules: about 0.016 kg m^2 about the steering axis (natural frequency 110 rad/s,
-           critically damped) and 0.02 kg m^2 about the axle (kv / I = 2500 1/s). The steering
-           target is an angle that may wind past +-pi, so it has no ctrlrange. -->
-      <default class="steer_servo">
-        <position kp="200" dampratio="1"/>
-      </default>
-      <default class="drive_servo">
-        <velocity kv="50" ctrlrange="-25 25"/>
       </default>
     </default>
   </default>
@@ -277,7 +270,6 @@
           material="platform_trim"/>
         <body name="module_fl" pos="0.40 0.25 0.1" childclass="swerve_module" gravcomp="1">
           <inertial pos="0 0 0.3" mass="2" diaginertia="0.035 0.035 0.004"/>
-          <joint name="steer_fl" axis="0 0 1"/>
           <geom name="column_fl" class="module_column"/>
           <geom name="crown_fl" class="module_crown"/>
           <geom name="fork_fl_left" class="module_fork" pos="0 0.052 0.06"/>
@@ -285,7 +277,6 @@
           <geom name="pointer_fl" class="module_pointer"/>
           <body name="wheel_fl" gravcomp="1">
             <inertial pos="0 0 0" mass="4" diaginertia="0.01163 0.02 0.01163"/>
-            <joint name="drive_fl" axis="0 1 0"/>
             <geom name="tyre_fl" class="wheel_tyre"/>
             <geom name="hub_fl" class="wheel_hub"/>
             <geom name="spoke_fl" class="wheel_spoke"/>
@@ -293,7 +284,6 @@
         </body>
         <body name="module_fr" pos="0.40 -0.25 0.1" childclass="swerve_module" gravcomp="1">
           <inertial pos="0 0 0.3" mass="2" diaginertia="0.035 0.035 0.004"/>
-          <joint name="steer_fr" axis="0 0 1"/>
           <geom name="column_fr" class="module_column"/>
           <geom name="crown_fr" class="module_crown"/>
           <geom name="fork_fr_left" class="module_fork" pos="0 0.052 0.06"/>
@@ -301,7 +291,6 @@
           <geom name="pointer_fr" class="module_pointer"/>
           <body name="wheel_fr" gravcomp="1">
             <inertial pos="0 0 0" mass="4" diaginertia="0.01163 0.02 0.01163"/>
-            <joint name="drive_fr" axis="0 1 0"/>
             <geom name="tyre_fr" class="wheel_tyre"/>
             <geom name="hub_fr" class="wheel_hub"/>
             <geom name="spoke_fr" class="wheel_spoke"/>
@@ -309,7 +298,6 @@
         </body>
         <body name="module_rl" pos="-0.40 0.25 0.1" childclass="swerve_module" gravcomp="1">
           <inertial pos="0 0 0.3" mass="2" diaginertia="0.035 0.035 0.004"/>
-          <joint name="steer_rl" axis="0 0 1"/>
           <geom name="column_rl" class="module_column"/>
           <geom name="crown_rl" class="module_crown"/>
           <geom name="fork_rl_left" class="module_fork" pos="0 0.052 0.06"/>
@@ -317,7 +305,6 @@
           <geom name="pointer_rl" class="module_pointer"/>
           <body name="wheel_rl" gravcomp="1">
             <inertial pos="0 0 0" mass="4" diaginertia="0.01163 0.02 0.01163"/>
-            <joint name="drive_rl" axis="0 1 0"/>
             <geom name="tyre_rl" class="wheel_tyre"/>
             <geom name="hub_rl" class="wheel_hub"/>
             <geom name="spoke_rl" class="wheel_spoke"/>
@@ -325,7 +312,6 @@
         </body>
         <body name="module_rr" pos="-0.40 -0.25 0.1" childclass="swerve_module" gravcomp="1">
           <inertial pos="0 0 0.3" mass="2" diaginertia="0.035 0.035 0.004"/>
-          <joint name="steer_rr" axis="0 0 1"/>
           <geom name="column_rr" class="module_column"/>
           <geom name="crown_rr" class="module_crown"/>
           <geom name="fork_rr_left" class="module_fork" pos="0 0.052 0.06"/>
@@ -333,7 +319,6 @@
           <geom name="pointer_rr" class="module_pointer"/>
           <body name="wheel_rr" gravcomp="1">
             <inertial pos="0 0 0" mass="4" diaginertia="0.01163 0.02 0.01163"/>
-            <joint name="drive_rr" axis="0 1 0"/>
             <geom name="tyre_rr" class="wheel_tyre"/>
             <geom name="hub_rr" class="wheel_hub"/>
             <geom name="spoke_rr" class="wheel_spoke"/>
@@ -352,14 +337,6 @@
     <velocity name="act_wrist_1" class="wrist_servo" joint="wrist_1"/>
     <velocity name="act_wrist_2" class="wrist_servo" joint="wrist_2"/>
     <velocity name="act_wrist_3" class="wrist_servo" joint="wrist_3"/>
-    <position name="act_steer_fl" class="steer_servo" joint="steer_fl"/>
-    <position name="act_steer_fr" class="steer_servo" joint="steer_fr"/>
-    <position name="act_steer_rl" class="steer_servo" joint="steer_rl"/>
-    <position name="act_steer_rr" class="steer_servo" joint="steer_rr"/>
-    <velocity name="act_drive_fl" class="drive_servo" joint="drive_fl"/>
-    <velocity name="act_drive_fr" class="drive_servo" joint="drive_fr"/>
-    <velocity name="act_drive_rl" class="drive_servo" joint="drive_rl"/>
-    <velocity name="act_drive_rr" class="drive_servo" joint="drive_rr"/>
   </actuator>
 
   <sensor>
@@ -373,10 +350,9 @@
     <!-- Arm elbow up, reaching forward: flange at (0.85, 0, 1.15) m, 0.88 m from the shoulder,
          tool pointing straight down with the grip across (along world y), grip centre 0.99 m above
          the floor; manipulability 0.289 (about 0.8 of the UR10e's maximum, 0.36). Pushing the end
-         effector out along +x stretches the elbow (q_elbow -> 0 after about 0.42 m). Wheels
-         straight. -->
+         effector out along +x stretches the elbow (q_elbow -> 0 after about 0.42 m). -->
     <key name="home"
-      qpos="0 0 2.935249 -1.245803 1.688379 -2.013372 -1.570796 -0.206344  0 0 0 0 0 0 0 0"
-      ctrl="0 0 0 0 0 0 0 0  0 0 0 0 0 0 0 0"/>
+      qpos="0 0 2.935249 -1.245803 1.688379 -2.013372 -1.570796 -0.206344"
+      ctrl="0 0 0 0 0 0 0 0"/>
   </keyframe>
 </mujoco>
