@@ -127,6 +127,36 @@ def physics_floor_rate(env_id: str, min_time: float, **kwargs: object) -> float:
     return rate(run, 1000, min_time)
 
 
+def _users_resolver() -> object:
+    """PG Experiment 1 behind a resolver class of a user's own (its solve runs in Python)."""
+    from mm_phri_env.kinematics import planar_2p3r
+    from mm_phri_env.redundancy import Resolver, make_resolver
+
+    class UsersPG(Resolver):
+        name = "users-pg"
+
+        def __init__(self, robot: object) -> None:
+            pg = make_resolver("pg-exp1", robot)
+            super().__init__(robot, limit_speed=pg.limit_speed)  # type: ignore[arg-type]
+            self._pg = pg
+
+        def solve_rows(self, q: np.ndarray, xdot: np.ndarray) -> object:
+            return self._pg.solve_rows(q, xdot)
+
+    return UsersPG(planar_2p3r())
+
+
+def _users_base() -> object:
+    """An ideal base behind a base-model class of a user's own (its execute runs in Python)."""
+    from mm_phri_env.sim.base_models import BaseModel
+
+    class UsersIdealBase(BaseModel):
+        def execute_unchecked(self, command: np.ndarray, control_dt: float) -> np.ndarray:
+            return command.copy()
+
+    return UsersIdealBase()
+
+
 def bench_env(min_time: float) -> list[tuple]:
     """Rows (env, steps/s, baseline, ratio to the baseline)."""
     import gymnasium as gym
@@ -144,6 +174,12 @@ def bench_env(min_time: float) -> list[tuple]:
         # the same env on the general path (what a user-supplied component runs)
         "PlanarMM-v0 (pg-exp1, general path)": (lambda: gym.make(
             planar, resolver="pg-exp1", task="random-reach", fast_path=False), "Reacher-v5"),
+        # a resolver and a base model of a user's own: only their stage runs in Python
+        "PlanarMM-v0 (pg-exp1 as a user's resolver)": (lambda: gym.make(
+            planar, resolver=_users_resolver(), task="random-reach"), "Reacher-v5"),
+        "PlanarMM-v0 (pg-exp1, a user's base model)": (lambda: gym.make(
+            planar, resolver="pg-exp1", task="random-reach", base_model=_users_base()),
+            "Reacher-v5"),
         # two MuJoCo steps per env step like Reacher-v5 (here 5 ms each, control still at 100 Hz)
         "PlanarMM-v0 (pg-exp1, sim_dt=0.005)": (lambda: gym.make(
             planar, resolver="pg-exp1", task="random-reach", sim_dt=0.005), "Reacher-v5"),

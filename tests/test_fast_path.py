@@ -87,6 +87,11 @@ def test_the_fast_path_gives_the_general_paths_episodes_bitwise(env_id, kwargs):
     fast, fast_state, ends = _episodes(env_id, True, kwargs, 200)
     slow, slow_state, _ = _episodes(env_id, False, kwargs, 200)
     assert ends >= 2  # several resets in the record
+    _same_records(fast, slow)
+    _same(fast_state, slow_state)
+
+
+def _same_records(fast, slow):
     assert len(fast) == len(slow)
     for a, b in zip(fast, slow, strict=True):
         if isinstance(a, tuple):
@@ -95,7 +100,6 @@ def test_the_fast_path_gives_the_general_paths_episodes_bitwise(env_id, kwargs):
             _same(a[4], b[4])
         else:
             _same(a, b)
-    _same(fast_state, slow_state)
 
 
 @pytest.mark.parametrize("env_id", [PLANAR, UR10E])
@@ -200,25 +204,62 @@ class _OwnBase(BaseModel):
 
 
 def test_components_a_user_supplies_take_the_general_path():
-    from mm_phri_env.kinematics import planar_2p3r
-
     made = {
-        "resolver": gym.make(PLANAR, resolver=_OwnResolver(planar_2p3r())),
         "task": gym.make(PLANAR, task=_OwnTask()),
-        "base model": gym.make(PLANAR, base_model=_OwnBase()),
         "plant": gym.make(PLANAR, plant="kinematic"),
         "fast_path": gym.make(PLANAR, fast_path=False),
     }
     for what, env in made.items():
         u = env.unwrapped
         assert not u.fast_path and what.split()[0] in u.fast_path_refusal.lower()
+        assert "physics" not in u.python_stages and "task" in u.python_stages
         env.reset(seed=0)
-        assert np.isfinite(env.step(env.action_space.sample())[0]).all()
+        info = env.step(env.action_space.sample())[4]
+        assert info["python_stages"] == u.python_stages
     # the built-in components with their settings changed still take it
     assert gym.make(UR10E, resolver="pg-physical", task="edge-and-back",
                     base_model={"kind": "swerve", "slow_while_steering": True}).unwrapped.fast_path
     with pytest.raises(InvalidParameterError, match="fast_path must be True or False"):
         gym.make(PLANAR, fast_path="yes")
+
+
+OWN_CASES = [  # a resolver or a base model of a user's own: only its stage runs in Python
+    (PLANAR, {"task": "random-reach", **NOISY, "base_model": {"kind": "lagged", "slip_std": 0.1},
+              "resolver": "own"}, ("resolver", "speed_limits")),
+    (UR10E, {"task": "random-reach-3d", **NOISY, "resolver": "own"}, ("resolver", "speed_limits")),
+    (PLANAR, {"task": "random-reach", **NOISY, "base_model": "own"}, ("base_model",)),
+    (UR10E, {"task": "random-reach-3d", **NOISY, "base_model": "own"}, ("base_model",)),
+    (UR10E, {"task": "random-reach-3d", "resolver": "own", "base_model": "own"},
+     ("resolver", "speed_limits", "base_model")),
+]
+
+
+def _own(env_id, kwargs):
+    """``kwargs`` with "own" replaced by instances of the user's classes above."""
+    from mm_phri_env.kinematics import mobile_ur10e, planar_2p3r
+
+    robot = planar_2p3r() if env_id == PLANAR else mobile_ur10e()
+    kw = dict(kwargs)
+    if kw.get("resolver") == "own":
+        kw["resolver"] = _OwnResolver(robot)
+    if kw.get("base_model") == "own":
+        kw["base_model"] = _OwnBase()
+    return kw
+
+
+@pytest.mark.parametrize(("env_id", "kwargs", "stages"), OWN_CASES)
+def test_a_users_own_component_runs_only_its_stage_in_python_with_the_same_episodes(
+        env_id, kwargs, stages):
+    kw = _own(env_id, kwargs)
+    env = gym.make(env_id, **kw).unwrapped
+    assert env.fast_path and env.python_stages == stages, env.fast_path_refusal
+    env.reset(seed=1)
+    assert env.step(env.action_space.sample())[4]["python_stages"] == stages
+    fast, fast_state, ends = _episodes(env_id, True, kw, 150)
+    slow, slow_state, _ = _episodes(env_id, False, kw, 150)
+    assert ends >= 1
+    _same_records(fast, slow)
+    _same(fast_state, slow_state)
 
 
 def test_a_refused_step_draws_and_makes_what_the_general_path_does():
@@ -264,12 +305,13 @@ def test_settings_changed_mid_episode_take_effect_at_the_next_reset():
 def test_a_component_swapped_between_episodes_is_seen_at_reset():
     env = gym.make(PLANAR).unwrapped
     env.reset(seed=0)
-    assert env.fast_path
-    env.plant.base_model = _OwnBase()
+    assert env.fast_path and env.python_stages == ()
+    env.task = _OwnTask()
     env.reset(seed=0)
-    assert not env.fast_path and "base model" in env.fast_path_refusal
+    assert not env.fast_path and "task" in env.fast_path_refusal
     env.step(np.zeros(3))
-    # and a swerve base whose module count differs from the UR10e's drawn wheels is refused
+    # a swerve base whose module count differs from the UR10e's drawn wheels runs the plant's
+    # own drive (which refuses to draw it)
     ur = gym.make(UR10E, base_model={"kind": "swerve",
                                      "module_positions": [[0.4, 0.25], [-0.4, 0.25], [0, -0.3]]})
-    assert not ur.unwrapped.fast_path and "modules" in ur.unwrapped.fast_path_refusal
+    assert ur.unwrapped.fast_path and ur.unwrapped.python_stages == ("base_model",)

@@ -109,7 +109,7 @@ def test_the_readme_resolver_runs_in_the_env_and_the_vector_env_by_name(dls):
     env = gym.make(PLANAR, resolver="dls", task="random-reach", max_episode_steps=40)
     u = env.unwrapped
     assert type(u.resolver).__name__ == "DampedLeastSquares" and u.resolver.limit_speed
-    assert "no compiled kernel" in u.fast_path_refusal
+    assert u.fast_path and u.python_stages == ("resolver", "speed_limits")  # its stage alone
     n = 3
     vec = gym.make_vec(PLANAR, num_envs=n, vectorization_mode="vector_entry_point", resolver="dls",
                        task="random-reach", max_episode_steps=40)

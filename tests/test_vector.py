@@ -8,6 +8,10 @@ import mm_phri_env  # noqa: F401
 from mm_phri_env.control import ForceTorqueSensor
 from mm_phri_env.envs.vector import MMPhriVectorEnv
 from mm_phri_env.exceptions import InvalidTypeError, MMPhriError
+from mm_phri_env.kinematics import mobile_ur10e, planar_2p3r
+from mm_phri_env.redundancy import make_resolver
+from mm_phri_env.redundancy.base import Resolver
+from mm_phri_env.sim.base_models import BaseModel
 
 CASES = [
     ("mm_phri_env/PlanarMM-v0", {"task": "random-reach", "sensor_noise": 1.0, "sensor_cutoff_hz": 20.0,
@@ -22,7 +26,33 @@ CASES = [
     # a task drawn per episode: each reset rebinds the drawn task's path and tolerances
     ("mm_phri_env/PlanarMM-v0", {"task": "mix"}),
     ("mm_phri_env/MobileUR10e-v0", {"task": "mix"}),
+    # a resolver or a base model of a user's own: its stage in Python, the rest compiled
+    ("mm_phri_env/PlanarMM-v0", {"task": "random-reach", "sensor_noise": 1.0, "resolver": "own",
+                                 "base_model": {"kind": "lagged", "slip_std": 0.05}}),
+    ("mm_phri_env/MobileUR10e-v0", {"task": "random-reach-3d", "base_model": "own"}),
 ]
+
+
+class _OwnResolver(Resolver):
+    name = "own"
+
+    def solve_rows(self, q, xdot):
+        return make_resolver("pg-exp1", self.robot).solve_rows(q, xdot)
+
+
+class _OwnBase(BaseModel):
+    def execute_unchecked(self, command, control_dt):
+        return 0.5 * command
+
+
+def _own(env_id, kwargs):
+    kw = dict(kwargs)
+    robot = planar_2p3r() if "Planar" in env_id else mobile_ur10e()
+    if kw.get("resolver") == "own":
+        kw["resolver"] = _OwnResolver(robot)
+    if kw.get("base_model") == "own":
+        kw["base_model"] = _OwnBase()
+    return kw
 
 
 def _vec(env_id, n, **kw):
@@ -32,6 +62,7 @@ def _vec(env_id, n, **kw):
 @pytest.mark.parametrize(("env_id", "kwargs"), CASES)
 def test_each_sub_env_is_bit_identical_to_a_single_env_through_resets(env_id, kwargs):
     n, horizon = 3, 40  # a short time limit, so every sub-env is reset several times
+    kwargs = _own(env_id, kwargs)
     vec = _vec(env_id, n, max_episode_steps=horizon, **kwargs)
     assert isinstance(vec, MMPhriVectorEnv)
     assert (vec._fasts is None) == (kwargs.get("fast_path") is False)

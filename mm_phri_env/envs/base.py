@@ -21,7 +21,7 @@ import numpy as np
 from mm_phri_env import rewards as R
 from mm_phri_env._validation import as_real_array
 from mm_phri_env.control import AdmittanceController, AdmittanceParams, ForceTorqueSensor
-from mm_phri_env.envs.fast_path import PLANAR_OVERLAY_HEIGHT, FastPath, fast_path_refusal
+from mm_phri_env.envs.fast_path import PLANAR_OVERLAY_HEIGHT, STAGES, FastPath, fast_path_refusal
 from mm_phri_env.exceptions import (
     InvalidParameterError,
     InvalidShapeError,
@@ -41,6 +41,8 @@ from mm_phri_env.tasks import Task, make_task
 #: The plants an environment can run on: MuJoCo's physics, or exact kinematic integration.
 PLANTS = ("mujoco", "kinematic")
 #: Named start configurations: the task's own start, the robot's home pose, or q = 0.
+#: The stages the general path runs in Python: all but MuJoCo's physics.
+GENERAL_STAGES = tuple(s for s in STAGES if s != "physics")
 STARTS = ("task", "home", "zero")
 #: The reward terms, in the order of ``info["reward_components"]``.
 REWARD_NAMES = ("progress", "completion", "platform", "manipulability", "effort")
@@ -284,6 +286,16 @@ class MMPhriEnv(gym.Env):
         """Whether a step runs the compiled fast path (:mod:`mm_phri_env.envs.fast_path`)."""
         return self._fast is not None
 
+    @property
+    def python_stages(self) -> tuple[str, ...]:
+        """The stages of a step (:data:`~mm_phri_env.envs.fast_path.STAGES`) run in Python.
+
+        Empty on the compiled path with the package's own components; a resolver or a base model
+        of a user's own runs only its own stage in Python; on the general path every stage does
+        (MuJoCo's physics aside). Each step's ``info["python_stages"]`` says the same.
+        """
+        return GENERAL_STAGES if self._fast is None else self._fast.python_stages
+
     # -- observation ----------------------------------------------------------------------------
     def _obs_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Generous finite bounds of the flat observation (Gymnasium warns on infinite ones)."""
@@ -438,6 +450,7 @@ class MMPhriEnv(gym.Env):
         self._trace.append(self._ee_point())
         info = self._info(reward_components=comps)
         info["unrecoverable"] = unrecoverable
+        info["python_stages"] = GENERAL_STAGES
         if self.render_mode == "human":
             self.render()
         return self._get_obs(), reward, terminated, False, info

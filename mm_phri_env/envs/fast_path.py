@@ -64,6 +64,8 @@ PLANAR_OVERLAY_HEIGHT = 0.01
 FAST_PLANTS = (MujocoPlant, PlanarPlant, MobileUR10ePlant)
 #: The base models it reproduces, by kind code (0 ideal, 1 lagged, 2 swerve).
 FAST_BASES = {IdealBase: 0, LaggedBase: 1, SwerveBase: 2}
+#: The kind code of a base model whose own ``execute_unchecked`` runs (in the plant's drive).
+PYTHON_BASE = -1
 
 _F32, _F64 = np.dtype(np.float32), np.dtype(np.float64)
 _object_velocity = mujoco.mj_objectVelocity
@@ -71,34 +73,31 @@ _SITE = mujoco.mjtObj.mjOBJ_SITE
 
 # return codes of control_step (≥ 0: the resolver's non-finite sample)
 OK, NONFINITE_ACTION, UNFIT = -1, -4, -3
+# where control_step stops (its ``upto``)
+RUN_ALL, STOP_AFTER_SOLVE, STOP_BEFORE_SOLVE = 0, 1, 2
+
+#: The stages of a step, in order (``info["python_stages"]`` names those that ran in Python).
+STAGES = ("action", "transducer", "ft_sensor", "admittance", "resolver", "speed_limits",
+          "base_model", "servos", "physics", "state", "task", "rewards", "observation",
+          "termination")
+#: The stages a component of a user's own runs in Python while the others stay compiled.
+PYTHON_STAGES = {"resolver": ("resolver", "speed_limits"), "base_model": ("base_model",)}
 
 
 def fast_path_refusal(env: MMPhriEnv, base_class: type[MMPhriEnv]) -> str | None:
     """Why ``env`` must take the general path, or None when the compiled one reproduces it.
 
-    ``base_class`` is the env base class whose state reads and info the compiled path reproduces
-    (passed in, so this lower module never imports the env's).
+    A resolver or a base model of a user's own does not refuse it: that stage alone runs in
+    Python (:func:`python_stages`). ``base_class`` is the env base class whose state reads and
+    info the compiled path reproduces (passed in, so this lower module never imports the env's).
     """
     plant = env.plant
     if type(plant) not in FAST_PLANTS:
         return f"the plant is a {type(plant).__name__}, not one of this package's MuJoCo plants"
-    if type(plant.base_model) not in FAST_BASES:
-        return f"the base model is a {type(plant.base_model).__name__}, not a built-in one"
-    bm = plant.base_model
-    if (isinstance(plant, MobileUR10ePlant) and isinstance(bm, SwerveBase)
-            and bm.n_modules != len(plant._module_bodies)):
-        return (f"the swerve base has {bm.n_modules} modules and the drawn robot "
-                f"{len(plant._module_bodies)}")
     for what, obj, cls in (("sensor", env.sensor, ForceTorqueSensor),
                            ("admittance", env.admittance, AdmittanceController)):
         if type(obj) is not cls:
             return f"the {what} is a {type(obj).__name__}, not this package's {cls.__name__}"
-    res = type(env.resolver)
-    if not issubclass(res, KernelResolver):
-        return f"the resolver {res.__name__} has no compiled kernel (it is no KernelResolver)"
-    if any(getattr(res, m) is not getattr(KernelResolver, m)
-           for m in ("solve", "solve_rows", "_rows", "_kernel_rows")):
-        return f"the resolver {res.__name__} overrides how the kernel is called"
     task_cls = type(env.task)
     if task_cls.update is not Task.update or task_cls.status is not Task.status:
         return f"the task {task_cls.__name__} overrides update() or status()"
@@ -108,17 +107,50 @@ def fast_path_refusal(env: MMPhriEnv, base_class: type[MMPhriEnv]) -> str | None
     return None
 
 
+def _compiled_resolver(resolver: Any) -> bool:
+    """Whether the compiled step can run ``resolver``'s own kernel in place of its solve."""
+    res = type(resolver)
+    return issubclass(res, KernelResolver) and all(
+        getattr(res, m) is getattr(KernelResolver, m)
+        for m in ("solve", "solve_rows", "_rows", "_kernel_rows"))
+
+
+def _base_kind(plant: Any) -> int:
+    """The compiled base model's kind code, or PYTHON_BASE when its own method must run."""
+    bm = plant.base_model
+    kind = FAST_BASES.get(type(bm), PYTHON_BASE)
+    if (kind == 2 and isinstance(plant, MobileUR10ePlant)
+            and bm.n_modules != len(plant._module_bodies)):
+        return PYTHON_BASE  # drawn wheels of another count: the plant's own drive handles it
+    return kind
+
+
+def python_stages(env: MMPhriEnv) -> tuple[str, ...]:
+    """The stages (of :data:`STAGES`) a compiled step of ``env`` runs through Python methods.
+
+    Empty when every component is the package's own; a resolver of a user's own adds
+    ``resolver`` and ``speed_limits`` (its ``solve``), a base model of a user's own
+    ``base_model`` (the plant's drive). Only meaningful where :func:`fast_path_refusal` is None.
+    """
+    stages: list[str] = []
+    if not _compiled_resolver(env.resolver):
+        stages += PYTHON_STAGES["resolver"]
+    if _base_kind(env.plant) == PYTHON_BASE:
+        stages += PYTHON_STAGES["base_model"]
+    return tuple(stages)
+
+
 @njit(cache=True, nogil=True)
 def control_step(
     action, noise, slip, tare, filt, adm_x, adm_v, q, lag_v, steer, wheel, heading, visual, out,
-    drive, fstat, istat, site_xpos, xipos, site_xmat, sensordata, xfrc_applied, ctrl, body_quat,
+    upto, fstat, istat, site_xpos, xipos, site_xmat, sensordata, xfrc_applied, ctrl, body_quat,
     dh, prismatic, base, tool, task_rows, m_rows, params, opts, qdot_max, sw_rows,
 ):  # pragma: no cover - compiled
     """Everything of a step before MuJoCo's physics, into ``out`` and the components' states.
 
     The first fifteen arguments change every step (the action, the draws, the states, ``out``
-    and ``drive``: False stops after the solve, for a caller that draws the slip next and then
-    runs drive_stage itself); the rest live for an episode: the settings packed by :meth:`FastPath.bind`
+    and ``upto``: RUN_ALL, STOP_AFTER_SOLVE for a caller that draws the slip or runs a base
+    model of its own next, STOP_BEFORE_SOLVE for a caller whose resolver runs in Python); the rest live for an episode: the settings packed by :meth:`FastPath.bind`
     (``fstat``: floats, ``istat``: integers, laid out in :func:`pack_settings`), MuJoCo's buffers
     and the resolver's arrays. ``out`` = [a (t) | wrench (t) | measured (t) | sensed (t) | ẋ (t) |
     solution (3n + 3) | ctrl (n)]. Returns OK, NONFINITE_ACTION, UNFIT, or the resolver's code
@@ -185,6 +217,8 @@ def control_step(
         v = p10[i] * x + p11[i] * v + g1[i] * f
         adm_v[i] = v
         xdot[i] = v
+    if upto == STOP_BEFORE_SOLVE:
+        return OK
     # the resolver (Resolver.solve: the same kernels)
     Q = q.reshape((1, n))
     X = xdot.reshape((1, t))
@@ -197,7 +231,7 @@ def control_step(
             return UNFIT
     elif bad >= 0:
         return bad
-    if drive:
+    if upto == RUN_ALL:
         drive_stage(sol, n_p, base_kind, lag_alpha, slip_std, lag_v, slip, sw_rows, sw_params,
                     steer, wheel, heading, ctrl_lower, ctrl_upper, ctrl, act_ids, wheels,
                     module_bodies, wheel_bodies, visual, body_quat, wheel_radius, control_dt, cmd)
@@ -511,6 +545,15 @@ def pack_settings(wrench_scale: np.ndarray, weight: np.ndarray, bias: np.ndarray
     return np.ascontiguousarray(fstat, dtype=np.float64), istat
 
 
+def _placeholder_resolver(robot: Any) -> KernelResolver:
+    """A compiled resolver of ``robot`` whose arrays fill control_step's resolver arguments."""
+    from mm_phri_env.redundancy import make_resolver
+
+    res = make_resolver("mpp", robot)
+    assert isinstance(res, KernelResolver)
+    return res
+
+
 def _floats(x: Any) -> np.ndarray:
     """A fresh C-contiguous float64 copy (one compiled signature whatever the source array)."""
     return np.array(x, dtype=np.float64)
@@ -547,7 +590,10 @@ class FastPath:
                         slice(2 * n + L, k0 - L), slice(k0 - L, k0), slice(k0, k0 + 3),
                         slice(k0 + 3, k0 + 13), slice(0, k0 - L))
         self._ur10e = isinstance(plant, MobileUR10ePlant)
-        self._base_kind = FAST_BASES[type(plant.base_model)]
+        self._base_kind = _base_kind(plant)
+        self._py_resolver = not _compiled_resolver(env.resolver)
+        #: the stages this step runs in Python (python_stages), as info reports them
+        self.python_stages = python_stages(env)
         self._bound = False
 
     # -- copies: the cached MuJoCo views belong to one MjData; a copy fetches its own ---------------
@@ -565,7 +611,8 @@ class FastPath:
         plant: Any = env.plant  # one of FAST_PLANTS, whose internals this path reproduces
         model, data = plant.model, plant.data
         res = env.resolver
-        assert isinstance(res, KernelResolver)  # fast_path_refusal let no other resolver in
+        if self._py_resolver:  # the kernel's arguments, unused: the resolver's solve runs instead
+            res = _placeholder_resolver(env.robot)
         bm: Any = plant.base_model
         npf = self._np
         empty_i = np.zeros(0, dtype=np.int64)
@@ -596,7 +643,8 @@ class FastPath:
                                   bm.wheel_speed_limit, bm.speed_deadband,
                                   float(bm.slow_while_steering)])
         coeffs = np.array(env.admittance.coefficients)
-        dh, prismatic, base, tool, n_p, task_rows, m_rows = res._static
+        dh, prismatic, base, tool, _, task_rows, m_rows = res._static
+        n_p = env.robot.n_platform
         weight = _floats(weight)
         #: the UR10e's F/T exchange: MuJoCo's buffers it reads and writes, the ids, the tool weight
         self._b_ft = (data.xipos, data.sensordata, data.xfrc_applied, ft_ids, weight)
@@ -614,9 +662,9 @@ class FastPath:
             (int(ur), int(n_p), kind, int(ur), steer_act.shape[0]), ft_ids, self._b_ctrl[3],
             steer_act, drive_act)
         self._b_control = (fstat, istat, data.site_xpos, data.xipos, data.site_xmat,
-                           data.sensordata, data.xfrc_applied, data.ctrl, model.body_quat, dh, prismatic,
-                           base, tool,
-                           task_rows, m_rows, *self._b_resolver_tail, sw_rows)
+                           data.sensordata, data.xfrc_applied, data.ctrl, model.body_quat, dh,
+                           prismatic, base, tool, task_rows, m_rows, *self._b_resolver_tail,
+                           sw_rows)
         task = env.task
         ref = task.reference
         assert ref is not None  # bound after a reset
@@ -696,8 +744,13 @@ class FastPath:
         else:
             tare = visual = e
         ctl = np.empty(self._ctrl_size)
+        py_base = kind == PYTHON_BASE
+        if self._py_resolver:
+            upto = STOP_BEFORE_SOLVE
+        else:
+            upto = STOP_AFTER_SOLVE if slip_on or py_base else RUN_ALL
         code = control_step(a, noise, e, tare, filt, adm.position, adm.velocity, env._q, lag_v,
-                            steer, wheel, heading, visual, ctl, not slip_on, *self._b_control)
+                            steer, wheel, heading, visual, ctl, upto, *self._b_control)
         if code != OK:
             # undo what the general path would not have made before refusing
             if made_lag:
@@ -705,8 +758,28 @@ class FastPath:
             if made_filter and code == NONFINITE_ACTION:
                 sensor._state = None
             self._refuse(code, action, ctl)
-        if slip_on:
-            slip = bm._rng.standard_normal(self._np)
+        if self._py_resolver:  # the resolver's own solve (validation and speed stage included)
+            try:
+                sol = env.resolver.solve(env._q, ctl[self._in_control[3]])
+            except BaseException:
+                if made_lag:
+                    bm._velocity = None
+                raise
+            n = self._n
+            k = 5 * self._t
+            ctl[k:k + n] = sol.qdot
+            ctl[k + n:k + 2 * n] = sol.primary
+            ctl[k + 2 * n:k + 3 * n] = sol.secondary
+            ctl[k + 3 * n] = sol.manipulability
+            ctl[k + 3 * n + 1] = sol.gamma
+            ctl[k + 3 * n + 2] = sol.scale
+        if py_base:  # the plant's own drive, with the base model of the user's own
+            ctl[self._in_cmd] = plant.drive_unchecked(ctl[self._in_control[4]], env.control_dt)
+        elif slip_on or self._py_resolver:
+            if slip_on:
+                slip = bm._rng.standard_normal(self._np)
+            else:
+                slip = e
             drive_stage(ctl[self._in_control[4]], self._np, kind, *self._b_lag, lag_v, slip,
                         *self._b_sw, steer, wheel, heading, *self._b_ctrl, visual,
                         self._b_model.body_quat,
@@ -758,7 +831,7 @@ class FastPath:
                                   "manipulability": c3, "effort": c4},
             "step": steps, "xdot": xdot, "wrench": wrench, "measured_wrench": measured,
             "sensed_wrench": sensed, "scale": scale, "primary": primary, "secondary": secondary,
-            "unrecoverable": unrecoverable,
+            "unrecoverable": unrecoverable, "python_stages": self.python_stages,
         }
         if env.render_mode == "human":
             env.render()
@@ -905,9 +978,14 @@ class FastRows:
             slips = np.empty((K, 0))
         cmd = np.empty((K, self._n))
         limits, acts = self._ctrl
-        drive_rows(idx, qdot, n_p, self._kind, *self._lag, self._lag_vs, slips, *self._sw,
-                   self._steers, self._wheels, self._headings, *limits, self._ctrls, *acts,
-                   self._visuals, self._body_quats, self._wheel_radius, self._dt, cmd)
+        if self._kind == PYTHON_BASE:  # each plant's own drive, with the user's base model
+            plants, dt = self._plants, self._dt
+            for k, i in enumerate(idx.tolist()):
+                cmd[k] = plants[i].drive_unchecked(qdot[k], dt)
+        else:
+            drive_rows(idx, qdot, n_p, self._kind, *self._lag, self._lag_vs, slips, *self._sw,
+                       self._steers, self._wheels, self._headings, *limits, self._ctrls, *acts,
+                       self._visuals, self._body_quats, self._wheel_radius, self._dt, cmd)
         calls, skip, site = self._calls, self._skip, self._site
         spatial = not self._planar
         objvel, SITE, mat2quat = _object_velocity, _SITE, mujoco.mju_mat2Quat
@@ -939,5 +1017,5 @@ class FastRows:
         return block, packed, new_reached / self._lasts[idx]
 
 
-__all__ = ["FAST_BASES", "FAST_PLANTS", "PLANAR_OVERLAY_HEIGHT", "FastPath", "FastRows",
-           "fast_path_refusal"]
+__all__ = ["FAST_BASES", "FAST_PLANTS", "PLANAR_OVERLAY_HEIGHT", "PYTHON_STAGES", "STAGES",
+           "FastPath", "FastRows", "fast_path_refusal", "python_stages"]
