@@ -63,7 +63,7 @@ PLANAR_OVERLAY_HEIGHT = 0.01
 #: The plant classes whose transducer, drive and state the fast path reproduces.
 FAST_PLANTS = (MujocoPlant, PlanarPlant, MobileUR10ePlant)
 #: The base models it reproduces, by kind code (0 ideal, 1 lagged, 2 swerve).
-FAST_BASES = {IdealBase: 0, LaggedBase: 1, SwerveBase: 2}
+FAST_BASES: dict[type, int] = {IdealBase: 0, LaggedBase: 1, SwerveBase: 2}
 #: The kind code of a base model whose own ``execute_unchecked`` runs (in the plant's drive).
 PYTHON_BASE = -1
 
@@ -150,9 +150,10 @@ def control_step(
 
     The first fifteen arguments change every step (the action, the draws, the states, ``out``
     and ``upto``: RUN_ALL, STOP_AFTER_SOLVE for a caller that draws the slip or runs a base
-    model of its own next, STOP_BEFORE_SOLVE for a caller whose resolver runs in Python); the rest live for an episode: the settings packed by :meth:`FastPath.bind`
-    (``fstat``: floats, ``istat``: integers, laid out in :func:`pack_settings`), MuJoCo's buffers
-    and the resolver's arrays. ``out`` = [a (t) | wrench (t) | measured (t) | sensed (t) | ẋ (t) |
+    model of its own next, STOP_BEFORE_SOLVE for a caller whose resolver runs in Python); the
+    rest live for an episode: the settings packed by :meth:`FastPath.bind` (``fstat``: floats,
+    ``istat``: integers, laid out in :func:`pack_settings`), MuJoCo's buffers and the
+    resolver's arrays. ``out`` = [a (t) | wrench (t) | measured (t) | sensed (t) | ẋ (t) |
     solution (3n + 3) | ctrl (n)]. Returns OK, NONFINITE_ACTION, UNFIT, or the resolver's code
     for a non-finite q.
     """
@@ -610,7 +611,7 @@ class FastPath:
         env = self.env
         plant: Any = env.plant  # one of FAST_PLANTS, whose internals this path reproduces
         model, data = plant.model, plant.data
-        res = env.resolver
+        res: Any = env.resolver
         if self._py_resolver:  # the kernel's arguments, unused: the resolver's solve runs instead
             res = _placeholder_resolver(env.robot)
         bm: Any = plant.base_model
