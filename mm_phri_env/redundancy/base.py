@@ -101,6 +101,12 @@ def limit_speeds(qdot: np.ndarray, primary: np.ndarray, secondary: np.ndarray,
     return qdot * f, primary * f, secondary * f, scale
 
 
+def _fit(value: object, shape: tuple[int, ...]) -> np.ndarray:
+    """``value`` as float64 of ``shape`` (broadcast only when it has another shape)."""
+    a = np.asarray(value, dtype=np.float64)
+    return a if a.shape == shape else np.broadcast_to(a, shape)
+
+
 class Resolver(ABC):
     """The interface of a redundancy resolver: a robot and :meth:`solve_rows`.
 
@@ -151,8 +157,8 @@ class Resolver(ABC):
         """
         n = self.robot.n
         N = q.shape[0]
-        bad = np.flatnonzero(~(np.isfinite(q).all(axis=1) & np.isfinite(xdot).all(axis=1)))
-        if bad.size:
+        if not (np.isfinite(q).all() and np.isfinite(xdot).all()):
+            bad = np.flatnonzero(~(np.isfinite(q).all(axis=1) & np.isfinite(xdot).all(axis=1)))
             b = int(bad[0])
             raise NonFiniteInputError(
                 f"q or xdot contains NaN or inf (sample {b}: q={q[b]!r}, xdot={xdot[b]!r})")
@@ -166,17 +172,15 @@ class Resolver(ABC):
                                     f"expected {(N, n)}")
         if not np.isfinite(qdot).all():
             raise NonFiniteInputError(f"{who}.solve_rows gave a non-finite qdot")
-        primary = qdot if sol.primary is None else np.broadcast_to(sol.primary, (N, n))
-        secondary = (np.zeros((N, n)) if sol.secondary is None
-                     else np.broadcast_to(sol.secondary, (N, n)))
+        primary = qdot if sol.primary is None else _fit(sol.primary, (N, n))
+        secondary = np.zeros((N, n)) if sol.secondary is None else _fit(sol.secondary, (N, n))
         if sol.manipulability is None:
             from mm_phri_env.redundancy.manipulability import manipulability
 
             m = np.asarray(manipulability(self.robot, q), dtype=np.float64).reshape(N)
         else:
-            m = np.broadcast_to(np.asarray(sol.manipulability, dtype=np.float64), (N,))
-        gamma = np.broadcast_to(np.asarray(NEUTRAL_GAMMA if sol.gamma is None else sol.gamma,
-                                           dtype=np.float64), (N,))
+            m = _fit(sol.manipulability, (N,))
+        gamma = _fit(NEUTRAL_GAMMA if sol.gamma is None else sol.gamma, (N,))
         scale = np.ones(N)
         if self.limit_speed:
             qdot, primary, secondary, scale = limit_speeds(qdot, primary, secondary,
