@@ -135,3 +135,19 @@ def check_rows(name: str, value: object, columns: tuple[str, ...] = ()) -> list:
     for r in value:
         check_mapping(name + " row", r, columns)
     return list(value)
+
+
+def refuse_renamed(cls: type, renamed: Mapping[str, str]) -> None:
+    """Refuse a subclass that still defines a method under a name the package has retired.
+
+    Every component is advanced by one verb, ``step`` (and its ``step_unchecked`` twin); a
+    subclass written for an older name would otherwise be silently bypassed.
+
+    Raises:
+        InvalidTypeError: naming the class, the old method and the new one.
+    """
+    for old, new in renamed.items():
+        if old in cls.__dict__:
+            raise InvalidTypeError(
+                f"{cls.__name__} defines {old}(), which is now called {new}() (every component "
+                f"advances by step/step_unchecked): rename the method")

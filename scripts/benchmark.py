@@ -147,11 +147,11 @@ def _users_resolver() -> object:
 
 
 def _users_base() -> object:
-    """An ideal base behind a base-model class of a user's own (its execute runs in Python)."""
+    """An ideal base behind a base-model class of a user's own (its step runs in Python)."""
     from mm_phri_env.sim.base_models import BaseModel
 
     class UsersIdealBase(BaseModel):
-        def execute_unchecked(self, command: np.ndarray, control_dt: float) -> np.ndarray:
+        def step_unchecked(self, command: np.ndarray, control_dt: float) -> np.ndarray:
             return command.copy()
 
     return UsersIdealBase()

@@ -61,17 +61,17 @@ def test_ft_sensor_bias_filter_and_noise():
     alpha = 1 - np.exp(-2 * np.pi * fc * dt)
     u = np.array([10.0, 5.0, 1.0])
     for k in range(1, 30):
-        y = s.sense(u)
+        y = s.step(u)
         expect = [1.0, 0.0, -0.5] + u * (1 - (1 - alpha) ** k)
         np.testing.assert_allclose(y, expect, atol=1e-12)
     noisy = ForceTorqueSensor(3, dt, noise_std=2.0, seed=3)
-    samples = np.array([noisy.sense(np.zeros(3)) for _ in range(20000)])
+    samples = np.array([noisy.step(np.zeros(3)) for _ in range(20000)])
     np.testing.assert_allclose(samples.std(axis=0), 2.0, rtol=0.03)
     np.testing.assert_allclose(samples.mean(axis=0), 0.0, atol=0.05)
     a = ForceTorqueSensor(3, dt, noise_std=1.0, seed=1)
     b = ForceTorqueSensor(3, dt, noise_std=1.0, seed=2)
     b.reset(seed=1)
-    np.testing.assert_array_equal(a.sense(np.ones(3)), b.sense(np.ones(3)))
+    np.testing.assert_array_equal(a.step(np.ones(3)), b.step(np.ones(3)))
 
 
 def test_bad_parameters():

@@ -194,12 +194,12 @@ class _OwnResolver(Resolver):
 
 
 class _OwnTask(RandomReachTask):
-    def update(self, ee_pose, ee_velocity=None):
-        return super().update(ee_pose)
+    def step(self, ee_pose, ee_velocity=None):
+        return super().step(ee_pose)
 
 
 class _OwnBase(BaseModel):
-    def execute_unchecked(self, command, control_dt):
+    def step_unchecked(self, command, control_dt):
         return 0.5 * command
 
 

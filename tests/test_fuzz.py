@@ -91,13 +91,13 @@ def test_named_constructors_refuse_junk(a, b, c):
 @given(junk, st.floats(-1e12, 1e12))
 def test_controllers_refuse_junk_and_stay_finite(w, f):
     adm = AdmittanceController(AdmittanceParams.table3("planar"), 0.01)
-    for fn in (adm.step, adm.wrench_for, ForceTorqueSensor(3, 0.01, cutoff_hz=5.0).sense):
+    for fn in (adm.step, adm.wrench_for, ForceTorqueSensor(3, 0.01, cutoff_hz=5.0).step):
         out = _call(fn, w)
         if out is not None:
             _finite(out)
     _finite(adm.step([f, -f, f]))
     base = make_base_model("swerve")
-    out = _call(base.execute, w, 0.01)
+    out = _call(base.step, w, 0.01)
     if out is not None:
         _finite(out)
 

@@ -110,3 +110,28 @@ def test_a_huge_task_velocity_near_a_singularity_gives_finite_joint_velocities(l
         np.testing.assert_allclose(sol.primary, small.primary * 1e300, rtol=1e-9)
     batch = res.solve(np.tile(q, (3, 1)), np.array([xdot, xdot / 1e300, -xdot]))
     assert np.isfinite(batch.qdot).all()
+
+
+def test_a_subclass_written_for_a_retired_method_name_is_refused_at_definition():
+    from mm_phri_env.control import ForceTorqueSensor
+    from mm_phri_env.sim.base_models import BaseModel
+    from mm_phri_env.tasks import RandomReachTask
+
+    with pytest.raises(InvalidTypeError, match=r"OldBase defines execute_unchecked\(\), which is now"):
+        class OldBase(BaseModel):
+            def execute_unchecked(self, command, control_dt):
+                return command
+    with pytest.raises(InvalidTypeError, match=r"update\(\), which is now called step"):
+        class OldTask(RandomReachTask):
+            def update(self, ee_pose, ee_velocity=None):
+                return super().step(ee_pose, ee_velocity)
+    with pytest.raises(InvalidTypeError, match=r"sense_unchecked\(\), which is now called step_unchecked"):
+        class OldSensor(ForceTorqueSensor):
+            def sense_unchecked(self, wrench):
+                return wrench
+
+    class NewBase(BaseModel):  # the current name is accepted
+        def step_unchecked(self, command, control_dt):
+            return command
+
+    assert NewBase().step([0.1, 0.2], 0.01).tolist() == [0.1, 0.2]

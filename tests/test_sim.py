@@ -196,7 +196,7 @@ def test_ideal_base_executes_exactly():
     base = IdealBase()
     base.reset(np.random.default_rng(0))
     cmd = np.array([0.3, -0.7])
-    out = base.execute(cmd, 0.01)
+    out = base.step(cmd, 0.01)
     np.testing.assert_array_equal(out, cmd)
     assert out is not cmd
 
@@ -208,24 +208,24 @@ def test_lagged_base_step_response(time_constant):
     dt = 0.01
     cmd = np.array([1.0, -2.0])
     for k in range(1, 301):
-        out = base.execute(cmd, dt)
+        out = base.step(cmd, dt)
         np.testing.assert_allclose(out, cmd * (1.0 - np.exp(-k * dt / time_constant)), rtol=0, atol=1e-12)
 
 
 def test_lagged_base_reset_brings_it_to_rest():
     base = LaggedBase(0.1)
     base.reset()
-    base.execute(np.ones(2), 0.05)
+    base.step(np.ones(2), 0.05)
     base.reset()
     assert base.velocity is None
-    np.testing.assert_allclose(base.execute(np.ones(2), 0.05), 1 - np.exp(-0.5), atol=1e-15)
+    np.testing.assert_allclose(base.step(np.ones(2), 0.05), 1 - np.exp(-0.5), atol=1e-15)
 
 
 def _slip_samples(seed, slip_std, count=20000):
     base = LaggedBase(time_constant=1e-6, slip_std=slip_std)  # the lag settles in one step
     base.reset(np.random.default_rng(seed))
     cmd = np.array([1.0, -0.5])
-    return np.array([base.execute(cmd, 0.01) / cmd - 1.0 for _ in range(count)])
+    return np.array([base.step(cmd, 0.01) / cmd - 1.0 for _ in range(count)])
 
 
 def test_slip_is_reproducible_by_seed():
@@ -266,7 +266,7 @@ def test_negative_slip_raises():
 
 def test_bad_dt_raises():
     with pytest.raises(InvalidParameterError, match="control_dt"):
-        LaggedBase().execute(np.zeros(2), 0.0)
+        LaggedBase().step(np.zeros(2), 0.0)
 
 
 def test_unknown_base_kind_raises():
@@ -287,9 +287,9 @@ def test_bad_base_spec_raises():
 
 def test_lagged_base_rejects_a_command_of_another_size():
     base = LaggedBase()
-    base.execute(np.zeros(2), 0.01)
+    base.step(np.zeros(2), 0.01)
     with pytest.raises(InvalidShapeError):
-        base.execute(np.zeros(3), 0.01)
+        base.step(np.zeros(3), 0.01)
 
 
 def test_plant_rejects_bad_commands(plant):

@@ -12,7 +12,7 @@ DT = 0.01
 
 def run(base, command, seconds, dt=DT):
     """Hold ``command`` for ``seconds``; return the executed velocities, one row per control step."""
-    return np.array([base.execute(command, dt) for _ in range(round(seconds / dt))])
+    return np.array([base.step(command, dt) for _ in range(round(seconds / dt))])
 
 
 def heading_deg(v):
@@ -78,18 +78,18 @@ def test_bad_commands():
     base = SwerveBase()
     base.reset()
     with pytest.raises(InvalidShapeError):
-        base.execute(np.zeros(4), DT)
+        base.step(np.zeros(4), DT)
     with pytest.raises(InvalidShapeError):
-        base.execute(np.zeros((2, 2)), DT)
+        base.step(np.zeros((2, 2)), DT)
     with pytest.raises(NonFiniteInputError):
-        base.execute([np.nan, 0.0], DT)
+        base.step([np.nan, 0.0], DT)
     with pytest.raises(InvalidParameterError):
-        base.execute([0.1, 0.0], 0.0)
-    base.execute([0.1, 0.0], DT)
+        base.step([0.1, 0.0], 0.0)
+    base.step([0.1, 0.0], DT)
     with pytest.raises(InvalidShapeError):  # n_p is fixed until the next reset
-        base.execute([0.1, 0.0, 0.0], DT)
+        base.step([0.1, 0.0, 0.0], DT)
     base.reset()
-    base.execute([0.1, 0.0, 0.0], DT)
+    base.step([0.1, 0.0, 0.0], DT)
     with pytest.raises(InvalidParameterError):
         base.heading = float("nan")
 
@@ -264,15 +264,15 @@ def test_deterministic_across_reset():
     commands = rng.uniform(-1.0, 1.0, size=(300, 3))
     base = SwerveBase(slow_while_steering=True)
     base.reset(np.random.default_rng(0))
-    first = np.array([base.execute(c, DT) for c in commands])
+    first = np.array([base.step(c, DT) for c in commands])
     base.reset(np.random.default_rng(99))
     np.testing.assert_array_equal(base.steering_angles, 0.0)
     np.testing.assert_array_equal(base.wheel_speeds, 0.0)
     assert base.heading == 0.0
-    second = np.array([base.execute(c, DT) for c in commands])
+    second = np.array([base.step(c, DT) for c in commands])
     np.testing.assert_array_equal(first, second)
     other = SwerveBase(slow_while_steering=True)
-    third = np.array([other.execute(c, DT) for c in commands])  # a fresh one, never reset
+    third = np.array([other.step(c, DT) for c in commands])  # a fresh one, never reset
     np.testing.assert_array_equal(first, third)
 
 
@@ -283,7 +283,7 @@ def test_random_commands_respect_the_limits():
     previous_angles = base.steering_angles
     previous_speeds = base.wheel_speeds
     for _ in range(500):
-        base.execute(rng.uniform(-3.0, 3.0, size=2), DT)
+        base.step(rng.uniform(-3.0, 3.0, size=2), DT)
         angles, speeds = base.steering_angles, base.wheel_speeds
         assert np.all(np.abs(angles - previous_angles) <= 2.0 * DT + 1e-12)
         assert np.all(np.abs(speeds - previous_speeds) <= 10.0 * DT + 1e-12)

@@ -41,7 +41,7 @@ class _OwnResolver(Resolver):
 
 
 class _OwnBase(BaseModel):
-    def execute_unchecked(self, command, control_dt):
+    def step_unchecked(self, command, control_dt):
         return 0.5 * command
 
 
@@ -194,8 +194,8 @@ def test_the_sub_envs_sensor_and_admittance_never_go_stale():
 
 
 class _DoublingSensor(ForceTorqueSensor):
-    def sense_unchecked(self, wrench):
-        return 2.0 * super().sense_unchecked(wrench)
+    def step_unchecked(self, wrench):
+        return 2.0 * super().step_unchecked(wrench)
 
 
 def test_a_sensor_of_your_own_is_used_by_the_single_env_and_refused_by_the_vector_env():

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mm_phri_env._validation import as_fixed, check_int, check_rng
+from mm_phri_env._validation import as_fixed, check_int, check_rng, refuse_renamed
 from mm_phri_env.exceptions import InvalidParameterError, check_positive
 
 
@@ -38,6 +38,10 @@ class ForceTorqueSensor:
     Raises:
         InvalidParameterError: on a negative noise level or a non-positive cut-off or period.
     """
+
+    def __init_subclass__(cls, **kwargs: object) -> None:
+        super().__init_subclass__(**kwargs)
+        refuse_renamed(cls, {"sense": "step", "sense_unchecked": "step_unchecked"})
 
     def __init__(
         self,
@@ -74,17 +78,17 @@ class ForceTorqueSensor:
             self._rng = np.random.default_rng(_check_seed(seed))
         self._state = None
 
-    def sense(self, wrench: object) -> np.ndarray:
+    def step(self, wrench: object) -> np.ndarray:
         """Sense one sample of ``wrench`` (n,); returns the filtered reading (n,).
 
         Raises:
             InvalidShapeError: on a wrong shape.
             NonFiniteInputError: on NaN or inf.
         """
-        return self.sense_unchecked(as_fixed("wrench", wrench, self.n, broadcast=False))
+        return self.step_unchecked(as_fixed("wrench", wrench, self.n, broadcast=False))
 
-    def sense_unchecked(self, wrench: np.ndarray) -> np.ndarray:
-        """Like :meth:`sense`, for a wrench the caller has already validated (no checks)."""
+    def step_unchecked(self, wrench: np.ndarray) -> np.ndarray:
+        """Like :meth:`step`, for a wrench the caller has already validated (no checks)."""
         u = wrench + self.bias
         if self._noisy:
             u = u + self.draw_noise()

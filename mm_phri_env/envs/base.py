@@ -411,14 +411,14 @@ class MMPhriEnv(gym.Env):
         a = np.minimum(np.maximum(a, -1.0), 1.0)
         wrench = a * self.wrench_scale
         measured = self.plant.apply_wrench_unchecked(wrench)
-        sensed = self.sensor.sense_unchecked(measured)
+        sensed = self.sensor.step_unchecked(measured)
         xdot = self.admittance.step_unchecked(sensed)
         sol = self.resolver.solve(self._q, xdot)
         self.plant.drive_unchecked(sol.qdot, self.control_dt)
         self.plant.step_unchecked(self.frame_skip)
         self._steps += 1
         self._read_plant()
-        status = self.task.update(self._ee, self._ee_vel)
+        status = self.task.step(self._ee, self._ee_vel)
         prev = self._progress
         self._progress = max(prev, status.progress)
         dt = self.control_dt

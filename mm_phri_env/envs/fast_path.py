@@ -64,7 +64,7 @@ PLANAR_OVERLAY_HEIGHT = 0.01
 FAST_PLANTS = (MujocoPlant, PlanarPlant, MobileUR10ePlant)
 #: The base models it reproduces, by kind code (0 ideal, 1 lagged, 2 swerve).
 FAST_BASES: dict[type, int] = {IdealBase: 0, LaggedBase: 1, SwerveBase: 2}
-#: The kind code of a base model whose own ``execute_unchecked`` runs (in the plant's drive).
+#: The kind code of a base model whose own ``step_unchecked`` runs (in the plant's drive).
 PYTHON_BASE = -1
 
 _F32, _F64 = np.dtype(np.float32), np.dtype(np.float64)
@@ -99,8 +99,8 @@ def fast_path_refusal(env: MMPhriEnv, base_class: type[MMPhriEnv]) -> str | None
         if type(obj) is not cls:
             return f"the {what} is a {type(obj).__name__}, not this package's {cls.__name__}"
     task_cls = type(env.task)
-    if task_cls.update is not Task.update or task_cls.status is not Task.status:
-        return f"the task {task_cls.__name__} overrides update() or status()"
+    if task_cls.step is not Task.step or task_cls.status is not Task.status:
+        return f"the task {task_cls.__name__} overrides step() or status()"
     for name in ("_info", "_get_obs", "_read_plant"):
         if getattr(type(env), name) is not getattr(base_class, name):
             return f"{type(env).__name__} overrides {name}()"
@@ -198,7 +198,7 @@ def control_step(
                     ft_ids[2], ft_ids[3], weight, tare, wrench, measured)
     else:
         measured[:] = wrench
-    # the F/T signal model (ForceTorqueSensor.sense_unchecked and low_pass)
+    # the F/T signal model (ForceTorqueSensor.step_unchecked and low_pass)
     for i in range(t):
         u = measured[i] + bias[i]
         if noise.shape[0]:
@@ -253,7 +253,7 @@ def drive_stage(
     n = cmd.shape[0]
     for i in range(n):
         cmd[i] = qdot[i]
-    if base_kind == 1:  # LaggedBase.execute_unchecked
+    if base_kind == 1:  # LaggedBase.step_unchecked
         for i in range(n_p):
             lag_v[i] += lag_alpha * (cmd[i] - lag_v[i])
         if slip_std == 0.0:
@@ -262,7 +262,7 @@ def drive_stage(
         else:
             for i in range(n_p):
                 cmd[i] = lag_v[i] * (1.0 + slip_std * slip[i])
-    elif base_kind == 2:  # SwerveBase.execute_unchecked
+    elif base_kind == 2:  # SwerveBase.step_unchecked
         executed = np.empty(n_p)
         swerve_execute(cmd[:n_p], control_dt, sw_rows, sw_params[0], sw_params[1], sw_params[2],
                        sw_params[3], sw_params[4], sw_params[5] != 0.0, steer, wheel, heading,
@@ -315,7 +315,7 @@ def track_stage(
     """The state after the physics and the task's view of it, into ``out``.
 
     The plant's q, qdot, ee_pose and ee_velocity (``quat`` from ``mju_mat2Quat`` and ``vel6``
-    from ``mj_objectVelocity`` for the end-effector site), the trace point, then Task.update and
+    from ``mj_objectVelocity`` for the end-effector site), the trace point, then Task.step and
     Task.status with the task's counters ``reached`` and ``step`` (already advanced).
     ``out`` = [q (n) | q̇ (n) | ee (L) | ee velocity (t) | target (L) | trace point (3) |
     tracking error | path error]. Returns ``4 · reached + 2 · success + lost``.
@@ -350,7 +350,7 @@ def track_stage(
     point[0] = ee[0]
     point[1] = ee[1]
     point[2] = overlay if planar else ee[2]
-    # the task (Task.update, then Task.status)
+    # the task (Task.step, then Task.status)
     stop = reached + look_ahead
     if t_corner[reached] < stop:
         stop = t_corner[reached]

@@ -175,7 +175,7 @@ class MMPhriVectorEnv(VectorEnv):
             self._fast_rows.rebind(i)  # the task's new path
         self._obs[i] = obs
         self._check_components(i)
-        # a fresh filter starts from the bias (ForceTorqueSensor.sense_unchecked's first step)
+        # a fresh filter starts from the bias (ForceTorqueSensor.step_unchecked's first step)
         self._sensor_state[i] = self._bias
         self._adm_x[i] = env.admittance.position
         self._adm_v[i] = env.admittance.velocity
@@ -285,7 +285,7 @@ class MMPhriVectorEnv(VectorEnv):
             measured = np.empty_like(wrench)
             for k, i in enumerate(idx):
                 measured[k] = envs[i].plant.apply_wrench_unchecked(wrench[k])
-        # the F/T signal model (ForceTorqueSensor.sense_unchecked, row by row)
+        # the F/T signal model (ForceTorqueSensor.step_unchecked, row by row)
         u = measured + self._bias
         if self._noisy:
             noise = np.empty_like(u)
@@ -377,7 +377,7 @@ class MMPhriVectorEnv(VectorEnv):
             q[k], qd[k] = plant.q, plant.qdot
             e = plant.ee_pose
             ee[k], ee_vel[k] = e, plant.ee_velocity
-            st = env.task.update(e, ee_vel[k])
+            st = env.task.step(e, ee_vel[k])
             target[k] = st.target
             task_prog[k], success[k], lost[k] = st.progress, st.success, st.lost
             err[k], path_err[k] = st.error, st.path_error

@@ -13,7 +13,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from mm_phri_env._validation import as_real_array, check_rng
+from mm_phri_env._validation import as_real_array, check_rng, refuse_renamed
 from mm_phri_env.exceptions import (
     InvalidShapeError,
     NonFiniteInputError,
@@ -35,10 +35,14 @@ class BaseModel(abc.ABC):
     """A platform execution model: commanded velocity (n_p,) in, executed velocity (n_p,) out.
 
     Like every component of the data path, a base model has a validated public method,
-    :meth:`execute`, and an unchecked twin, :meth:`execute_unchecked`, that the environment calls
+    :meth:`step`, and an unchecked twin, :meth:`step_unchecked`, that the environment calls
     once it has validated the command itself (the package's naming rule: ``name`` checks its
-    input, ``name_unchecked`` trusts it). Subclasses implement :meth:`execute_unchecked`.
+    input, ``name_unchecked`` trusts it). Subclasses implement :meth:`step_unchecked`.
     """
+
+    def __init_subclass__(cls, **kwargs: object) -> None:
+        super().__init_subclass__(**kwargs)
+        refuse_renamed(cls, {"execute": "step", "execute_unchecked": "step_unchecked"})
 
     def reset(self, rng: np.random.Generator | None = None) -> None:
         """Forget the internal state at the start of an episode.
@@ -48,7 +52,7 @@ class BaseModel(abc.ABC):
         """
         del rng  # deterministic and stateless unless a subclass says otherwise
 
-    def execute(self, command: object, control_dt: float) -> np.ndarray:
+    def step(self, command: object, control_dt: float) -> np.ndarray:
         """Execute one control period.
 
         Args:
@@ -64,11 +68,11 @@ class BaseModel(abc.ABC):
             InvalidParameterError: if ``control_dt`` is not > 0.
         """
         control_dt = check_positive("control_dt", control_dt)
-        return self.execute_unchecked(_as_command(command), control_dt)
+        return self.step_unchecked(_as_command(command), control_dt)
 
     @abc.abstractmethod
-    def execute_unchecked(self, command: np.ndarray, control_dt: float) -> np.ndarray:
-        """Like :meth:`execute`, for a float64 (n_p,) command and a control_dt already checked."""
+    def step_unchecked(self, command: np.ndarray, control_dt: float) -> np.ndarray:
+        """Like :meth:`step`, for a float64 (n_p,) command and a control_dt already checked."""
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
@@ -77,7 +81,7 @@ class BaseModel(abc.ABC):
 class IdealBase(BaseModel):
     """A platform that executes its command exactly."""
 
-    def execute_unchecked(self, command: np.ndarray, control_dt: float) -> np.ndarray:
+    def step_unchecked(self, command: np.ndarray, control_dt: float) -> np.ndarray:
         """Return a copy of ``command`` (n_p,)."""
         del control_dt
         return command.copy()
@@ -118,7 +122,7 @@ class LaggedBase(BaseModel):
         """The lag state (n_p,) [m/s] before slip; None until the first call after a reset."""
         return None if self._velocity is None else self._velocity.copy()
 
-    def execute_unchecked(self, command: np.ndarray, control_dt: float) -> np.ndarray:
+    def step_unchecked(self, command: np.ndarray, control_dt: float) -> np.ndarray:
         """Advance the lag by ``control_dt`` [s] towards ``command`` (n_p,); return the executed velocity.
 
         Raises:

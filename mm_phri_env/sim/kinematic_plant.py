@@ -71,7 +71,7 @@ class KinematicPlant(Plant):
         """Hold ``qdot`` (the platform part through the base model) for the next steps."""
         cmd = qdot.copy()
         npf = self._n_platform
-        cmd[:npf] = self.base_model.execute_unchecked(cmd[:npf], control_dt)
+        cmd[:npf] = self.base_model.step_unchecked(cmd[:npf], control_dt)
         self._qdot = cmd
         return cmd.copy()
 

@@ -176,7 +176,7 @@ class MujocoPlant(Plant):
         """Like :meth:`drive`, for a command the caller has already validated (no checks)."""
         cmd = qdot.copy()
         npf = self._n_platform
-        cmd[:npf] = self.base_model.execute_unchecked(cmd[:npf], control_dt)
+        cmd[:npf] = self.base_model.step_unchecked(cmd[:npf], control_dt)
         ctrl = np.minimum(np.maximum(cmd, self._ctrl_lower), self._ctrl_upper)
         self._data.ctrl[self._act_idx] = ctrl
         return ctrl

@@ -173,7 +173,7 @@ class SwerveBase(BaseModel):
             raise InvalidParameterError(f"heading must be finite, got {value!r}")
         self._heading_cell[0] = v
 
-    def execute_unchecked(self, command: np.ndarray, control_dt: float) -> np.ndarray:
+    def step_unchecked(self, command: np.ndarray, control_dt: float) -> np.ndarray:
         """Advance the modules by ``control_dt`` [s] under ``command`` (n_p,); return the executed velocity.
 
         Raises:
@@ -188,7 +188,7 @@ class SwerveBase(BaseModel):
         return out
 
     def check_command_size(self, n_p: int) -> None:
-        """Fix the command length until the next reset, as the first :meth:`execute` does.
+        """Fix the command length until the next reset, as the first :meth:`step` does.
 
         Raises:
             InvalidShapeError: if ``n_p`` is not 2 or 3, or differs from the length in use.
@@ -219,7 +219,7 @@ def swerve_execute(command, control_dt, rows, steering_rate, wheel_acceleration,
     ``command`` (n_p,), n_p = 2 or 3; ``rows`` (N, 8) per module (x, y, its fit column for the
     x ground velocity (3), for the y one (3)); ``steer``, ``wheel`` (N,) and ``heading`` (1,) are
     the state, updated in place; the executed platform velocity goes to ``out`` (n_p,). Shared by
-    :meth:`SwerveBase.execute_unchecked` and the environments' compiled step.
+    :meth:`SwerveBase.step_unchecked` and the environments' compiled step.
     """
     n_p = command.shape[0]
     vx = command[0]

@@ -8,6 +8,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from mm_phri_env._validation import refuse_renamed
 from mm_phri_env.exceptions import InvalidParameterError, check_positive
 from mm_phri_env.kinematics._pose_kernels import last_within, nearest_within
 from mm_phri_env.kinematics.poses import layout_of, wrap_angle
@@ -84,6 +85,10 @@ class Task(ABC):
     Raises:
         InvalidParameterError: on a value outside its range.
     """
+
+    def __init_subclass__(cls, **kwargs: object) -> None:
+        super().__init_subclass__(**kwargs)
+        refuse_renamed(cls, {"update": "step"})
 
     name: str = "task"
     layouts: tuple[str, ...] = ("planar", "spatial")
@@ -200,7 +205,7 @@ class Task(ABC):
         return LIMIT_MARGIN * (length / slow + corners * CORNER_TIME) + rest + LIMIT_SLACK
 
     def status(self, ee_pose: np.ndarray) -> TaskStatus:
-        """The task's view of the current step, without advancing it (the speed of the last update)."""
+        """The task's view of the current step, without advancing it (the speed of the last step)."""
         ref = self.reference
         assert ref is not None, "reset() first"
         last = ref.pose.shape[0] - 1
@@ -220,7 +225,7 @@ class Task(ABC):
             path_error=off,
         )
 
-    def update(self, ee_pose: np.ndarray, ee_velocity: np.ndarray | None = None) -> TaskStatus:
+    def step(self, ee_pose: np.ndarray, ee_velocity: np.ndarray | None = None) -> TaskStatus:
         """Advance one control step with the end effector at ``ee_pose`` (the robot's layout).
 
         ``ee_velocity`` (task rows; None: at rest) decides whether the end effector has settled.
