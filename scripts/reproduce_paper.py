@@ -16,7 +16,8 @@ table, and writes into ``--out``:
 * ``claims.json`` (and ``claims.md``)  per claim: criterion, measured numbers, holds or not,
   the likely cause where not; plus each method's end-effector tracking error, how each run
   ended (steps, success), and the C1–C4 sensitivity table over start × base model
-* ``logs/<method>.npz``, ``logs/ur10e/<method>.npz``  the per-step logs behind all of it
+* ``logs/<method>.npz``, ``logs/ur10e/<method>.npz``  the episode logs behind all of it
+  (``mm_phri_env.episode_log.EpisodeLog``; ``mm_phri_env.paper.load_logs`` reads them back)
 """
 
 from __future__ import annotations

@@ -112,21 +112,45 @@ def test_runlog_validation(change, error):
         RunLog(**{**_fields(), **change})
 
 
-def test_npz_round_trip(tmp_path):
+def _episode(log):
+    """An episode log holding ``log``'s arrays (zeros for what a run log does not keep)."""
+    from mm_phri_env.episode_log import EpisodeLog
+
+    T, n = log.qdot.shape
+    z = np.zeros(T)
+    arrays = {"t": log.t, "q": log.q, "qdot": log.qdot, "q_velocity": np.zeros((T, n)),
+              "wrench": np.zeros((T, 3)), "sensed_wrench": np.zeros((T, 3)), "ee_pose": log.ee,
+              "ee_velocity": np.zeros((T, 3)), "intended": log.reference, "segment": log.segment,
+              "secondary": np.zeros((T, n)), "manipulability": log.m, "gamma": log.gamma,
+              "reward": z, "path_error": z, "tracking_error": z}
+    meta = {"control_dt": DT, "joint_names": list(log.joint_names), "n_platform": 2,
+            "n_segments": 10, "resolver": log.method,
+            "outcome": {"is_success": False, "unrecoverable": False, "truncated": True, "steps": T}}
+    return EpisodeLog(arrays, {"progress": z}, meta)
+
+
+def test_run_logs_are_saved_as_their_episode_logs(tmp_path):
     rng = np.random.default_rng(0)
-    log = make_log("pg-exp3-dynamic", rng.uniform(0, 2, 50), rng.normal(size=(50, 5)))
-    p = log.save_npz(tmp_path / "sub" / "run")
-    assert p.name == "run.npz" and p.exists()
-    back = load_npz(p)
-    assert back.method == log.method
-    for f in ("t", "m", "gamma", "qdot", "q", "ee", "reference", "segment"):
-        np.testing.assert_array_equal(getattr(back, f), getattr(log, f))
-    assert back.segment.dtype == np.int64
+    bare = make_log("pg-exp3-dynamic", rng.uniform(0, 2, 50), rng.normal(size=(50, 5)))
+    log = RunLog.from_episode(_episode(bare), "pg-exp3-dynamic")
     written = save_logs({"pg-exp3-dynamic": log}, tmp_path / "logs")
-    assert set(load_logs(tmp_path / "logs")) == set(written) == {"pg-exp3-dynamic"}
+    assert written["pg-exp3-dynamic"].name == "pg-exp3-dynamic.npz"
+    from mm_phri_env.episode_log import EpisodeLog
+
+    assert EpisodeLog.load(written["pg-exp3-dynamic"]).meta["resolver"] == "pg-exp3-dynamic"
+    back = load_logs(tmp_path / "logs")
+    assert set(back) == {"pg-exp3-dynamic"}
+    for b in (back["pg-exp3-dynamic"], load_npz(written["pg-exp3-dynamic"])):
+        assert b.method == log.method and b.episode is not None
+        for f in ("t", "m", "gamma", "qdot", "q", "ee", "reference", "segment"):
+            np.testing.assert_array_equal(getattr(b, f), getattr(bare, f))
+        assert b.segment.dtype == np.int64
+    # a run log built from arrays has no episode log behind it: refused by name
+    with pytest.raises(InvalidParameterError, match="pg-exp3-dynamic"):
+        save_logs({"pg-exp3-dynamic": bare}, tmp_path / "more")
     np.savez(tmp_path / "bad.npz", t=np.zeros(3))
-    with pytest.raises(InvalidShapeError):
-        RunLog.load_npz(tmp_path / "bad.npz")
+    with pytest.raises(InvalidParameterError, match="not an episode log"):
+        load_npz(tmp_path / "bad.npz")
 
 
 # ----------------------------------------------------------------------------------------------- helpers

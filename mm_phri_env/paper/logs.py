@@ -1,4 +1,4 @@
-"""Per-method run logs: the single data format the figures and the claims verdict read.
+"""The paper's view of an episode: the single data the figures and the claims verdict read.
 
 A :class:`RunLog` holds one episode of one resolver, sampled once per control step: the paper's
 planar path by default, or any robot when its joint names, platform size and segment count are
@@ -7,11 +7,17 @@ the configuration at the start of the step, ``qdot[k]`` the joint velocity comma
 ``m[k]`` and ``gamma[k]`` the manipulability and activation the resolver used, and ``segment[k]``
 the path segment the reference was on. A roll-out that also stores the final configuration
 (``T + 1`` rows of ``q``) must drop it before building the log.
+
+A run log has no file format of its own: a run is recorded as an
+:class:`~mm_phri_env.episode_log.EpisodeLog` (the one per-step record of the package, which the
+studies write too), :meth:`RunLog.from_episode` views it, and :func:`save_logs` /
+:func:`load_logs` write and read the episode logs themselves. A run log built from arrays (as the
+analysis tests do) can be analysed but not saved.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from os import PathLike
 from pathlib import Path
 from typing import Any
@@ -73,6 +79,9 @@ class RunLog:
         joint_names: Names of the joints (n of them), platform first; the planar robot's by default.
         n_platform: Number of platform joints (the leading columns of ``q``/``qdot``).
         n_segments: Number of segments of the path (10 for the paper's path).
+        episode: The :class:`~mm_phri_env.episode_log.EpisodeLog` this is a view of (set by
+            :meth:`from_episode`; what :func:`save_logs` writes), or None for a log built from
+            arrays.
 
     The arrays are stored as read-only float64 copies (``segment`` as int64).
 
@@ -97,6 +106,7 @@ class RunLog:
     joint_names: tuple[str, ...] = JOINT_NAMES
     n_platform: int = N_PLATFORM
     n_segments: int = N_SEGMENTS
+    episode: Any = None
 
     def __post_init__(self) -> None:
         from mm_phri_env.redundancy import resolver_names
@@ -210,10 +220,11 @@ class RunLog:
                    q=log.q, ee=log.ee_pose, reference=log.intended, segment=segment,
                    secondary=log.secondary,
                    joint_names=tuple(log.meta["joint_names"]), n_platform=log.n_platform,
-                   n_segments=int(log.meta.get("n_segments", max(int(segment.max()) + 1, 1))))
+                   n_segments=int(log.meta.get("n_segments", max(int(segment.max()) + 1, 1))),
+                   episode=log)
 
     def truncated(self, n: int) -> RunLog:
-        """A copy holding the first ``n`` steps (1 ≤ n ≤ T)."""
+        """A copy holding the first ``n`` steps (1 ≤ n ≤ T); a view of no saved episode."""
         if not 1 <= n <= self.n_steps:
             raise InvalidParameterError(f"n must lie in 1..{self.n_steps}, got {n}")
         cols = {f: getattr(self, f)[:n] for f in _COLUMNS}
@@ -222,61 +233,41 @@ class RunLog:
                       joint_names=self.joint_names, n_platform=self.n_platform,
                       n_segments=self.n_segments)
 
-    def save_npz(self, path: str | PathLike[str]) -> Path:
-        """Write the log to a compressed ``.npz`` file (parent folders are created).
 
-        Returns:
-            The path written (numpy appends ``.npz`` when missing).
-        """
-        p = Path(path)
-        if p.suffix != ".npz":
-            p = p.with_name(p.name + ".npz")
-        p.parent.mkdir(parents=True, exist_ok=True)
-        arrays: dict[str, np.ndarray] = {f: getattr(self, f) for f in _COLUMNS}
-        if self.secondary is not None:
-            arrays["secondary"] = self.secondary
-        arrays["method"] = np.array(self.method)
-        arrays["joint_names"] = np.array(self.joint_names)
-        arrays["n_platform"] = np.array(self.n_platform)
-        arrays["n_segments"] = np.array(self.n_segments)
-        np.savez_compressed(p, **arrays)  # type: ignore[arg-type]
-        return p
+def load_npz(path: str | PathLike[str], method: str | None = None) -> RunLog:
+    """The run log of the episode log at ``path`` (written by :func:`save_logs`).
 
-    @classmethod
-    def load_npz(cls, path: str | PathLike[str]) -> RunLog:
-        """Read a log written by :meth:`save_npz` (validated like a new one).
+    Args:
+        path: An :class:`~mm_phri_env.episode_log.EpisodeLog` file.
+        method: Its resolver; by default the log's ``resolver`` metadata, else the file's stem.
 
-        Raises:
-            InvalidShapeError: if the file lacks one of the fields.
-        """
-        with np.load(Path(path), allow_pickle=False) as data:
-            optional = ("secondary", "joint_names", "n_platform", "n_segments")
-            missing = [f.name for f in fields(cls)
-                       if f.name not in data.files and f.name not in optional]
-            if missing:
-                raise InvalidShapeError(f"{path}: not a RunLog file, missing {', '.join(missing)}")
-            sec = data["secondary"] if "secondary" in data.files else None
-            cols = {f: data[f] for f in _COLUMNS}
-            extra: dict[str, Any] = {}
-            if "joint_names" in data.files:
-                extra = {"joint_names": tuple(str(j) for j in data["joint_names"]),
-                         "n_platform": int(data["n_platform"]),
-                         "n_segments": int(data["n_segments"])}
-            return cls(method=str(data["method"]), **cols, secondary=sec, **extra)
+    Raises:
+        InvalidParameterError: if the file is not an episode log.
+        UnknownNameError: if the method names no resolver.
+    """
+    from mm_phri_env.episode_log import EpisodeLog
 
-
-def load_npz(path: str | PathLike[str]) -> RunLog:
-    """Read a :class:`RunLog` from ``path`` (same as :meth:`RunLog.load_npz`)."""
-    return RunLog.load_npz(path)
+    episode = EpisodeLog.load(path)
+    name = method or str(episode.meta.get("resolver") or Path(path).stem)
+    return RunLog.from_episode(episode, name)
 
 
 def save_logs(logs: dict[str, RunLog], folder: str | PathLike[str]) -> dict[str, Path]:
-    """Write each log to ``folder/<method>.npz``.
+    """Write each log's episode log to ``folder/<method>.npz``.
 
     Returns:
         Method name → file written.
+
+    Raises:
+        InvalidParameterError: naming a log built from arrays, which has no episode log to save.
     """
-    return {name: log.save_npz(Path(folder) / f"{log.method}.npz") for name, log in logs.items()}
+    bare = [name for name, log in logs.items() if log.episode is None]
+    if bare:
+        raise InvalidParameterError(
+            f"run logs {bare} were built from arrays, not recorded episodes (RunLog.from_episode), "
+            f"so there is no episode log to save")
+    return {name: log.episode.save(Path(folder) / f"{log.method}.npz")
+            for name, log in logs.items()}
 
 
 def load_logs(folder: str | PathLike[str]) -> dict[str, RunLog]:
@@ -285,7 +276,7 @@ def load_logs(folder: str | PathLike[str]) -> dict[str, RunLog]:
     for method in METHODS:
         p = Path(folder) / f"{method}.npz"
         if p.exists():
-            out[method] = load_npz(p)
+            out[method] = load_npz(p, method)
     return out
 
 
