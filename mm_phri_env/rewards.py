@@ -69,9 +69,10 @@ def effort(action: np.ndarray, control_dt: float) -> float:
 
 
 # -- unchecked twins: the same formulas for validated input, one step (n,) or a batch (N, n) ------
-# The environments call these, the single env and the vector env alike, so both compute every term
-# with the same operations. Squares are summed with np.sum(v * v), not v @ v: BLAS's dot product
-# rounds differently from a row sum in about one case in five.
+# The general path calls these; the compiled step (envs.fast_path.observe_step, which the vector
+# env runs row by row) does the same operations in the same order and is tested bitwise against
+# them. Squares are summed with np.sum(v * v), not v @ v: BLAS's dot product rounds differently
+# from a row sum in about one case in five.
 
 
 def progress_unchecked(previous: Any, current: Any) -> Any:

@@ -7,7 +7,7 @@ import pytest
 import mm_phri_env  # noqa: F401
 from mm_phri_env.control import ForceTorqueSensor
 from mm_phri_env.envs.vector import MMPhriVectorEnv
-from mm_phri_env.exceptions import InvalidTypeError, MMPhriError
+from mm_phri_env.exceptions import MMPhriError
 from mm_phri_env.kinematics import mobile_ur10e, planar_2p3r
 from mm_phri_env.redundancy import make_resolver
 from mm_phri_env.redundancy.base import Resolver
@@ -65,9 +65,9 @@ def test_each_sub_env_is_bit_identical_to_a_single_env_through_resets(env_id, kw
     kwargs = _own(env_id, kwargs)
     vec = _vec(env_id, n, max_episode_steps=horizon, **kwargs)
     assert isinstance(vec, MMPhriVectorEnv)
-    assert (vec._fasts is None) == (kwargs.get("fast_path") is False)
     singles = [gym.make(env_id, max_episode_steps=horizon, **kwargs) for _ in range(n)]
     obs, _ = vec.reset(seed=[7, 8, 7])
+    assert (vec._fasts is None) == (kwargs.get("fast_path") is False)
     for i, env in enumerate(singles):
         np.testing.assert_array_equal(obs[i], env.reset(seed=[7, 8, 7][i])[0])
     rng = np.random.default_rng(0)
@@ -198,15 +198,34 @@ class _DoublingSensor(ForceTorqueSensor):
         return 2.0 * super().step_unchecked(wrench)
 
 
-def test_a_sensor_of_your_own_is_used_by_the_single_env_and_refused_by_the_vector_env():
+def test_a_sensor_of_your_own_is_used_by_the_single_env_and_the_vector_env():
     env = gym.make("mm_phri_env/PlanarMM-v0", task="random-reach").unwrapped
     env.sensor = _DoublingSensor(3, env.control_dt)
-    env.reset(seed=0)
+    env.reset(seed=1)
     assert "sensor is a _DoublingSensor" in env.fast_path_refusal and env._fast is None
     _, _, _, _, info = env.step(np.array([0.5, 0.0, 0.0]))
     np.testing.assert_allclose(info["sensed_wrench"], 2.0 * info["measured_wrench"], rtol=1e-12)
+    # in the vector env that sub-env takes its own general step; the others are unchanged
     vec = gym.make_vec("mm_phri_env/PlanarMM-v0", num_envs=2,
                        vectorization_mode="vector_entry_point", task="random-reach").unwrapped
     vec.envs[1].sensor = _DoublingSensor(3, env.control_dt)
-    with pytest.raises(InvalidTypeError, match=r"sub-env 1's sensor is a _DoublingSensor"):
-        vec.reset(seed=0)
+    vec.reset(seed=0)
+    assert vec._fasts is None
+    plain = gym.make("mm_phri_env/PlanarMM-v0", task="random-reach").unwrapped
+    singles = [plain, env]
+    env.reset(seed=1)
+    plain.reset(seed=0)
+    rng = np.random.default_rng(4)
+    for _ in range(30):
+        a = rng.uniform(-1, 1, (2, 3))
+        obs, rew, *_, info = vec.step(a)
+        for i, single in enumerate(singles):
+            o, r, *_, inf = single.step(a[i])
+            np.testing.assert_array_equal(obs[i], o)
+            assert rew[i] == r
+            np.testing.assert_array_equal(info["sensed_wrench"][i], inf["sensed_wrench"])
+    # the sensor swapped back at a reset: the compiled rows again, from the sub-envs' own states
+    vec.envs[1].sensor = ForceTorqueSensor(3, env.control_dt)
+    vec.reset(seed=0)
+    assert vec._fasts is not None
+    vec.step(np.zeros((2, 3)))

@@ -496,35 +496,51 @@ def drive_rows(
 
 
 @njit(cache=True, nogil=True)
-def exchange_rows(idx, site_xposs, xiposs, site_xmats, sensordatas, xfrcs, ft_ids, weight, tares,
-                  wrench, measured):  # pragma: no cover - compiled
-    """ft_exchange for the sub-envs ``idx`` of a vector env.
+def control_rows(
+    idx, actions, noises, tares, filts, adm_xs, adm_vs, qs, ctl, fstat, istat, site_xposs, xiposs,
+    site_xmats, sensordatas, xfrcs, ctrls, body_quats, dh, prismatic, base, tool, task_rows, m_rows,
+    params, opts, qdot_max, sw_rows,
+):  # pragma: no cover - compiled
+    """control_step up to the solve for the sub-envs ``idx`` of a vector env.
 
-    Row k of ``wrench`` and ``measured`` is sub-env idx[k].
+    Row k of ``actions``, ``noises`` and ``ctl`` is sub-env idx[k]; ``filts``, ``adm_xs``,
+    ``adm_vs`` and ``qs`` have a row per sub-env (the vector env's states, updated in place); the
+    typed lists hold each sub-env's MuJoCo buffers. Returns −1, or the first row whose action is
+    not finite.
     """
+    e = np.zeros(0)
     for k in range(idx.shape[0]):
         i = idx[k]
-        ft_exchange(site_xposs[i], xiposs[i], site_xmats[i], sensordatas[i], xfrcs[i], ft_ids[0],
-                    ft_ids[1], ft_ids[2], ft_ids[3], weight, tares[i], wrench[k], measured[k])
+        code = control_step(actions[k], noises[k], e, tares[i], filts[i], adm_xs[i], adm_vs[i],
+                            qs[i], e, e, e, e, e, ctl[k], STOP_BEFORE_SOLVE, fstat, istat,
+                            site_xposs[i], xiposs[i], site_xmats[i], sensordatas[i], xfrcs[i],
+                            ctrls[i], body_quats[i], dh, prismatic, base, tool, task_rows, m_rows,
+                            params, opts, qdot_max, sw_rows)
+        if code != OK:
+            return k
+    return -1
 
 
 @njit(cache=True, nogil=True)
-def track_rows(
-    idx, qposs, qvels, qpos_adr, dof_adr, site_xposs, site_xmats, ee_site, planar, quats, vel6s,
-    vel_rows, t_poss, t_corners, t_poses, tol2, settle, lost_distance, look_ahead, reached,
-    steps, overlay, block, packed,
+def observe_rows(
+    idx, reached, steps, prev, ctl, obs32, block, qposs, qvels, qpos_adr, dof_adr, site_xposs,
+    site_xmats, ee_site, planar, quats, vel6s, vel_rows, t_poss, t_corners, t_poses, tol2, settle,
+    lost_distance, look_ahead, weights, n_p, m_scale, dt, q_lower, q_upper, overlay, obs64, packed,
 ):  # pragma: no cover - compiled
-    """track_stage for the sub-envs ``idx`` of a vector env.
+    """observe_step for the sub-envs ``idx`` of a vector env.
 
-    Row k of ``block`` and ``packed`` (and of ``reached``, ``steps``) is sub-env idx[k];
-    ``quats`` and ``vel6s`` have a row per sub-env.
+    Row k of ``reached``, ``steps``, ``prev`` (the progress so far), ``ctl``, ``obs32``,
+    ``block``, ``obs64`` and ``packed`` is sub-env idx[k]; ``quats`` and ``vel6s`` have a row per
+    sub-env.
     """
     for k in range(idx.shape[0]):
         i = idx[k]
-        packed[k] = track_stage(qposs[i], qvels[i], qpos_adr, dof_adr, site_xposs[i], site_xmats[i],
-                                ee_site, planar, quats[i], vel6s[i], vel_rows, t_poss[i],
-                                t_corners[i], t_poses[i], tol2, settle, lost_distance,
-                                look_ahead, reached[k], steps[k], overlay, block[k])
+        packed[k] = observe_step(reached[k], steps[k], prev[k], ctl[k], obs32[k], block[k],
+                                 qposs[i], qvels[i], qpos_adr, dof_adr, site_xposs[i],
+                                 site_xmats[i], ee_site, planar, quats[i], vel6s[i], vel_rows,
+                                 t_poss[i], t_corners[i], t_poses[i], tol2, settle, lost_distance,
+                                 look_ahead, weights, n_p, m_scale, dt, q_lower, q_upper, overlay,
+                                 obs64[k])
 
 
 def pack_settings(wrench_scale: np.ndarray, weight: np.ndarray, bias: np.ndarray,
@@ -852,13 +868,16 @@ class FastPath:
 
 
 class FastRows:
-    """The compiled drive, physics and tracking of a vector env's sub-envs (all on the fast path).
+    """The compiled step of a vector env's sub-envs (all on the fast path), over rows.
 
-    The vector env batches the F/T model, the admittance and the resolver itself; this does the
-    rest of each sub-env's step in two compiled calls over the stepped sub-envs (drive_rows,
-    track_rows) around a Python loop of MuJoCo's calls. Every sub-env's plant, base model and
-    task advance exactly as their own fast path (and so their general path) advances them.
-    Call :meth:`rebind` after a sub-env's reset (its task has a new path).
+    The same kernels as one env's :class:`FastPath`, row by row: :meth:`control` runs
+    control_step up to the solve for the stepped sub-envs (control_rows: the action, the
+    transducer, the F/T model and the admittance, on the vector env's (N, ·) states), the vector
+    env makes one batched resolver call, and :meth:`advance` drives the plants (drive_rows, or each
+    plant's own drive with a base model of the user's own), makes MuJoCo's calls in a Python loop
+    and runs observe_step for every stepped sub-env (observe_rows: the state, the task, the reward
+    terms, termination and the observation). So a sub-env's step is its single env's step
+    formula by formula. Call :meth:`rebind` after a sub-env's reset (its task has a new path).
     """
 
     def __init__(self, fasts: list[FastPath]) -> None:
@@ -874,19 +893,23 @@ class FastRows:
         self._bms: list[Any] = [p.base_model for p in self._plants]
         self._tasks = [e.task for e in self._envs]
         N = len(fasts)
-        self._np, self._n, self._kind = f0._np, f0._n, f0._base_kind
-        self._ur10e, self._planar = f0._ur10e, f0._planar
-        self._width = 2 * f0._n + 2 * f0._L + f0._t + 5
+        self._np, self._n, self._t, self._kind = f0._np, f0._n, f0._t, f0._base_kind
+        self._ur10e, self._planar, self._L = f0._ur10e, f0._planar, f0._L
+        self._ctrl_size = f0._ctrl_size
+        self._width = f0._obs_size
+        self._obs_len = f0._obs_len
         self._skip = f0.env.frame_skip
         self._dt = f0.env.control_dt
         self._site = f0._b_site
         self._lag, self._sw = f0._b_lag, f0._b_sw
-        self._ctrl = f0._b_ctrl[:2], f0._b_ctrl[3:]  # limits; act ids, drawn, steer and drive ids
+        self._ctrl = f0._b_ctrl[:2], f0._b_ctrl[3:]  # limits; act ids, drawn, module and wheel ids
         self._wheel_radius = f0._b_wheel_radius
         post = f0._b_post  # qpos, qvel, qpos_adr, dof_adr, site_xpos, site_xmat, ee_site, planar
         self._post_static = post[2:4], post[6:8]
         self._task_static = f0._b_task[3:]  # tol2, (tolerance, settle speed), lost distance, look-ahead
         self._vel_rows = f0._b_vel_rows
+        self._reward_static = (f0._b_weights, f0._np, float(f0.env._m_scale),
+                               float(f0.env.control_dt), *f0._b_limits, PLANAR_OVERLAY_HEIGHT)
 
         def typed(arrays: list[np.ndarray]) -> Any:
             out = List()
@@ -900,12 +923,11 @@ class FastRows:
         self._qvels = typed([f._b_post[1] for f in fasts])
         self._xposs = typed([f._b_post[4] for f in fasts])
         self._xmats = typed([f._b_post[5] for f in fasts])
-        if self._ur10e:  # the F/T exchange's buffers (the UR10e's transducer)
-            self._xiposs = typed([f._b_ft[0] for f in fasts])
-            self._sensordatas = typed([f._b_ft[1] for f in fasts])
-            self._xfrcs = typed([f._b_ft[2] for f in fasts])
-            self._tares = typed([p._tare for p in self._plants])
-            self._ft_ids, self._weight = f0._b_ft[3], f0._b_ft[4]
+        # the F/T exchange's buffers (read by the UR10e's transducer only)
+        self._xiposs = typed([f._b_ft[0] for f in fasts])
+        self._sensordatas = typed([f._b_ft[1] for f in fasts])
+        self._xfrcs = typed([f._b_ft[2] for f in fasts])
+        self._tares = typed([p._tare if self._ur10e else e for p in self._plants])
         self._visuals = typed([p._wheel_pose if self._ur10e else e for p in self._plants])
         self._body_quats = typed([p.model.body_quat for p in self._plants])
         swerve = self._kind == 2
@@ -919,7 +941,6 @@ class FastRows:
         self._t_poss = typed([f._b_task[0] for f in fasts])
         self._t_corners = typed([f._b_task[1] for f in fasts])
         self._t_poses = typed([f._b_task[2] for f in fasts])
-        self._lasts = np.array([f._b_last for f in fasts], dtype=np.float64)
         self._quats = np.zeros((N, 4))
         self._vel6s = np.zeros((N, 6))
         self._quat_rows = list(self._quats)
@@ -934,34 +955,37 @@ class FastRows:
         """Fetch sub-env ``i``'s new path after its reset (its fast path is bound by the reset)."""
         f = self._fasts[i]
         self._t_poss[i], self._t_corners[i], self._t_poses[i] = f._b_task[:3]
-        self._lasts[i] = f._b_last
         self._lag_fresh[i] = True
         if self._ur10e:
             self._tares[i] = self._plants[i]._tare  # taken afresh by the reset
 
-    @property
-    def has_transducer(self) -> bool:
-        """Whether the plants read the wrench through an F/T sensor (else it is the wrench)."""
-        return self._ur10e
+    def control(self, idx: np.ndarray, actions: np.ndarray, noises: np.ndarray,
+                filts: np.ndarray, adm_xs: np.ndarray, adm_vs: np.ndarray,
+                qs: np.ndarray) -> np.ndarray:
+        """control_step up to the solve for the sub-envs ``idx``: their rows (K, control size).
 
-    def exchange(self, idx: np.ndarray, wrench: np.ndarray) -> np.ndarray:
-        """The F/T readings (K, 6) of the sub-envs ``idx``, then their new wrenches (K, 6) applied."""
-        measured = np.empty_like(wrench)
-        exchange_rows(idx, self._xposs, self._xiposs, self._xmats, self._sensordatas, self._xfrcs,
-                      self._ft_ids, self._weight, self._tares, np.ascontiguousarray(wrench),
-                      measured)
-        return measured
+        ``actions`` (K, t) finite, ``noises`` (K, t) or (K, 0); the states (N, ·) are updated in
+        place. The solution's columns are left for the caller's resolver call.
+        """
+        ctl = np.empty((idx.shape[0], self._ctrl_size))
+        b = self._fasts[0]._b_control  # fstat, istat, then sub-env 0's buffers, then the resolver's
+        control_rows(idx, np.ascontiguousarray(actions, dtype=np.float64), noises, self._tares,
+                     filts, adm_xs, adm_vs, qs, ctl, b[0], b[1], self._xposs, self._xiposs,
+                     self._xmats, self._sensordatas, self._xfrcs, self._ctrls, self._body_quats,
+                     *b[9:18], b[18])
+        return ctl
 
-    def advance(self, idx: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray,
-                                                                   np.ndarray]:
-        """Drive, step and read the sub-envs ``idx`` under their commands ``qdot`` (K, n).
+    def advance(self, idx: np.ndarray, ctl: np.ndarray, prev: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Drive, step and observe the sub-envs ``idx`` under their control rows ``ctl`` (K, ·).
 
-        Returns track_stage's rows (K, width), its codes (K,) and the progress (K,) of each
-        sub-env's task.
+        ``prev`` (K,) is each sub-env's progress so far. Returns observe_step's rows (K, width),
+        its codes (K,: ``8 · reached + 4 · success + 2 · lost + inside``) and the observations.
         """
         K = idx.shape[0]
         bms, tasks = self._bms, self._tasks
-        n_p = self._np
+        n_p, n, t = self._np, self._n, self._t
+        qdot = np.ascontiguousarray(ctl[:, 5 * t:5 * t + n])
         if self._kind == 1:
             fresh = idx[self._lag_fresh[idx]]
             for i in fresh.tolist():
@@ -977,7 +1001,7 @@ class FastRows:
                 slips = np.empty((K, 0))
         else:
             slips = np.empty((K, 0))
-        cmd = np.empty((K, self._n))
+        cmd = np.empty((K, n))
         limits, acts = self._ctrl
         if self._kind == PYTHON_BASE:  # each plant's own drive, with the user's base model
             plants, dt = self._plants, self._dt
@@ -987,6 +1011,7 @@ class FastRows:
             drive_rows(idx, qdot, n_p, self._kind, *self._lag, self._lag_vs, slips, *self._sw,
                        self._steers, self._wheels, self._headings, *limits, self._ctrls, *acts,
                        self._visuals, self._body_quats, self._wheel_radius, self._dt, cmd)
+        ctl[:, 5 * t + 3 * n + 3:5 * t + 4 * n + 3] = cmd
         calls, skip, site = self._calls, self._skip, self._site
         spatial = not self._planar
         objvel, SITE, mat2quat = _object_velocity, _SITE, mujoco.mju_mat2Quat
@@ -1005,17 +1030,23 @@ class FastRows:
         steps = np.array(steps_l, dtype=np.int64)
         block = np.empty((K, self._width))
         packed = np.empty(K, dtype=np.int64)
+        obs32 = np.empty((K, self._obs_len), dtype=np.float32)
+        obs64 = np.empty((K, self._obs_len))
         (qpos_adr, dof_adr), (ee_site, planar) = self._post_static
-        track_rows(idx, self._qposs, self._qvels, qpos_adr, dof_adr, self._xposs, self._xmats,
-                   ee_site, planar, self._quats, self._vel6s, self._vel_rows, self._t_poss,
-                   self._t_corners, self._t_poses, *self._task_static, reached, steps,
-                   PLANAR_OVERLAY_HEIGHT, block, packed)
-        new_reached = packed >> 2
-        for i, r, st in zip(idx.tolist(), new_reached.tolist(), steps_l, strict=True):
+        observe_rows(idx, reached, steps, np.ascontiguousarray(prev, dtype=np.float64), ctl,
+                     obs32, block, self._qposs, self._qvels, qpos_adr, dof_adr, self._xposs,
+                     self._xmats, ee_site, planar, self._quats, self._vel6s, self._vel_rows,
+                     self._t_poss, self._t_corners, self._t_poses, *self._task_static,
+                     *self._reward_static, obs64, packed)
+        new_reached = packed >> 3
+        L = self._L
+        for i, r, st, blk in zip(idx.tolist(), new_reached.tolist(), steps_l, block, strict=True):
             task = tasks[i]
             task._reached = r
             task._step = st
-        return block, packed, new_reached / self._lasts[idx]
+            v0 = 2 * n + L  # the end-effector velocity's columns, for task.status()
+            task._speed = math.hypot(*blk[v0:v0 + task._dim].tolist())
+        return block, packed, obs32
 
 
 __all__ = ["FAST_BASES", "FAST_PLANTS", "PLANAR_OVERLAY_HEIGHT", "PYTHON_STAGES", "STAGES",

@@ -1,19 +1,22 @@
-"""A native vector environment: N robots stepped with one batched pass through the data path.
+"""A native vector environment: N robots stepped through the single env's compiled step, in rows.
 
 ``gym.make_vec("mm_phri_env/PlanarMM-v0", num_envs=N, vectorization_mode="vector_entry_point")``
 (or MobileUR10e-v0) returns a :class:`MMPhriVectorEnv`. Each sub-env is a full single environment
 built from the same keyword arguments (so it owns copies of the task, base model and plant, and
-its own random generator); the vector env uses them for resets, and steps them all at once:
+its own random generator); the vector env uses them for resets, and steps them all at once.
 
-    clip and scale the N actions → N wrench transducers → one batched F/T signal model →
-    one batched admittance step → one batched resolver call → N plants (one loop over MuJoCo's
-    step) → N task updates → one batched reward and observation pass
+When every sub-env has the compiled fast path (:mod:`mm_phri_env.envs.fast_path`) with one F/T and
+admittance setting, a step is the single env's kernels over the stepped rows
+(:class:`~mm_phri_env.envs.fast_path.FastRows`):
 
-When the sub-envs have the compiled fast path (:mod:`mm_phri_env.envs.fast_path`), the plants'
-drive and the task updates are two compiled calls over all N (:class:`FastRows`), around a loop of
-MuJoCo's own calls. The batched stages do the single env's arithmetic element for element, so a
-sub-env's trajectory is bit-identical to a single env's with the same seed and actions, through
-resets (tested, on either path).
+    control_rows (action, transducer, F/T model, admittance: control_step per row) →
+    one batched resolver call → drive_rows → a loop of MuJoCo's calls →
+    observe_rows (state, task, rewards, termination, observation: observe_step per row)
+
+so each formula is written once for both, and a sub-env's trajectory is bit-identical to a single
+env's with the same seed and actions, through resets (tested). Otherwise (a task, sensor,
+admittance or plant of the user's own, or sub-envs with different settings) each sub-env takes its
+own general step, which is the single env's by construction.
 Autoreset follows Gymnasium 1.x's default (``AutoresetMode.NEXT_STEP``): the step after a
 sub-env's episode ends resets it and returns its first observation with reward 0.
 """
@@ -27,21 +30,15 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from mm_phri_env import rewards as R
 from mm_phri_env._validation import as_real_array, check_int
-from mm_phri_env.control.admittance import AdmittanceController, advance
-from mm_phri_env.control.ft_sensor import ForceTorqueSensor, low_pass
-from mm_phri_env.envs.base import REWARD_NAMES, MMPhriEnv, fill_observation
+from mm_phri_env.envs.base import REWARD_NAMES, MMPhriEnv
 from mm_phri_env.envs.fast_path import FastPath, FastRows
 from mm_phri_env.exceptions import (
     InvalidParameterError,
     InvalidShapeError,
-    InvalidTypeError,
     MMPhriError,
     NonFiniteInputError,
 )
-from mm_phri_env.kinematics import _pose_kernels
-from mm_phri_env.sim.mujoco_plant import MujocoPlant
 
 #: Most sub-environments one vector env holds.
 MAX_NUM_ENVS = 65536
@@ -94,16 +91,9 @@ class MMPhriVectorEnv(VectorEnv):
         self._m_scale = r.manipulability_scale
         self._w = e0.weights
         self._scale = e0.wrench_scale.copy()
-        # the ideal transducer of the MuJoCo plant reads the wrench itself: no per-env call
-        self._ideal_transducer = all(
-            type(e.plant).apply_wrench_unchecked is MujocoPlant.apply_wrench_unchecked for e in self.envs)
-        # each sub-env's compiled drive, physics and tracking, when every sub-env has its fast path
-        fasts = [e._fast for e in self.envs]
+        # the compiled rows when every sub-env has its fast path (chosen again at each reset)
         self._fast_rows: FastRows | None = None
-        if all(f is not None for f in fasts):
-            self._fasts: list[FastPath] | None = fasts  # type: ignore[assignment]
-        else:
-            self._fasts = None
+        self._fasts: list[FastPath] | None = None
         s = e0.sensor
         self._bias, self._alpha, self._noisy = s.bias, s.alpha, s.noisy
         self._coefficients = e0.admittance.coefficients
@@ -159,27 +149,27 @@ class MMPhriVectorEnv(VectorEnv):
             raise MMPhriError("the first reset() must reset every sub-env (no reset_mask)")
         infos: dict[str, Any] = {}
         for i in np.flatnonzero(mask):
-            infos = self._add_info(infos, self._reset_one(int(i), seeds[i], options or None), int(i))
+            infos = self._add_info(infos, self._reset_one(int(i), seeds[i], options or None,
+                                                          choose=False), int(i))
+        self._choose_path()  # once for all the sub-envs reset here
+        if self._fasts is not None:
+            for i in np.flatnonzero(mask):
+                self._adopt(int(i))
         self._ready = True
         return self._obs.copy(), infos
 
-    def _reset_one(self, i: int, seed: int | None, options: dict[str, Any] | None) -> dict[str, Any]:
+    def _reset_one(self, i: int, seed: int | None, options: dict[str, Any] | None,
+                   choose: bool = True) -> dict[str, Any]:
         env = self.envs[i]
         obs, info = env.reset(seed=seed, options=options)
-        fasts = self._fasts
-        if fasts is not None and env._fast is not fasts[i]:  # a component swapped: rebuild
-            self._fast_rows = None
-            new = [e._fast for e in self.envs]
-            self._fasts = None if any(f is None for f in new) else new  # type: ignore[assignment]
+        if choose and (self._fasts is None or env._fast is not self._fasts[i]
+                       or not self._same_settings(i)):
+            self._choose_path()  # a component swapped at this reset
         elif self._fast_rows is not None:
             self._fast_rows.rebind(i)  # the task's new path
         self._obs[i] = obs
-        self._check_components(i)
-        # a fresh filter starts from the bias (ForceTorqueSensor.step_unchecked's first step)
-        self._sensor_state[i] = self._bias
-        self._adm_x[i] = env.admittance.position
-        self._adm_v[i] = env.admittance.velocity
-        self._bind(i)
+        if self._fasts is not None:
+            self._adopt(i)
         self._q[i], self._qd[i], self._ee[i], self._ee_vel[i] = env._q, env._qd, env._ee, env._ee_vel
         self._target[i] = env._status.target
         self._m[i], self._gamma[i] = env._last["manipulability"], env._last["gamma"]
@@ -190,30 +180,43 @@ class MMPhriVectorEnv(VectorEnv):
         self._autoreset[i] = False
         return info
 
-    def _check_components(self, i: int) -> None:
-        """Refuse a sub-env whose F/T signal model or admittance the batched step would ignore.
+    def _same_settings(self, i: int) -> bool:
+        """Whether sub-env i's F/T and admittance settings are sub-env 0's.
 
-        Raises:
-            InvalidTypeError: naming the sub-env and the component (use the single env for it).
+        The compiled rows step one setting for all.
         """
-        env = self.envs[i]
-        e0 = self.envs[0]
-        for what, obj, cls in (("sensor", env.sensor, ForceTorqueSensor),
-                               ("admittance", env.admittance, AdmittanceController)):
-            if type(obj) is not cls:
-                raise InvalidTypeError(
-                    f"sub-env {i}'s {what} is a {type(obj).__name__}; the vector env steps the "
-                    f"{cls.__name__} of the env's settings itself, so a {what} of your own would "
-                    f"be ignored: use it with the single env (gym.make)")
+        env, e0 = self.envs[i], self.envs[0]
         s, s0 = env.sensor, e0.sensor
-        if not (np.array_equal(s.bias, s0.bias) and s.alpha == s0.alpha
-                and np.array_equal(s.noise_std, s0.noise_std)
-                and all(np.array_equal(a, b) for a, b in zip(env.admittance.coefficients,
-                                                             e0.admittance.coefficients,
-                                                             strict=True))):
-            raise InvalidParameterError(
-                f"sub-env {i}'s sensor or admittance settings differ from sub-env 0's; the vector "
-                f"env steps one setting for all")
+        return bool(np.array_equal(s.bias, s0.bias) and s.alpha == s0.alpha
+                    and np.array_equal(s.noise_std, s0.noise_std)
+                    and all(np.array_equal(a, b) for a, b in zip(
+                        env.admittance.coefficients, e0.admittance.coefficients, strict=True)))
+
+    def _choose_path(self) -> None:
+        """Choose how the sub-envs step.
+
+        Through the compiled rows when every sub-env has its fast path with one setting; else
+        through each sub-env's own general step (components of the user's own).
+        """
+        fasts = [e._fast for e in self.envs]
+        ok = all(f is not None for f in fasts) and all(
+            self._same_settings(i) for i in range(self.num_envs))
+        was = self._fasts is not None
+        self._fasts = fasts if ok else None  # type: ignore[assignment]
+        self._fast_rows = None
+        if ok and not was and self._ready:  # the sub-envs' own states become the batched state
+            for i in range(self.num_envs):
+                self._adopt(i)
+
+    def _adopt(self, i: int) -> None:
+        """Take sub-env i's F/T filter and admittance state into the batched state and bind them."""
+        env = self.envs[i]
+        state = env.sensor._state
+        # a fresh filter starts from the bias (ForceTorqueSensor.step_unchecked's first step)
+        self._sensor_state[i] = env.sensor.bias if state is None else state
+        self._adm_x[i] = env.admittance.position
+        self._adm_v[i] = env.admittance.velocity
+        self._bind(i)
 
     def _bind(self, i: int) -> None:
         """Point sub-env i's sensor and admittance state at its rows of the batched state."""
@@ -271,82 +274,98 @@ class MMPhriVectorEnv(VectorEnv):
     def _step_rows(self, idx: np.ndarray, all_step: bool, A: np.ndarray, rewards: np.ndarray,
                    terminated: np.ndarray, truncated: np.ndarray) -> dict[str, Any]:
         """Step the sub-envs ``idx`` (A holds their actions) and fill their rows of the outputs."""
-        npf, dt = self._np, self._dt
-        envs = self.envs
         rows = slice(None) if all_step else idx
-        a = np.minimum(np.maximum(A, -1.0), 1.0)
-        wrench = a * self._scale
         fast_rows = self._rows()
-        if self._ideal_transducer:
-            measured = wrench.copy()
-        elif fast_rows is not None and fast_rows.has_transducer:
-            measured = fast_rows.exchange(idx, wrench)
+        if fast_rows is None:
+            values, comps, reward, success, unrecoverable = self._step_objects(idx, A)
         else:
-            measured = np.empty_like(wrench)
-            for k, i in enumerate(idx):
-                measured[k] = envs[i].plant.apply_wrench_unchecked(wrench[k])
-        # the F/T signal model (ForceTorqueSensor.step_unchecked, row by row)
-        u = measured + self._bias
-        if self._noisy:
-            noise = np.empty_like(u)
-            for k, i in enumerate(idx):
-                noise[k] = envs[i].sensor.draw_noise()
-            u = u + noise
-        state = low_pass(self._sensor_state[rows], u, self._alpha)
-        self._sensor_state[rows] = state  # in place: the sub-envs' sensors see it
-        sensed = state.copy()
-        # the admittance (AdmittanceController.step_unchecked, row by row)
-        x_new, xdot = advance(self._coefficients, self._adm_x[rows], self._adm_v[rows], sensed)
-        self._adm_x[rows], self._adm_v[rows] = x_new, xdot
-        # one batched resolver call (the same compiled kernel, sample by sample, as a single solve)
-        sol = envs[0].resolver.solve(self._q[rows], xdot)
-        qdot = sol.qdot
-        # the plants and the tasks, one sub-env after another
-        if self._fasts is not None:
-            q, qd, ee, ee_vel, target, task_prog, success, lost, err, path_err = self._advance_fast(
-                idx, qdot)
-        else:
-            q, qd, ee, ee_vel, target, task_prog, success, lost, err, path_err = self._advance(
-                idx, qdot)
-        self._q[rows], self._qd[rows], self._ee[rows], self._ee_vel[rows] = q, qd, ee, ee_vel
-        self._target[rows] = target
-        steps = self._steps[rows] + 1
-        self._steps[rows] = steps
-        prev = self._progress[rows].copy()  # a view when every row steps
-        progress = np.maximum(prev, task_prog)
-        self._progress[rows] = progress
-        # the reward terms (the unchecked twins in mm_phri_env.rewards) and their weighted sum
-        w = self._w
-        m = np.asarray(sol.manipulability, dtype=np.float64)
-        vp = qdot[:, :npf]
-        comps = {
-            "progress": w.progress * R.progress_unchecked(prev, progress),
-            "completion": w.completion * success.astype(np.float64),
-            "platform": w.platform * R.platform_motion_unchecked(vp, dt),
-            "manipulability": w.manipulability * R.manipulability_term_unchecked(m, self._m_scale, dt),
-            "effort": w.effort * R.effort_unchecked(a, dt),
-        }
-        total = np.zeros(idx.size)
-        for name in REWARD_NAMES:
-            total = total + comps[name]
-        rewards[idx] = total
-        inside = ((q >= self.robot.q_lower) & (q <= self.robot.q_upper)).all(axis=1)
-        unrecoverable = lost | ~inside
+            values, comps, reward, success, unrecoverable = self._step_compiled(
+                fast_rows, idx, rows, A)
+        rewards[idx] = reward
         terminated[idx] = success | unrecoverable
         self._elapsed[rows] += 1
         # each sub-env's own time limit (its task's), or the vector env's max_episode_steps
         limit = self._limits[rows] if self.max_episode_steps is None else self.max_episode_steps
         truncated[idx] = (self._elapsed[rows] >= limit) & ~terminated[idx]
-        gamma = np.asarray(sol.gamma, dtype=np.float64)
-        self._m[rows], self._gamma[rows] = m, gamma
-        self._write_obs(rows, idx.size, ee, ee_vel, target, q, qd, m, gamma)
-        values = {"manipulability": m, "gamma": gamma, "qdot": qdot, "q": q, "q_velocity": qd,
-                  "ee_pose": ee, "ee_velocity": ee_vel, "target": target, "tracking_error": err,
-                  "path_error": path_err, "progress": progress, "is_success": success,
-                  "step": steps, "xdot": xdot, "wrench": wrench, "measured_wrench": measured,
-                  "sensed_wrench": sensed, "scale": np.asarray(sol.scale, dtype=np.float64),
-                  "primary": sol.primary, "secondary": sol.secondary, "unrecoverable": unrecoverable}
         return self._batched_info(idx, all_step, values, comps)
+
+    def _step_compiled(self, fast_rows: FastRows, idx: np.ndarray, rows: slice | np.ndarray,
+                       A: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray],
+                                                np.ndarray, np.ndarray, np.ndarray]:
+        """The sub-envs' step through their single env's kernels, row by row, around one solve."""
+        t, n, L = self._t, self._n, self._ee.shape[1]
+        envs = self.envs
+        if self._noisy:  # each sub-env's own generator, in the single env's order
+            noises = np.array([envs[i].sensor.draw_noise() for i in idx.tolist()])
+        else:
+            noises = np.empty((idx.size, 0))
+        # the action, the transducer, the F/T model and the admittance (control_step, per row)
+        ctl = fast_rows.control(idx, A, noises, self._sensor_state, self._adm_x, self._adm_v,
+                                self._q)
+        xdot = ctl[:, 4 * t:5 * t]
+        # one batched resolver call (the same compiled kernel, sample by sample, as a single solve)
+        sol = envs[0].resolver.solve(self._q[rows], xdot)
+        k = 5 * t
+        ctl[:, k:k + n] = sol.qdot
+        ctl[:, k + n:k + 2 * n] = sol.primary
+        ctl[:, k + 2 * n:k + 3 * n] = sol.secondary
+        ctl[:, k + 3 * n] = sol.manipulability
+        ctl[:, k + 3 * n + 1] = sol.gamma
+        ctl[:, k + 3 * n + 2] = sol.scale
+        # the drive, MuJoCo's physics, then the state, task, rewards and observation (per row)
+        block, packed, obs = fast_rows.advance(idx, ctl, self._progress[rows])
+        q, qd = block[:, :n], block[:, n:2 * n]
+        ee, ee_vel = block[:, 2 * n:2 * n + L], block[:, 2 * n + L:2 * n + L + t]
+        target = block[:, 2 * n + L + t:2 * n + 2 * L + t]
+        c = 2 * n + 2 * L + t + 3
+        err, path_err = block[:, c], block[:, c + 1]
+        terms = block[:, c + 2:c + 7]
+        reward, progress = block[:, c + 7], block[:, c + 8]
+        success = (packed & 4) != 0
+        unrecoverable = ((packed & 2) != 0) | ((packed & 1) == 0)
+        self._q[rows], self._qd[rows], self._ee[rows], self._ee_vel[rows] = q, qd, ee, ee_vel
+        self._target[rows] = target
+        steps = self._steps[rows] + 1
+        self._steps[rows] = steps
+        self._progress[rows] = progress
+        m, gamma = ctl[:, k + 3 * n], ctl[:, k + 3 * n + 1]
+        self._m[rows], self._gamma[rows] = m, gamma
+        self._obs[rows] = obs
+        values = {"manipulability": m, "gamma": gamma, "qdot": ctl[:, k:k + n], "q": q,
+                  "q_velocity": qd, "ee_pose": ee, "ee_velocity": ee_vel, "target": target,
+                  "tracking_error": err, "path_error": path_err, "progress": progress,
+                  "is_success": success, "step": steps, "xdot": xdot,
+                  "wrench": ctl[:, t:2 * t], "measured_wrench": ctl[:, 2 * t:3 * t],
+                  "sensed_wrench": ctl[:, 3 * t:4 * t], "scale": ctl[:, k + 3 * n + 2],
+                  "primary": ctl[:, k + n:k + 2 * n], "secondary": ctl[:, k + 2 * n:k + 3 * n],
+                  "unrecoverable": unrecoverable}
+        comps = {name: terms[:, j] for j, name in enumerate(REWARD_NAMES)}
+        return values, comps, reward, success, unrecoverable
+
+    def _step_objects(self, idx: np.ndarray, A: np.ndarray
+                      ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], np.ndarray,
+                                 np.ndarray, np.ndarray]:
+        """Each sub-env's own general step (components of the user's own, or mixed settings)."""
+        envs = self.envs
+        obs, infos, rewards = [], [], []
+        for k, i in enumerate(idx.tolist()):
+            o, r, _, _, info = envs[i]._step_general(A[k])
+            obs.append(o)
+            infos.append(info)
+            rewards.append(r)
+        values = {key: np.array([info[key] for info in infos]) for key in STEP_INFO_KEYS}
+        comps = {name: np.array([info["reward_components"][name] for info in infos])
+                 for name in REWARD_NAMES}
+        rows = idx
+        self._obs[rows] = np.array(obs)
+        self._q[rows], self._qd[rows] = values["q"], values["q_velocity"]
+        self._ee[rows], self._ee_vel[rows] = values["ee_pose"], values["ee_velocity"]
+        self._target[rows] = values["target"]
+        self._steps[rows] = values["step"]
+        self._progress[rows] = values["progress"]
+        self._m[rows], self._gamma[rows] = values["manipulability"], values["gamma"]
+        return (values, comps, np.array(rewards, dtype=np.float64), values["is_success"],
+                values["unrecoverable"])
 
     def _rows(self) -> FastRows | None:
         """The compiled rows when every sub-env has its fast path, else None.
@@ -356,55 +375,6 @@ class MMPhriVectorEnv(VectorEnv):
         if self._fast_rows is None and self._fasts is not None:
             self._fast_rows = FastRows(self._fasts)
         return self._fast_rows
-
-    def _advance(self, idx: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, ...]:
-        """Drive, step and read the sub-envs ``idx`` and advance their tasks, through their objects."""
-        t, n, dt = self._t, self._n, self._dt
-        envs = self.envs
-        success = np.zeros(idx.size, dtype=bool)
-        lost = np.zeros(idx.size, dtype=bool)
-        task_prog = np.zeros(idx.size)
-        err = np.zeros(idx.size)
-        path_err = np.zeros(idx.size)
-        q, qd = np.empty((idx.size, n)), np.empty((idx.size, n))
-        ee, ee_vel = np.empty((idx.size, self._ee.shape[1])), np.empty((idx.size, t))
-        target = np.empty_like(ee)
-        for k, i in enumerate(idx):
-            env = envs[i]
-            plant = env.plant
-            plant.drive_unchecked(qdot[k], dt)
-            plant.step_unchecked(self._skip)
-            q[k], qd[k] = plant.q, plant.qdot
-            e = plant.ee_pose
-            ee[k], ee_vel[k] = e, plant.ee_velocity
-            st = env.task.step(e, ee_vel[k])
-            target[k] = st.target
-            task_prog[k], success[k], lost[k] = st.progress, st.success, st.lost
-            err[k], path_err[k] = st.error, st.path_error
-        return q, qd, ee, ee_vel, target, task_prog, success, lost, err, path_err
-
-    def _advance_fast(self, idx: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, ...]:
-        """Like :meth:`_advance`, with two compiled calls over the sub-envs (FastRows.advance)."""
-        rows = self._rows()
-        assert rows is not None
-        n, t, L = self._n, self._t, self._ee.shape[1]
-        block, packed, task_prog = rows.advance(idx, qdot)
-        success = (packed & 2) != 0
-        lost = (packed & 1) != 0
-        c = 2 * n + 2 * L + t + 3
-        return (block[:, :n], block[:, n:2 * n], block[:, 2 * n:2 * n + L],
-                block[:, 2 * n + L:2 * n + L + t], block[:, 2 * n + L + t:2 * n + 2 * L + t],
-                task_prog, success, lost, block[:, c], block[:, c + 1])
-
-    def _write_obs(self, rows: slice | np.ndarray, count: int, ee: np.ndarray, ee_vel: np.ndarray,
-                   target: np.ndarray, q: np.ndarray, qd: np.ndarray, m: np.ndarray,
-                   gamma: np.ndarray) -> None:
-        """The observations of the stepped rows (:func:`~mm_phri_env.envs.base.fill_observation`)."""
-        perr = np.empty((count, self._t))
-        _pose_kernels.pose_error_rows(np.ascontiguousarray(target), np.ascontiguousarray(ee), perr)
-        obs = np.empty((count, self._obs.shape[1]))
-        fill_observation(obs, self._planar, ee, ee_vel, perr, q, qd, m, gamma)
-        self._obs[rows] = obs.astype(np.float32)
 
     def _batched_info(self, idx: np.ndarray, all_step: bool, values: dict[str, np.ndarray],
                       comps: dict[str, np.ndarray]) -> dict[str, Any]:
@@ -444,7 +414,7 @@ class MMPhriVectorEnv(VectorEnv):
     def __setstate__(self, state: dict[str, Any]) -> None:
         """Restore what :meth:`__getstate__` kept (and the sub-envs' views of the batched state)."""
         self.__dict__.update(state)
-        if self._ready:
+        if self._ready and self._fasts is not None:
             for i in range(self.num_envs):
                 self._bind(i)
 
