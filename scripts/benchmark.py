@@ -157,6 +157,17 @@ def _users_base() -> object:
     return UsersIdealBase()
 
 
+def _users_task() -> object:
+    """Random reaches behind a task class of a user's own (its step runs in Python)."""
+    from mm_phri_env.tasks import RandomReachTask
+
+    class UsersReach(RandomReachTask):
+        def step(self, ee_pose: np.ndarray, ee_velocity: np.ndarray | None = None) -> object:
+            return super().step(ee_pose, ee_velocity)
+
+    return UsersReach()
+
+
 def bench_env(min_time: float) -> list[tuple]:
     """Rows (env, steps/s, baseline, ratio to the baseline)."""
     import gymnasium as gym
@@ -180,6 +191,8 @@ def bench_env(min_time: float) -> list[tuple]:
         "PlanarMM-v0 (pg-exp1, a user's base model)": (lambda: gym.make(
             planar, resolver="pg-exp1", task="random-reach", base_model=_users_base()),
             "Reacher-v5"),
+        "PlanarMM-v0 (pg-exp1, a user's task)": (lambda: gym.make(
+            planar, resolver="pg-exp1", task=_users_task()), "Reacher-v5"),
         # two MuJoCo steps per env step like Reacher-v5 (here 5 ms each, control still at 100 Hz)
         "PlanarMM-v0 (pg-exp1, sim_dt=0.005)": (lambda: gym.make(
             planar, resolver="pg-exp1", task="random-reach", sim_dt=0.005), "Reacher-v5"),

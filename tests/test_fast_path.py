@@ -11,6 +11,7 @@ from mm_phri_env.redundancy import make_resolver
 from mm_phri_env.redundancy.base import Resolver
 from mm_phri_env.sim.base_models import BaseModel
 from mm_phri_env.tasks import RandomReachTask
+from mm_phri_env.tasks.reach_3d import RandomReach3DTask
 
 PLANAR, UR10E = "mm_phri_env/PlanarMM-v0", "mm_phri_env/MobileUR10e-v0"
 NOISY = {"sensor_noise": 2.0, "sensor_bias": 0.5, "sensor_cutoff_hz": 15.0}
@@ -195,6 +196,11 @@ class _OwnResolver(Resolver):
 
 class _OwnTask(RandomReachTask):
     def step(self, ee_pose, ee_velocity=None):
+        return super().step(ee_pose)  # no settling speed: done once inside the tolerance
+
+
+class _OwnTask3D(RandomReach3DTask):
+    def step(self, ee_pose, ee_velocity=None):
         return super().step(ee_pose)
 
 
@@ -205,7 +211,6 @@ class _OwnBase(BaseModel):
 
 def test_components_a_user_supplies_take_the_general_path():
     made = {
-        "task": gym.make(PLANAR, task=_OwnTask()),
         "plant": gym.make(PLANAR, plant="kinematic"),
         "fast_path": gym.make(PLANAR, fast_path=False),
     }
@@ -231,6 +236,9 @@ OWN_CASES = [  # a resolver or a base model of a user's own: only its stage runs
     (UR10E, {"task": "random-reach-3d", **NOISY, "base_model": "own"}, ("base_model",)),
     (UR10E, {"task": "random-reach-3d", "resolver": "own", "base_model": "own"},
      ("resolver", "speed_limits", "base_model")),
+    (PLANAR, {"task": "own", **NOISY, "base_model": {"kind": "lagged", "slip_std": 0.1}},
+     ("task",)),
+    (UR10E, {"task": "own", **NOISY}, ("task",)),
 ]
 
 
@@ -244,6 +252,8 @@ def _own(env_id, kwargs):
         kw["resolver"] = _OwnResolver(robot)
     if kw.get("base_model") == "own":
         kw["base_model"] = _OwnBase()
+    if kw.get("task") == "own":
+        kw["task"] = _OwnTask() if env_id == PLANAR else _OwnTask3D()
     return kw
 
 
@@ -308,10 +318,31 @@ def test_a_component_swapped_between_episodes_is_seen_at_reset():
     assert env.fast_path and env.python_stages == ()
     env.task = _OwnTask()
     env.reset(seed=0)
-    assert not env.fast_path and "task" in env.fast_path_refusal
+    assert env.fast_path and env.python_stages == ("task",)
+    env.step(np.zeros(3))
+    from mm_phri_env.sim.kinematic_plant import KinematicPlant
+
+    env.plant = KinematicPlant(env.robot)
+    env.reset(seed=0)
+    assert not env.fast_path and "plant" in env.fast_path_refusal
     env.step(np.zeros(3))
     # a swerve base whose module count differs from the UR10e's drawn wheels runs the plant's
     # own drive (which refuses to draw it)
     ur = gym.make(UR10E, base_model={"kind": "swerve",
                                      "module_positions": [[0.4, 0.25], [-0.4, 0.25], [0, -0.3]]})
     assert ur.unwrapped.fast_path and ur.unwrapped.python_stages == ("base_model",)
+
+
+def test_a_built_in_base_model_swapped_between_episodes_is_stepped_as_itself():
+    from mm_phri_env.sim.base_models import LaggedBase
+
+    swapped = gym.make(PLANAR, base_model="ideal").unwrapped
+    swapped.reset(seed=0)
+    swapped.plant.base_model = LaggedBase(time_constant=0.3)
+    built = gym.make(PLANAR, base_model={"kind": "lagged", "time_constant": 0.3}).unwrapped
+    for env in (swapped, built):
+        env.reset(seed=3)
+        assert env.fast_path
+    for _ in range(20):
+        a = np.array([0.8, -0.4, 0.1])
+        np.testing.assert_array_equal(swapped.step(a)[0], built.step(a)[0])

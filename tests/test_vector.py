@@ -12,6 +12,7 @@ from mm_phri_env.kinematics import mobile_ur10e, planar_2p3r
 from mm_phri_env.redundancy import make_resolver
 from mm_phri_env.redundancy.base import Resolver
 from mm_phri_env.sim.base_models import BaseModel
+from mm_phri_env.tasks import RandomReachTask
 
 CASES = [
     ("mm_phri_env/PlanarMM-v0", {"task": "random-reach", "sensor_noise": 1.0, "sensor_cutoff_hz": 20.0,
@@ -30,6 +31,7 @@ CASES = [
     ("mm_phri_env/PlanarMM-v0", {"task": "random-reach", "sensor_noise": 1.0, "resolver": "own",
                                  "base_model": {"kind": "lagged", "slip_std": 0.05}}),
     ("mm_phri_env/MobileUR10e-v0", {"task": "random-reach-3d", "base_model": "own"}),
+    ("mm_phri_env/PlanarMM-v0", {"task": "own", "sensor_noise": 1.0}),
 ]
 
 
@@ -45,6 +47,11 @@ class _OwnBase(BaseModel):
         return 0.5 * command
 
 
+class _OwnTask(RandomReachTask):
+    def step(self, ee_pose, ee_velocity=None):
+        return super().step(ee_pose)
+
+
 def _own(env_id, kwargs):
     kw = dict(kwargs)
     robot = planar_2p3r() if "Planar" in env_id else mobile_ur10e()
@@ -52,6 +59,8 @@ def _own(env_id, kwargs):
         kw["resolver"] = _OwnResolver(robot)
     if kw.get("base_model") == "own":
         kw["base_model"] = _OwnBase()
+    if kw.get("task") == "own":
+        kw["task"] = _OwnTask()
     return kw
 
 

@@ -372,8 +372,10 @@ class MMPhriEnv(gym.Env):
         info["time_limit"] = self.time_limit
         if self._fast_wanted:
             refusal = fast_path_refusal(self, MMPhriEnv)
-            if (refusal is None) != (self._fast is not None):
-                self._fast = FastPath(self) if refusal is None else None
+            if refusal is not None:
+                self._fast = None
+            elif self._fast is None or not self._fast.fits(self):  # a component swapped
+                self._fast = FastPath(self)
             self.fast_path_refusal = refusal
         if self._fast is not None:
             self._fast.bind()

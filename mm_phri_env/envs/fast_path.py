@@ -81,7 +81,8 @@ STAGES = ("action", "transducer", "ft_sensor", "admittance", "resolver", "speed_
           "base_model", "servos", "physics", "state", "task", "rewards", "observation",
           "termination")
 #: The stages a component of a user's own runs in Python while the others stay compiled.
-PYTHON_STAGES = {"resolver": ("resolver", "speed_limits"), "base_model": ("base_model",)}
+PYTHON_STAGES = {"resolver": ("resolver", "speed_limits"), "base_model": ("base_model",),
+                 "task": ("task",)}
 
 
 def fast_path_refusal(env: MMPhriEnv, base_class: type[MMPhriEnv]) -> str | None:
@@ -98,9 +99,6 @@ def fast_path_refusal(env: MMPhriEnv, base_class: type[MMPhriEnv]) -> str | None
                            ("admittance", env.admittance, AdmittanceController)):
         if type(obj) is not cls:
             return f"the {what} is a {type(obj).__name__}, not this package's {cls.__name__}"
-    task_cls = type(env.task)
-    if task_cls.step is not Task.step or task_cls.status is not Task.status:
-        return f"the task {task_cls.__name__} overrides step() or status()"
     for name in ("_info", "_get_obs", "_read_plant"):
         if getattr(type(env), name) is not getattr(base_class, name):
             return f"{type(env).__name__} overrides {name}()"
@@ -113,6 +111,12 @@ def _compiled_resolver(resolver: Any) -> bool:
     return issubclass(res, KernelResolver) and all(
         getattr(res, m) is getattr(KernelResolver, m)
         for m in ("solve", "solve_rows", "_rows", "_kernel_rows"))
+
+
+def _compiled_task(task: Any) -> bool:
+    """Whether the compiled step can run ``task``'s progress and status itself."""
+    cls = type(task)
+    return cls.step is Task.step and cls.status is Task.status
 
 
 def _base_kind(plant: Any) -> int:
@@ -137,6 +141,8 @@ def python_stages(env: MMPhriEnv) -> tuple[str, ...]:
         stages += PYTHON_STAGES["resolver"]
     if _base_kind(env.plant) == PYTHON_BASE:
         stages += PYTHON_STAGES["base_model"]
+    if not _compiled_task(env.task):
+        stages += PYTHON_STAGES["task"]
     return tuple(stages)
 
 
@@ -307,26 +313,18 @@ def _state_views(out, n, t, L):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def track_stage(
-    qpos, qvel, qpos_adr, dof_adr, site_xpos, site_xmat, ee_site, planar, quat, vel6, vel_rows,
-    t_pos, t_corner, t_pose, tol2, settle, lost_distance, look_ahead, reached, step, overlay,
-    out,
-):  # pragma: no cover - compiled
-    """The state after the physics and the task's view of it, into ``out``.
+def state_stage(qpos, qvel, qpos_adr, dof_adr, site_xpos, site_xmat, ee_site, planar, quat, vel6,
+                vel_rows, overlay, out):  # pragma: no cover - compiled
+    """The plant's state after the physics into ``out`` (track_stage's layout), and the trace point.
 
     The plant's q, qdot, ee_pose and ee_velocity (``quat`` from ``mju_mat2Quat`` and ``vel6``
-    from ``mj_objectVelocity`` for the end-effector site), the trace point, then Task.step and
-    Task.status with the task's counters ``reached`` and ``step`` (already advanced).
-    ``out`` = [q (n) | q̇ (n) | ee (L) | ee velocity (t) | target (L) | trace point (3) |
-    tracking error | path error]. Returns ``4 · reached + 2 · success + lost``.
+    from ``mj_objectVelocity`` for the end-effector site).
     """
     n = qpos_adr.shape[0]
     t = vel_rows.shape[0]
     L = 3 if planar else 7
-    d = 2 if planar else 3
     q, qd, ee, ee_vel, target = _state_views(out, n, t, L)
     point = out[2 * n + 2 * L + t:2 * n + 2 * L + t + 3]
-    k0 = 2 * n + 2 * L + t + 3
     # the plant's state (MujocoPlant.q, qdot, ee_pose, ee_velocity)
     for i in range(n):
         q[i] = qpos[qpos_adr[i]]
@@ -350,6 +348,30 @@ def track_stage(
     point[0] = ee[0]
     point[1] = ee[1]
     point[2] = overlay if planar else ee[2]
+
+
+@njit(cache=True, nogil=True)
+def track_stage(
+    qpos, qvel, qpos_adr, dof_adr, site_xpos, site_xmat, ee_site, planar, quat, vel6, vel_rows,
+    t_pos, t_corner, t_pose, tol2, settle, lost_distance, look_ahead, reached, step, overlay,
+    out,
+):  # pragma: no cover - compiled
+    """The state after the physics and the task's view of it, into ``out``.
+
+    The plant's q, qdot, ee_pose and ee_velocity (``quat`` from ``mju_mat2Quat`` and ``vel6``
+    from ``mj_objectVelocity`` for the end-effector site), the trace point, then Task.step and
+    Task.status with the task's counters ``reached`` and ``step`` (already advanced).
+    ``out`` = [q (n) | q̇ (n) | ee (L) | ee velocity (t) | target (L) | trace point (3) |
+    tracking error | path error]. Returns ``4 · reached + 2 · success + lost``.
+    """
+    state_stage(qpos, qvel, qpos_adr, dof_adr, site_xpos, site_xmat, ee_site, planar, quat, vel6,
+                vel_rows, overlay, out)
+    n = qpos_adr.shape[0]
+    t = vel_rows.shape[0]
+    L = 3 if planar else 7
+    d = 2 if planar else 3
+    q, qd, ee, ee_vel, target = _state_views(out, n, t, L)
+    k0 = 2 * n + 2 * L + t + 3
     # the task (Task.step, then Task.status)
     stop = reached + look_ahead
     if t_corner[reached] < stop:
@@ -394,16 +416,28 @@ def observe_step(
                          quat, vel6, vel_rows, t_pos, t_corner, t_pose, tol2, settle,
                          lost_distance, look_ahead, reached, step, overlay, out)
     reached = packed >> 2
-    success = (packed & 2) != 0
-    lost = (packed & 1) != 0
-    n = qpos_adr.shape[0]
-    t = vel_rows.shape[0]
+    last = t_pos.shape[0] - 1
+    task_progress = reached / (last if last > 1 else 1)
+    return 8 * reached + finish_stage(task_progress, (packed & 2) != 0, (packed & 1) != 0,
+                                      prev_progress, control, obs32, out, qpos_adr.shape[0],
+                                      vel_rows.shape[0], planar, weights, n_p, m_scale, dt,
+                                      q_lower, q_upper, obs64)
+
+
+@njit(cache=True, nogil=True)
+def finish_stage(
+    task_progress, success, lost, prev_progress, control, obs32, out, n, t, planar, weights, n_p,
+    m_scale, dt, q_lower, q_upper, obs64,
+):  # pragma: no cover - compiled
+    """The reward terms and their sum, the joint limits and the observation, into ``out``.
+
+    After the state and the task's status are in ``out`` (track_stage's layout); the task's
+    progress, success and lost come in as arguments. Returns ``4 · success + 2 · lost + inside``.
+    """
     L = 3 if planar else 7
     q, qd, ee, ee_vel, target = _state_views(out, n, t, L)
     k0 = 2 * n + 2 * L + t + 5
     comps = out[k0:k0 + 5]
-    last = t_pos.shape[0] - 1
-    task_progress = reached / (last if last > 1 else 1)
     progress = task_progress if task_progress > prev_progress else prev_progress
     # the reward terms (the rewards' unchecked twins) and their sum
     a = control[0:t]
@@ -473,7 +507,7 @@ def observe_step(
     obs64[j + 1] = gamma
     for i in range(obs64.shape[0]):
         obs32[i] = np.float32(obs64[i])
-    return 8 * reached + (4 if success else 0) + (2 if lost else 0) + (1 if inside else 0)
+    return (4 if success else 0) + (2 if lost else 0) + (1 if inside else 0)
 
 
 @njit(cache=True, nogil=True)
@@ -609,9 +643,23 @@ class FastPath:
         self._ur10e = isinstance(plant, MobileUR10ePlant)
         self._base_kind = _base_kind(plant)
         self._py_resolver = not _compiled_resolver(env.resolver)
+        self._py_task = not _compiled_task(env.task)
+        self._k_errors = k0 + 3  # the tracking error's and path error's place in ``out``
         #: the stages this step runs in Python (python_stages), as info reports them
         self.python_stages = python_stages(env)
+        self._layout = self._components(env)
         self._bound = False
+
+    @staticmethod
+    def _components(env: MMPhriEnv) -> tuple[Any, ...]:
+        """What this step was built for: the component types its kernels and stages follow."""
+        plant = env.plant
+        return (type(plant), type(plant.base_model), _base_kind(plant), type(env.resolver),
+                type(env.task), python_stages(env))
+
+    def fits(self, env: MMPhriEnv) -> bool:
+        """Whether this step was built for ``env``'s components as they are now (else rebuild)."""
+        return env is self.env and self._components(env) == self._layout
 
     # -- copies: the cached MuJoCo views belong to one MjData; a copy fetches its own ---------------
     def __getstate__(self) -> dict[str, Any]:
@@ -690,13 +738,15 @@ class FastPath:
             np.asarray(plant._dof_adr, dtype=np.int64), data.site_xpos, data.site_xmat,
             int(plant._ee_site), self._planar,
         )
-        self._b_task = (_floats(task._pos), np.array(task._corner, dtype=np.int64),
-                        _floats(ref.pose),
-                        float(task._tol2), np.array([task.tolerance, task.settle_speed], dtype=np.float64),
-                        float(task.lost_distance),
-                        task_base._LOOK_AHEAD)
+        if self._py_task:  # the task runs its own step: the compiled task's arrays stand empty
+            self._b_task = (np.zeros((1, 2 if self._planar else 3)), np.zeros(1, dtype=np.int64),
+                            np.zeros((1, self._L)), 0.0, np.zeros(2), 0.0, task_base._LOOK_AHEAD)
+        else:
+            self._b_task = (_floats(task._pos), np.array(task._corner, dtype=np.int64),
+                            _floats(ref.pose), float(task._tol2),
+                            np.array([task.tolerance, task.settle_speed], dtype=np.float64),
+                            float(task.lost_distance), task_base._LOOK_AHEAD)
         w = env.weights
-        self._b_last = max(task._pos.shape[0] - 1, 1)
         self._obs_len = env._obs_buffer.shape[0]
         self._b_weights = np.array([w.progress, w.completion, w.platform, w.manipulability,
                                     w.effort])
@@ -712,6 +762,11 @@ class FastPath:
                            *self._b_task, self._b_weights, self._np, float(env._m_scale),
                            float(env.control_dt), *self._b_limits, PLANAR_OVERLAY_HEIGHT,
                            env._obs_buffer)
+        #: state_stage's and finish_stage's arguments, for a task that runs its own step
+        self._b_state = (*self._b_post, self._b_quat, self._b_vel6, self._b_vel_rows,
+                         PLANAR_OVERLAY_HEIGHT)
+        self._b_finish = (self._n, self._t, self._planar, self._b_weights, self._np,
+                          float(env._m_scale), float(env.control_dt), *self._b_limits)
         self._bound = True
 
     # -- the step --------------------------------------------------------------------------------
@@ -808,26 +863,39 @@ class FastPath:
         task = env.task
         out = np.empty(self._obs_size)
         obs = np.empty(self._obs_len, dtype=np.float32)
-        step = task._step + 1
-        packed = observe_step(task._reached, step, env._progress, ctl, obs, out, *self._b_observe)
-        reached = packed >> 3
-        task._reached = reached
-        task._step = step
+        s_q, s_qd, s_ee, s_eev, s_target, s_point, s_scalars, s_state = self._in_out
+        status = None
+        if self._py_task:  # the task's own step, between the compiled state and finish stages
+            state_stage(*self._b_state, out)
+            status = task.step(out[s_ee], out[s_eev])
+            out[s_target] = status.target
+            out[self._k_errors] = status.error
+            out[self._k_errors + 1] = status.path_error
+            packed = finish_stage(float(status.progress), bool(status.success),
+                                  bool(status.lost), env._progress, ctl, obs, out,
+                                  *self._b_finish, env._obs_buffer)
+        else:
+            step = task._step + 1
+            packed = observe_step(task._reached, step, env._progress, ctl, obs, out,
+                                  *self._b_observe)
+            task._reached = packed >> 3
+            task._step = step
         success, lost, inside = bool(packed & 4), bool(packed & 2), bool(packed & 1)
         # the env's state and info, as the general path leaves and builds them
-        s_q, s_qd, s_ee, s_eev, s_target, s_point, s_scalars, s_state = self._in_out
         steps = env._steps = env._steps + 1
         env._q = out[s_q]
         env._qd = out[s_qd]
         env._ee = out[s_ee]
         env._ee_vel = out[s_eev]
-        task._speed = math.hypot(*env._ee_vel[: task._dim].tolist())  # for task.status()
-        target = out[s_target]
+        if status is None:
+            task._speed = math.hypot(*env._ee_vel[: task._dim].tolist())  # for task.status()
+        target = out[s_target] if status is None else status.target
         env._trace.append(out[s_point])
         error, path_error, c0, c1, c2, c3, c4, reward, progress, task_progress = \
             out[s_scalars].tolist()
         env._progress = progress
-        env._status = TaskStatus(target, task_progress, success, lost, error, path_error)
+        env._status = (TaskStatus(target, task_progress, success, lost, error, path_error)
+                       if status is None else status)
         s_wrench, s_measured, s_sensed, s_xdot, s_qdot, s_primary, s_secondary, s_m = \
             self._in_control
         m, gamma, scale = ctl[s_m].tolist()
@@ -910,6 +978,7 @@ class FastRows:
         self._vel_rows = f0._b_vel_rows
         self._reward_static = (f0._b_weights, f0._np, float(f0.env._m_scale),
                                float(f0.env.control_dt), *f0._b_limits, PLANAR_OVERLAY_HEIGHT)
+        self._py_task = f0._py_task
 
         def typed(arrays: list[np.ndarray]) -> Any:
             out = List()
@@ -1032,6 +1101,9 @@ class FastRows:
         packed = np.empty(K, dtype=np.int64)
         obs32 = np.empty((K, self._obs_len), dtype=np.float32)
         obs64 = np.empty((K, self._obs_len))
+        if self._py_task:
+            self._observe_python_tasks(idx, prev, ctl, obs32, block, obs64, packed)
+            return block, packed, obs32
         (qpos_adr, dof_adr), (ee_site, planar) = self._post_static
         observe_rows(idx, reached, steps, np.ascontiguousarray(prev, dtype=np.float64), ctl,
                      obs32, block, self._qposs, self._qvels, qpos_adr, dof_adr, self._xposs,
@@ -1047,6 +1119,28 @@ class FastRows:
             v0 = 2 * n + L  # the end-effector velocity's columns, for task.status()
             task._speed = math.hypot(*blk[v0:v0 + task._dim].tolist())
         return block, packed, obs32
+
+    def _observe_python_tasks(self, idx: np.ndarray, prev: np.ndarray, ctl: np.ndarray,
+                              obs32: np.ndarray, block: np.ndarray, obs64: np.ndarray,
+                              packed: np.ndarray) -> None:
+        """observe_step's work with each sub-env's own task.step between the compiled stages."""
+        f0 = self._fasts[0]
+        s_ee, s_eev, s_target = f0._in_out[2], f0._in_out[3], f0._in_out[4]
+        ke = f0._k_errors
+        state: Any = state_stage
+        finish: Any = finish_stage
+        for k, i in enumerate(idx.tolist()):
+            f = self._fasts[i]
+            out = block[k]
+            # the rows' own quaternion and velocity buffers (the loop of MuJoCo's calls fills them)
+            state(*f._b_post, self._quats[i], self._vel6s[i], self._vel_rows,
+                  PLANAR_OVERLAY_HEIGHT, out)
+            status = self._tasks[i].step(out[s_ee], out[s_eev])
+            out[s_target] = status.target
+            out[ke] = status.error
+            out[ke + 1] = status.path_error
+            packed[k] = finish(float(status.progress), bool(status.success), bool(status.lost),
+                               float(prev[k]), ctl[k], obs32[k], out, *f._b_finish, obs64[k])
 
 
 __all__ = ["FAST_BASES", "FAST_PLANTS", "PLANAR_OVERLAY_HEIGHT", "PYTHON_STAGES", "STAGES",

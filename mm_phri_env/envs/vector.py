@@ -187,7 +187,9 @@ class MMPhriVectorEnv(VectorEnv):
         """
         env, e0 = self.envs[i], self.envs[0]
         s, s0 = env.sensor, e0.sensor
-        return bool(np.array_equal(s.bias, s0.bias) and s.alpha == s0.alpha
+        return bool(type(env.resolver) is type(e0.resolver)  # one batched solve for all rows
+                    and env.python_stages == e0.python_stages
+                    and np.array_equal(s.bias, s0.bias) and s.alpha == s0.alpha
                     and np.array_equal(s.noise_std, s0.noise_std)
                     and all(np.array_equal(a, b) for a, b in zip(
                         env.admittance.coefficients, e0.admittance.coefficients, strict=True)))
