@@ -179,3 +179,48 @@ def test_a_resolver_that_breaks_its_contract_gets_a_named_error():
         r.solve(np.zeros(5), np.zeros(3))
     with pytest.raises(TypeError):  # the one abstract method must be there
         Resolver(planar_2p3r())
+
+
+def _run_example(name: str) -> dict:
+    scope: dict = {}
+    exec(compile(_readme_example(name), f"README:{name}", "exec"), scope)
+    return scope
+
+
+def test_the_readme_base_model_executes_its_share_and_is_its_own_python_stage():
+    Sluggish = _run_example("base-model")["Sluggish"]
+    env = gym.make(PLANAR, base_model=Sluggish(0.8), task="random-reach").unwrapped
+    env.reset(seed=0)
+    assert env.fast_path and env.python_stages == ("base_model",)
+    command = np.array([0.2, -0.1, 0.3, 0.0, -0.2])
+    executed = env.plant.drive(command, env.control_dt)
+    np.testing.assert_allclose(executed[:2], 0.8 * command[:2], rtol=1e-15)
+    np.testing.assert_array_equal(executed[2:], command[2:])
+    for _ in range(5):
+        *_, info = env.step(np.array([0.5, 0.2, 0.0]))
+    assert info["python_stages"] == ("base_model",)
+    # the same episode on the general path, bit for bit
+    slow = gym.make(PLANAR, base_model=Sluggish(0.8), task="random-reach", fast_path=False)
+    fast = gym.make(PLANAR, base_model=Sluggish(0.8), task="random-reach")
+    for e in (slow, fast):
+        e.reset(seed=2)
+    for _ in range(30):
+        a = np.array([0.6, -0.3, 0.1])
+        np.testing.assert_array_equal(slow.step(a)[0], fast.step(a)[0])
+
+
+def test_the_readme_task_is_a_compiled_square_around_the_home_pose():
+    Square = _run_example("task")["Square"]
+    env = gym.make(PLANAR, task=Square()).unwrapped
+    obs, info = env.reset(seed=0)
+    assert env.fast_path and env.python_stages == ()
+    pose = info["reference"]["pose"]
+    x, y = pose[0, :2]
+    corners = np.array([(x + 0.3, y), (x + 0.3, y + 0.3), (x, y + 0.3), (x, y)])
+    for c in corners:  # the path passes through every corner and holds the heading
+        assert np.min(np.linalg.norm(pose[:, :2] - c, axis=1)) < 1e-9
+    np.testing.assert_allclose(pose[:, 2], pose[0, 2])
+    np.testing.assert_allclose(pose[-1, :2], (x, y), atol=1e-12)
+    for _ in range(10):
+        obs, r, term, trunc, info = env.step(np.array([0.3, 0.0, 0.0]))
+    assert np.isfinite(obs).all() and not term and info["python_stages"] == ()
