@@ -6,6 +6,7 @@ import pytest
 
 import mm_phri_env  # noqa: F401
 from agents.trajectory import TrajectoryOperator
+from mm_phri_env.control import AdmittanceController, ForceTorqueSensor
 from mm_phri_env.exceptions import InvalidParameterError, NonFiniteInputError
 from mm_phri_env.redundancy import make_resolver
 from mm_phri_env.redundancy.base import Resolver
@@ -346,3 +347,57 @@ def test_a_built_in_base_model_swapped_between_episodes_is_stepped_as_itself():
     for _ in range(20):
         a = np.array([0.8, -0.4, 0.1])
         np.testing.assert_array_equal(swapped.step(a)[0], built.step(a)[0])
+
+
+class _DoublingSensor(ForceTorqueSensor):
+    def step_unchecked(self, wrench):
+        return 2.0 * super().step_unchecked(wrench)
+
+
+class _SlowAdmittance(AdmittanceController):
+    def step_unchecked(self, wrench):
+        return 0.5 * super().step_unchecked(wrench)
+
+
+@pytest.mark.parametrize("env_id", [PLANAR, UR10E])
+@pytest.mark.parametrize("which", ["sensor", "admittance", "both"])
+def test_a_sensor_or_admittance_of_ones_own_runs_only_its_stage_in_python(env_id, which):
+    import copy
+
+    kwargs = {"task": "random-reach" if env_id == PLANAR else "random-reach-3d", **NOISY,
+              "base_model": {"kind": "lagged", "slip_std": 0.1}}
+    envs = []
+    for fast in (True, False):
+        env = gym.make(env_id, fast_path=fast, max_episode_steps=60, **kwargs)
+        u = env.unwrapped
+        if which in ("sensor", "both"):
+            u.sensor = copy.deepcopy(u.sensor)
+            u.sensor.__class__ = _DoublingSensor
+        if which in ("admittance", "both"):
+            u.admittance = copy.deepcopy(u.admittance)
+            u.admittance.__class__ = _SlowAdmittance
+        env.reset(seed=4)
+        envs.append(env)
+    fast_env, slow_env = envs
+    stages = {"sensor": ("ft_sensor",), "admittance": ("admittance",),
+              "both": ("ft_sensor", "admittance")}[which]
+    assert fast_env.unwrapped.fast_path and fast_env.unwrapped.python_stages == stages
+    assert not slow_env.unwrapped.fast_path
+    rng = np.random.default_rng(8)
+    ends = 0
+    for _ in range(150):
+        a = rng.uniform(-1.2, 1.2, fast_env.action_space.shape)
+        out = [e.step(a) for e in envs]
+        for x, y in zip(out[0][:4], out[1][:4], strict=True):
+            np.testing.assert_array_equal(x, y)
+        for key in STEP_KEYS:
+            np.testing.assert_array_equal(out[0][4][key], out[1][4][key])
+        if which != "admittance":
+            assert np.any(out[0][4]["sensed_wrench"] != 0)
+        if out[0][2] or out[0][3]:
+            ends += 1
+            for e in envs:
+                e.reset()
+    assert ends >= 1
+    np.testing.assert_array_equal(fast_env.unwrapped.admittance.velocity,
+                                  slow_env.unwrapped.admittance.velocity)

@@ -211,7 +211,7 @@ def test_a_sensor_of_your_own_is_used_by_the_single_env_and_the_vector_env():
     env = gym.make("mm_phri_env/PlanarMM-v0", task="random-reach").unwrapped
     env.sensor = _DoublingSensor(3, env.control_dt)
     env.reset(seed=1)
-    assert "sensor is a _DoublingSensor" in env.fast_path_refusal and env._fast is None
+    assert env.fast_path and env.python_stages == ("ft_sensor",)  # its stage alone in Python
     _, _, _, _, info = env.step(np.array([0.5, 0.0, 0.0]))
     np.testing.assert_allclose(info["sensed_wrench"], 2.0 * info["measured_wrench"], rtol=1e-12)
     # in the vector env that sub-env takes its own general step; the others are unchanged

@@ -73,16 +73,20 @@ _SITE = mujoco.mjtObj.mjOBJ_SITE
 
 # return codes of control_step (≥ 0: the resolver's non-finite sample)
 OK, NONFINITE_ACTION, UNFIT = -1, -4, -3
-# where control_step stops (its ``upto``)
-RUN_ALL, STOP_AFTER_SOLVE, STOP_BEFORE_SOLVE = 0, 1, 2
+# control_step's stages: it runs those in [start, upto); its ``upto`` names where it stops
+AT_ACTION, AT_FT, AT_ADMITTANCE, AT_SOLVE, AT_DRIVE, AT_END = 0, 1, 2, 3, 4, 5
+RUN_ALL, STOP_AFTER_SOLVE, STOP_BEFORE_SOLVE = AT_END, AT_DRIVE, AT_SOLVE
 
 #: The stages of a step, in order (``info["python_stages"]`` names those that ran in Python).
 STAGES = ("action", "transducer", "ft_sensor", "admittance", "resolver", "speed_limits",
           "base_model", "servos", "physics", "state", "task", "rewards", "observation",
           "termination")
 #: The stages a component of a user's own runs in Python while the others stay compiled.
-PYTHON_STAGES = {"resolver": ("resolver", "speed_limits"), "base_model": ("base_model",),
+PYTHON_STAGES = {"ft_sensor": ("ft_sensor",), "admittance": ("admittance",),
+                 "resolver": ("resolver", "speed_limits"), "base_model": ("base_model",),
                  "task": ("task",)}
+#: The Python stages the vector env's compiled rows take (others: each sub-env's general step).
+ROW_PYTHON_STAGES = frozenset(("resolver", "speed_limits", "base_model", "task"))
 
 
 def fast_path_refusal(env: MMPhriEnv, base_class: type[MMPhriEnv]) -> str | None:
@@ -97,8 +101,8 @@ def fast_path_refusal(env: MMPhriEnv, base_class: type[MMPhriEnv]) -> str | None
         return f"the plant is a {type(plant).__name__}, not one of this package's MuJoCo plants"
     for what, obj, cls in (("sensor", env.sensor, ForceTorqueSensor),
                            ("admittance", env.admittance, AdmittanceController)):
-        if type(obj) is not cls:
-            return f"the {what} is a {type(obj).__name__}, not this package's {cls.__name__}"
+        if not isinstance(obj, cls):
+            return f"the {what} is a {type(obj).__name__}, not a {cls.__name__}"
     for name in ("_info", "_get_obs", "_read_plant"):
         if getattr(type(env), name) is not getattr(base_class, name):
             return f"{type(env).__name__} overrides {name}()"
@@ -137,6 +141,10 @@ def python_stages(env: MMPhriEnv) -> tuple[str, ...]:
     ``base_model`` (the plant's drive). Only meaningful where :func:`fast_path_refusal` is None.
     """
     stages: list[str] = []
+    if type(env.sensor) is not ForceTorqueSensor:
+        stages += PYTHON_STAGES["ft_sensor"]
+    if type(env.admittance) is not AdmittanceController:
+        stages += PYTHON_STAGES["admittance"]
     if not _compiled_resolver(env.resolver):
         stages += PYTHON_STAGES["resolver"]
     if _base_kind(env.plant) == PYTHON_BASE:
@@ -149,14 +157,17 @@ def python_stages(env: MMPhriEnv) -> tuple[str, ...]:
 @njit(cache=True, nogil=True)
 def control_step(
     action, noise, slip, tare, filt, adm_x, adm_v, q, lag_v, steer, wheel, heading, visual, out,
-    upto, fstat, istat, site_xpos, xipos, site_xmat, sensordata, xfrc_applied, ctrl, body_quat,
+    start, upto, fstat, istat, site_xpos, xipos, site_xmat, sensordata, xfrc_applied, ctrl,
+    body_quat,
     dh, prismatic, base, tool, task_rows, m_rows, params, opts, qdot_max, sw_rows,
 ):  # pragma: no cover - compiled
     """Everything of a step before MuJoCo's physics, into ``out`` and the components' states.
 
-    The first fifteen arguments change every step (the action, the draws, the states, ``out``
-    and ``upto``: RUN_ALL, STOP_AFTER_SOLVE for a caller that draws the slip or runs a base
-    model of its own next, STOP_BEFORE_SOLVE for a caller whose resolver runs in Python); the
+    The first sixteen arguments change every step (the action, the draws, the states, ``out``,
+    and the stages to run, [``start``, ``upto``): RUN_ALL, STOP_AFTER_SOLVE for a caller that
+    draws the slip or runs a base model of its own next, STOP_BEFORE_SOLVE for a caller whose
+    resolver runs in Python, AT_FT or AT_ADMITTANCE before a sensor or admittance of the user's
+    own, whose output the caller writes into ``out`` before it calls again from the next stage); the
     rest live for an episode: the settings packed by :meth:`FastPath.bind` (``fstat``: floats,
     ``istat``: integers, laid out in :func:`pack_settings`), MuJoCo's buffers and the
     resolver's arrays. ``out`` = [a (t) | wrench (t) | measured (t) | sensed (t) | ẋ (t) |
@@ -165,9 +176,10 @@ def control_step(
     """
     t = action.shape[0]
     n = q.shape[0]
-    for i in range(t):
-        if not np.isfinite(action[i]):
-            return NONFINITE_ACTION
+    if start == AT_ACTION:
+        for i in range(t):
+            if not np.isfinite(action[i]):
+                return NONFINITE_ACTION
     # the settings (pack_settings' layout)
     ft, n_p, base_kind, wheels, nw = istat[0] != 0, istat[1], istat[2], istat[3] != 0, istat[4]
     ft_ids = istat[5:9]
@@ -191,40 +203,47 @@ def control_step(
     xdot = out[4 * t:5 * t]
     sol = out[5 * t:5 * t + 3 * n + 3]
     cmd = out[5 * t + 3 * n + 3:5 * t + 4 * n + 3]
-    # the action, clipped and scaled (MMPhriEnv.step)
-    for i in range(t):
-        v = action[i]
-        v = v if v >= -1.0 else -1.0
-        v = v if v <= 1.0 else 1.0
-        a[i] = v
-        wrench[i] = v * wrench_scale[i]
-    # the wrench transducer (the plant's apply_wrench_unchecked)
-    if ft:
-        ft_exchange(site_xpos, xipos, site_xmat, sensordata, xfrc_applied, ft_ids[0], ft_ids[1],
-                    ft_ids[2], ft_ids[3], weight, tare, wrench, measured)
-    else:
-        measured[:] = wrench
-    # the F/T signal model (ForceTorqueSensor.step_unchecked and low_pass)
-    for i in range(t):
-        u = measured[i] + bias[i]
-        if noise.shape[0]:
-            u = u + noise[i]
-        y = filt[i]
-        y = y + alpha * (u - y)
-        filt[i] = y
-        sensed[i] = y
-    # the admittance (control.admittance.advance)
-    p00, p01, g0 = coefficients[0], coefficients[1], coefficients[2]
-    p10, p11, g1 = coefficients[3], coefficients[4], coefficients[5]
-    for i in range(t):
-        x = adm_x[i]
-        v = adm_v[i]
-        f = sensed[i]
-        adm_x[i] = p00[i] * x + p01[i] * v + g0[i] * f
-        v = p10[i] * x + p11[i] * v + g1[i] * f
-        adm_v[i] = v
-        xdot[i] = v
-    if upto == STOP_BEFORE_SOLVE:
+    if start == AT_ACTION:
+        # the action, clipped and scaled (MMPhriEnv.step)
+        for i in range(t):
+            v = action[i]
+            v = v if v >= -1.0 else -1.0
+            v = v if v <= 1.0 else 1.0
+            a[i] = v
+            wrench[i] = v * wrench_scale[i]
+        # the wrench transducer (the plant's apply_wrench_unchecked)
+        if ft:
+            ft_exchange(site_xpos, xipos, site_xmat, sensordata, xfrc_applied, ft_ids[0],
+                        ft_ids[1], ft_ids[2], ft_ids[3], weight, tare, wrench, measured)
+        else:
+            measured[:] = wrench
+    if upto <= AT_FT:
+        return OK
+    if start <= AT_FT:
+        # the F/T signal model (ForceTorqueSensor.step_unchecked and low_pass)
+        for i in range(t):
+            u = measured[i] + bias[i]
+            if noise.shape[0]:
+                u = u + noise[i]
+            y = filt[i]
+            y = y + alpha * (u - y)
+            filt[i] = y
+            sensed[i] = y
+    if upto <= AT_ADMITTANCE:
+        return OK
+    if start <= AT_ADMITTANCE:
+        # the admittance (control.admittance.advance)
+        p00, p01, g0 = coefficients[0], coefficients[1], coefficients[2]
+        p10, p11, g1 = coefficients[3], coefficients[4], coefficients[5]
+        for i in range(t):
+            x = adm_x[i]
+            v = adm_v[i]
+            f = sensed[i]
+            adm_x[i] = p00[i] * x + p01[i] * v + g0[i] * f
+            v = p10[i] * x + p11[i] * v + g1[i] * f
+            adm_v[i] = v
+            xdot[i] = v
+    if upto <= AT_SOLVE:
         return OK
     # the resolver (Resolver.solve: the same kernels)
     Q = q.reshape((1, n))
@@ -546,7 +565,8 @@ def control_rows(
     for k in range(idx.shape[0]):
         i = idx[k]
         code = control_step(actions[k], noises[k], e, tares[i], filts[i], adm_xs[i], adm_vs[i],
-                            qs[i], e, e, e, e, e, ctl[k], STOP_BEFORE_SOLVE, fstat, istat,
+                            qs[i], e, e, e, e, e, ctl[k], AT_ACTION, STOP_BEFORE_SOLVE, fstat,
+                            istat,
                             site_xposs[i], xiposs[i], site_xmats[i], sensordatas[i], xfrcs[i],
                             ctrls[i], body_quats[i], dh, prismatic, base, tool, task_rows, m_rows,
                             params, opts, qdot_max, sw_rows)
@@ -644,6 +664,8 @@ class FastPath:
         self._base_kind = _base_kind(plant)
         self._py_resolver = not _compiled_resolver(env.resolver)
         self._py_task = not _compiled_task(env.task)
+        self._py_sensor = type(env.sensor) is not ForceTorqueSensor
+        self._py_admittance = type(env.admittance) is not AdmittanceController
         self._k_errors = k0 + 3  # the tracking error's and path error's place in ``out``
         #: the stages this step runs in Python (python_stages), as info reports them
         self.python_stages = python_stages(env)
@@ -655,7 +677,7 @@ class FastPath:
         """What this step was built for: the component types its kernels and stages follow."""
         plant = env.plant
         return (type(plant), type(plant.base_model), _base_kind(plant), type(env.resolver),
-                type(env.task), python_stages(env))
+                type(env.task), type(env.sensor), type(env.admittance), python_stages(env))
 
     def fits(self, env: MMPhriEnv) -> bool:
         """Whether this step was built for ``env``'s components as they are now (else rebuild)."""
@@ -793,11 +815,16 @@ class FastPath:
             # refused before the noise is drawn, as the general path refuses it
             a = as_real_array("action", action)
             raise NonFiniteInputError(f"action contains NaN or inf: {a!r}")
-        filt = sensor._state
-        made_filter = filt is None
-        if made_filter:  # at rest before contact the filter has settled on the bias
-            filt = sensor._state = sensor.bias.copy()
-        noise = sensor.draw_noise() if noisy else e  # the general path's first draw
+        py_sensor, py_admittance = self._py_sensor, self._py_admittance
+        filt: Any
+        if py_sensor:  # the sensor's own step keeps its filter and draws its noise
+            filt, made_filter, noise = e, False, e
+        else:
+            filt = sensor._state
+            made_filter = filt is None
+            if made_filter:  # at rest before contact the filter has settled on the bias
+                filt = sensor._state = sensor.bias.copy()
+            noise = sensor.draw_noise() if noisy else e  # the general path's first draw
         lag_v = steer = wheel = heading = e
         made_lag = False
         # the slip (the general path's second draw) comes after the solve: a refused solve
@@ -821,8 +848,27 @@ class FastPath:
             upto = STOP_BEFORE_SOLVE
         else:
             upto = STOP_AFTER_SOLVE if slip_on or py_base else RUN_ALL
-        code = control_step(a, noise, e, tare, filt, adm.position, adm.velocity, env._q, lag_v,
-                            steer, wheel, heading, visual, ctl, upto, *self._b_control)
+        adm_x, adm_v = (e, e) if py_admittance else (adm.position, adm.velocity)
+        start = AT_ACTION
+        code = OK
+        if py_sensor or py_admittance:  # the compiled stages up to the first Python one
+            stop = AT_FT if py_sensor else AT_ADMITTANCE
+            code = control_step(a, noise, e, tare, filt, adm_x, adm_v, env._q, lag_v, steer, wheel,
+                                heading, visual, ctl, start, stop, *self._b_control)
+            t = self._t
+            try:
+                if code == OK and py_sensor:
+                    ctl[3 * t:4 * t] = sensor.step_unchecked(ctl[2 * t:3 * t].copy())
+                if code == OK and py_admittance:
+                    ctl[4 * t:5 * t] = adm.step_unchecked(ctl[3 * t:4 * t].copy())
+            except BaseException:
+                if made_lag:  # not made yet on the general path
+                    bm._velocity = None
+                raise
+            start = AT_SOLVE if py_admittance else AT_ADMITTANCE
+        if code == OK and start < upto:
+            code = control_step(a, noise, e, tare, filt, adm_x, adm_v, env._q, lag_v, steer, wheel,
+                                heading, visual, ctl, start, upto, *self._b_control)
         if code != OK:
             # undo what the general path would not have made before refusing
             if made_lag:

@@ -32,7 +32,7 @@ from gymnasium.vector.utils import batch_space
 
 from mm_phri_env._validation import as_real_array, check_int
 from mm_phri_env.envs.base import REWARD_NAMES, MMPhriEnv
-from mm_phri_env.envs.fast_path import FastPath, FastRows
+from mm_phri_env.envs.fast_path import ROW_PYTHON_STAGES, FastPath, FastRows
 from mm_phri_env.exceptions import (
     InvalidParameterError,
     InvalidShapeError,
@@ -201,8 +201,9 @@ class MMPhriVectorEnv(VectorEnv):
         through each sub-env's own general step (components of the user's own).
         """
         fasts = [e._fast for e in self.envs]
-        ok = all(f is not None for f in fasts) and all(
-            self._same_settings(i) for i in range(self.num_envs))
+        ok = (all(f is not None for f in fasts)
+              and set(self.envs[0].python_stages) <= ROW_PYTHON_STAGES
+              and all(self._same_settings(i) for i in range(self.num_envs)))
         was = self._fasts is not None
         self._fasts = fasts if ok else None  # type: ignore[assignment]
         self._fast_rows = None
