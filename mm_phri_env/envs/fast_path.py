@@ -1157,13 +1157,15 @@ class FastRows:
                      self._t_poss, self._t_corners, self._t_poses, *self._task_static,
                      *self._reward_static, obs64, packed)
         new_reached = packed >> 3
-        L = self._L
-        for i, r, st, blk in zip(idx.tolist(), new_reached.tolist(), steps_l, block, strict=True):
+        v0 = 2 * n + self._L  # the end-effector velocity's columns, for task.status()
+        velocities = block[:, v0:v0 + t].tolist()
+        hypot = math.hypot
+        for i, r, st, v in zip(idx.tolist(), new_reached.tolist(), steps_l, velocities,
+                               strict=True):
             task = tasks[i]
             task._reached = r
             task._step = st
-            v0 = 2 * n + L  # the end-effector velocity's columns, for task.status()
-            task._speed = math.hypot(*blk[v0:v0 + task._dim].tolist())
+            task._speed = hypot(*v[:task._dim])
         return block, packed, obs32
 
     def _observe_python_tasks(self, idx: np.ndarray, prev: np.ndarray, ctl: np.ndarray,
