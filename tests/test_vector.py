@@ -77,6 +77,7 @@ def test_each_sub_env_is_bit_identical_to_a_single_env_through_resets(env_id, kw
     singles = [gym.make(env_id, max_episode_steps=horizon, **kwargs) for _ in range(n)]
     obs, _ = vec.reset(seed=[7, 8, 7])
     assert (vec._fasts is None) == (kwargs.get("fast_path") is False)
+    assert vec.python_stages == singles[0].unwrapped.python_stages
     for i, env in enumerate(singles):
         np.testing.assert_array_equal(obs[i], env.reset(seed=[7, 8, 7][i])[0])
     rng = np.random.default_rng(0)
@@ -219,7 +220,7 @@ def test_a_sensor_of_your_own_is_used_by_the_single_env_and_the_vector_env():
                        vectorization_mode="vector_entry_point", task="random-reach").unwrapped
     vec.envs[1].sensor = _DoublingSensor(3, env.control_dt)
     vec.reset(seed=0)
-    assert vec._fasts is None
+    assert vec._fasts is None and "ft_sensor" in vec.python_stages and "task" in vec.python_stages
     plain = gym.make("mm_phri_env/PlanarMM-v0", task="random-reach").unwrapped
     singles = [plain, env]
     env.reset(seed=1)

@@ -31,7 +31,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from mm_phri_env._validation import as_real_array, check_int
-from mm_phri_env.envs.base import REWARD_NAMES, MMPhriEnv
+from mm_phri_env.envs.base import GENERAL_STAGES, REWARD_NAMES, MMPhriEnv
 from mm_phri_env.envs.fast_path import ROW_PYTHON_STAGES, FastPath, FastRows
 from mm_phri_env.exceptions import (
     InvalidParameterError,
@@ -179,6 +179,18 @@ class MMPhriVectorEnv(VectorEnv):
         self._limits[i] = env.time_limit_steps
         self._autoreset[i] = False
         return info
+
+    @property
+    def python_stages(self) -> tuple[str, ...]:
+        """The stages (:data:`~mm_phri_env.envs.fast_path.STAGES`) a step runs in Python.
+
+        On the compiled rows, the stages of the sub-envs' components of the user's own (a
+        resolver, base model or task); otherwise each sub-env takes its own general step, and
+        every stage but the physics runs in Python.
+        """
+        if self._fasts is None:
+            return GENERAL_STAGES
+        return self.envs[0].python_stages
 
     def _same_settings(self, i: int) -> bool:
         """Whether sub-env i's F/T and admittance settings are sub-env 0's.
