@@ -1,8 +1,6 @@
 """The compiled fast path of one environment step.
 
-When every component of an environment is the project's own (the F/T signal model, the
-admittance, a kernel-based resolver, a built-in base model, a task that keeps the base class's
-progress tracking, a MuJoCo plant of this package), a step runs as two compiled calls around
+When the plant is a MuJoCo plant of this package, a step runs as two compiled calls around
 MuJoCo's physics instead of about forty small numpy calls:
 
 1. :func:`control_step`: clip and scale the action, the wrench transducer (ideal, or the UR10e's
@@ -14,17 +12,21 @@ MuJoCo's physics instead of about forty small numpy calls:
 3. :func:`observe_step`: read the state, advance the task's progress and status, the reward terms
    and their sum, termination and the observation.
 
-Python is left with the random draws (from the same generators, in the same order as the general
-path: sensor noise, then base slip) and building ``info``. Every formula is the one the general
-path runs, in the same order (several are literally shared: the resolver, swerve, F/T and
-wheel kernels), so both paths give bitwise-identical episodes; ``tests/test_fast_path.py`` checks
-that on both robots with noise and slip on. The components keep their state (the filter, the
-admittance, the base model, the task's counters) in their own attributes, updated in place, so a
-component can be inspected, copied or pickled mid-episode whichever path runs.
+A component of the user's own (a sensor or admittance subclass, a resolver, a base model, a task
+with its own ``step``) splits these calls around its own method, which runs that stage alone in
+Python (:func:`python_stages`). Python is left with the random draws (from the same generators,
+in the same order as the general path: sensor noise, then base slip), those stages and building
+``info``. Every formula is the one the general path runs, in the same order (several are
+literally shared: the resolver, swerve, F/T and wheel kernels), so both paths give
+bitwise-identical episodes; ``tests/test_fast_path.py`` checks that on both robots with noise and
+slip on. The components keep their state (the filter, the admittance, the base model, the task's
+counters) in their own attributes, updated in place, so a component can be inspected, copied or
+pickled mid-episode whichever path runs. :class:`FastRows` runs the same kernels row by row for
+the vector env.
 
-:func:`fast_path_refusal` says why an environment takes the general path; anything a user supplies
-(a resolver that overrides ``solve``, a base model or task of their own, a plant of another kind)
-does.
+:func:`fast_path_refusal` says why an environment takes the general path: a plant of another kind
+(the kinematic plant, a user's), or an env class that overrides how the state is read or ``info``
+built.
 """
 
 from __future__ import annotations
@@ -92,8 +94,8 @@ ROW_PYTHON_STAGES = frozenset(("resolver", "speed_limits", "base_model", "task")
 def fast_path_refusal(env: MMPhriEnv, base_class: type[MMPhriEnv]) -> str | None:
     """Why ``env`` must take the general path, or None when the compiled one reproduces it.
 
-    A resolver or a base model of a user's own does not refuse it: that stage alone runs in
-    Python (:func:`python_stages`). ``base_class`` is the env base class whose state reads and
+    A component of the user's own does not refuse it: its stage alone runs in Python
+    (:func:`python_stages`). ``base_class`` is the env base class whose state reads and
     info the compiled path reproduces (passed in, so this lower module never imports the env's).
     """
     plant = env.plant
@@ -136,9 +138,11 @@ def _base_kind(plant: Any) -> int:
 def python_stages(env: MMPhriEnv) -> tuple[str, ...]:
     """The stages (of :data:`STAGES`) a compiled step of ``env`` runs through Python methods.
 
-    Empty when every component is the package's own; a resolver of a user's own adds
-    ``resolver`` and ``speed_limits`` (its ``solve``), a base model of a user's own
-    ``base_model`` (the plant's drive). Only meaningful where :func:`fast_path_refusal` is None.
+    Empty when every component is the package's own. A subclass of the F/T sensor or of the
+    admittance adds ``ft_sensor`` or ``admittance`` (its ``step_unchecked``), a resolver of the
+    user's own ``resolver`` and ``speed_limits`` (its ``solve``), a base model ``base_model`` (the
+    plant's drive), a task with its own ``step`` or ``status`` ``task``. Only meaningful where
+    :func:`fast_path_refusal` is None.
     """
     stages: list[str] = []
     if type(env.sensor) is not ForceTorqueSensor:
@@ -566,8 +570,7 @@ def control_rows(
         i = idx[k]
         code = control_step(actions[k], noises[k], e, tares[i], filts[i], adm_xs[i], adm_vs[i],
                             qs[i], e, e, e, e, e, ctl[k], AT_ACTION, STOP_BEFORE_SOLVE, fstat,
-                            istat,
-                            site_xposs[i], xiposs[i], site_xmats[i], sensordatas[i], xfrcs[i],
+                            istat, site_xposs[i], xiposs[i], site_xmats[i], sensordatas[i], xfrcs[i],
                             ctrls[i], body_quats[i], dh, prismatic, base, tool, task_rows, m_rows,
                             params, opts, qdot_max, sw_rows)
         if code != OK:
@@ -600,8 +603,8 @@ def observe_rows(
 def pack_settings(wrench_scale: np.ndarray, weight: np.ndarray, bias: np.ndarray,
                   coefficients: np.ndarray, sw_params: np.ndarray, ctrl_lower: np.ndarray,
                   ctrl_upper: np.ndarray, scalars: tuple[float, ...], ints: tuple[int, ...],
-                  ft_ids: np.ndarray, act_ids: np.ndarray, steer_act: np.ndarray,
-                  drive_act: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                  ft_ids: np.ndarray, act_ids: np.ndarray, module_ids: np.ndarray,
+                  wheel_ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """control_step's settings as one float and one integer array (fewer arguments to pass).
 
     Floats: wrench scale (t), tool weight (3), F/T bias (t), admittance coefficients (6 × t),
@@ -611,9 +614,47 @@ def pack_settings(wrench_scale: np.ndarray, weight: np.ndarray, bias: np.ndarray
     """
     fstat = np.concatenate([wrench_scale, weight, bias, np.ravel(coefficients), sw_params,
                             ctrl_lower, ctrl_upper, np.array(scalars, dtype=np.float64)])
-    istat = np.concatenate([np.array(ints, dtype=np.int64), ft_ids, act_ids, steer_act,
-                            drive_act]).astype(np.int64)
+    istat = np.concatenate([np.array(ints, dtype=np.int64), ft_ids, act_ids, module_ids,
+                            wheel_ids]).astype(np.int64)
     return np.ascontiguousarray(fstat, dtype=np.float64), istat
+
+
+def put_solution(ctl: np.ndarray, sol: Any, t: int, n: int) -> None:
+    """Write a resolver's :class:`Solution` into control rows (control_step's layout), in place.
+
+    ``ctl`` is one row (control size,) or rows (K, control size); ``sol`` the matching solve.
+    """
+    k = 5 * t
+    ctl[..., k:k + n] = sol.qdot
+    ctl[..., k + n:k + 2 * n] = sol.primary
+    ctl[..., k + 2 * n:k + 3 * n] = sol.secondary
+    ctl[..., k + 3 * n] = sol.manipulability
+    ctl[..., k + 3 * n + 1] = sol.gamma
+    ctl[..., k + 3 * n + 2] = sol.scale
+
+
+def python_task_stage(task: Any, out: np.ndarray, layout: tuple[slice, ...], k_errors: int,
+                      state_args: tuple[Any, ...], prev: float, ctl: np.ndarray,
+                      obs32: np.ndarray, finish_args: tuple[Any, ...],
+                      obs64: np.ndarray) -> tuple[int, Any]:
+    """A task's own step between the compiled state read and the compiled rewards and observation.
+
+    ``out`` is observe_step's row (track_stage's layout: ``layout`` = FastPath's slices);
+    ``state_args`` are state_stage's arguments but ``out``, ``finish_args`` finish_stage's
+    settings (n, t, planar, weights, n_p, m scale, dt, joint limits); ``prev`` is the progress so
+    far, ``ctl`` the control row. Returns finish_stage's code and the task's status.
+    """
+    s_ee, s_eev, s_target = layout[2], layout[3], layout[4]
+    state: Any = state_stage  # compiled: the arguments are checked by numba, not by mypy
+    finish: Any = finish_stage
+    state(*state_args, out)
+    status = task.step(out[s_ee], out[s_eev])
+    out[s_target] = status.target
+    out[k_errors] = status.error
+    out[k_errors + 1] = status.path_error
+    code = finish(float(status.progress), bool(status.success), bool(status.lost), float(prev),
+                  ctl, obs32, out, *finish_args, obs64)
+    return int(code), status
 
 
 def _placeholder_resolver(robot: Any) -> KernelResolver:
@@ -663,6 +704,9 @@ class FastPath:
         self._ur10e = isinstance(plant, MobileUR10ePlant)
         self._base_kind = _base_kind(plant)
         self._py_resolver = not _compiled_resolver(env.resolver)
+        #: for a resolver of the user's own, a compiled one whose arrays fill control_step's
+        #: (unused) resolver arguments
+        self._placeholder = _placeholder_resolver(env.robot) if self._py_resolver else None
         self._py_task = not _compiled_task(env.task)
         self._py_sensor = type(env.sensor) is not ForceTorqueSensor
         self._py_admittance = type(env.admittance) is not AdmittanceController
@@ -698,8 +742,8 @@ class FastPath:
         plant: Any = env.plant  # one of FAST_PLANTS, whose internals this path reproduces
         model, data = plant.model, plant.data
         res: Any = env.resolver
-        if self._py_resolver:  # the kernel's arguments, unused: the resolver's solve runs instead
-            res = _placeholder_resolver(env.robot)
+        if self._placeholder is not None:  # the resolver's solve runs instead of the kernel
+            res = self._placeholder
         bm: Any = plant.base_model
         npf = self._np
         empty_i = np.zeros(0, dtype=np.int64)
@@ -708,13 +752,13 @@ class FastPath:
             ft_ids = np.array([plant._ft_site, plant._tool, plant._f_adr, plant._t_adr],
                               dtype=np.int64)
             weight = plant._weight
-            steer_act = plant._module_bodies.astype(np.int64)
-            drive_act = plant._wheel_bodies.astype(np.int64)
+            module_ids = plant._module_bodies.astype(np.int64)
+            wheel_ids = plant._wheel_bodies.astype(np.int64)
             wheel_radius = plant._wheel_radius
         else:
             ft_ids = np.zeros(4, dtype=np.int64)
             weight = np.zeros(3)
-            steer_act = drive_act = empty_i
+            module_ids = wheel_ids = empty_i
             wheel_radius = 1.0
         kind = self._base_kind
         lag_alpha, slip_std = 0.0, 0.0
@@ -739,15 +783,15 @@ class FastPath:
         self._b_lag = (lag_alpha, slip_std)
         self._b_sw = (sw_rows, sw_params)
         self._b_ctrl = (_floats(plant._ctrl_lower), _floats(plant._ctrl_upper), data.ctrl,
-                        np.asarray(plant._act_ids, dtype=np.int64), ur, steer_act, drive_act)
+                        np.asarray(plant._act_ids, dtype=np.int64), ur, module_ids, wheel_ids)
         self._b_wheel_radius = float(wheel_radius)
         sensor = env.sensor
         fstat, istat = pack_settings(
             _floats(env.wrench_scale), weight, _floats(sensor.bias), coeffs, sw_params,
             self._b_ctrl[0], self._b_ctrl[1],
             (float(sensor.alpha), lag_alpha, slip_std, self._b_wheel_radius, float(env.control_dt)),
-            (int(ur), int(n_p), kind, int(ur), steer_act.shape[0]), ft_ids, self._b_ctrl[3],
-            steer_act, drive_act)
+            (int(ur), int(n_p), kind, int(ur), module_ids.shape[0]), ft_ids, self._b_ctrl[3],
+            module_ids, wheel_ids)
         self._b_control = (fstat, istat, data.site_xpos, data.xipos, data.site_xmat,
                            data.sensordata, data.xfrc_applied, data.ctrl, model.body_quat, dh,
                            prismatic, base, tool, task_rows, m_rows, *self._b_resolver_tail,
@@ -883,14 +927,7 @@ class FastPath:
                 if made_lag:
                     bm._velocity = None
                 raise
-            n = self._n
-            k = 5 * self._t
-            ctl[k:k + n] = sol.qdot
-            ctl[k + n:k + 2 * n] = sol.primary
-            ctl[k + 2 * n:k + 3 * n] = sol.secondary
-            ctl[k + 3 * n] = sol.manipulability
-            ctl[k + 3 * n + 1] = sol.gamma
-            ctl[k + 3 * n + 2] = sol.scale
+            put_solution(ctl, sol, self._t, self._n)
         if py_base:  # the plant's own drive, with the base model of the user's own
             ctl[self._in_cmd] = plant.drive_unchecked(ctl[self._in_control[4]], env.control_dt)
         elif slip_on or self._py_resolver:
@@ -912,14 +949,9 @@ class FastPath:
         s_q, s_qd, s_ee, s_eev, s_target, s_point, s_scalars, s_state = self._in_out
         status = None
         if self._py_task:  # the task's own step, between the compiled state and finish stages
-            state_stage(*self._b_state, out)
-            status = task.step(out[s_ee], out[s_eev])
-            out[s_target] = status.target
-            out[self._k_errors] = status.error
-            out[self._k_errors + 1] = status.path_error
-            packed = finish_stage(float(status.progress), bool(status.success),
-                                  bool(status.lost), env._progress, ctl, obs, out,
-                                  *self._b_finish, env._obs_buffer)
+            packed, status = python_task_stage(
+                task, out, self._in_out, self._k_errors, self._b_state, env._progress, ctl, obs,
+                self._b_finish, env._obs_buffer)
         else:
             step = task._step + 1
             packed = observe_step(task._reached, step, env._progress, ctl, obs, out,
@@ -1025,6 +1057,8 @@ class FastRows:
         self._reward_static = (f0._b_weights, f0._np, float(f0.env._m_scale),
                                float(f0.env.control_dt), *f0._b_limits, PLANAR_OVERLAY_HEIGHT)
         self._py_task = f0._py_task
+        #: where each quantity lies in the control rows and observe rows (FastPath's slices)
+        self.in_control, self.in_cmd, self.in_out = f0._in_control, f0._in_cmd, f0._in_out
 
         def typed(arrays: list[np.ndarray]) -> Any:
             out = List()
@@ -1100,7 +1134,7 @@ class FastRows:
         K = idx.shape[0]
         bms, tasks = self._bms, self._tasks
         n_p, n, t = self._np, self._n, self._t
-        qdot = np.ascontiguousarray(ctl[:, 5 * t:5 * t + n])
+        qdot = np.ascontiguousarray(ctl[:, self.in_control[4]])
         if self._kind == 1:
             fresh = idx[self._lag_fresh[idx]]
             for i in fresh.tolist():
@@ -1126,7 +1160,7 @@ class FastRows:
             drive_rows(idx, qdot, n_p, self._kind, *self._lag, self._lag_vs, slips, *self._sw,
                        self._steers, self._wheels, self._headings, *limits, self._ctrls, *acts,
                        self._visuals, self._body_quats, self._wheel_radius, self._dt, cmd)
-        ctl[:, 5 * t + 3 * n + 3:5 * t + 4 * n + 3] = cmd
+        ctl[:, self.in_cmd] = cmd
         calls, skip, site = self._calls, self._skip, self._site
         spatial = not self._planar
         objvel, SITE, mat2quat = _object_velocity, _SITE, mujoco.mju_mat2Quat
@@ -1173,23 +1207,16 @@ class FastRows:
                               packed: np.ndarray) -> None:
         """observe_step's work with each sub-env's own task.step between the compiled stages."""
         f0 = self._fasts[0]
-        s_ee, s_eev, s_target = f0._in_out[2], f0._in_out[3], f0._in_out[4]
-        ke = f0._k_errors
-        state: Any = state_stage
-        finish: Any = finish_stage
         for k, i in enumerate(idx.tolist()):
             f = self._fasts[i]
-            out = block[k]
             # the rows' own quaternion and velocity buffers (the loop of MuJoCo's calls fills them)
-            state(*f._b_post, self._quats[i], self._vel6s[i], self._vel_rows,
-                  PLANAR_OVERLAY_HEIGHT, out)
-            status = self._tasks[i].step(out[s_ee], out[s_eev])
-            out[s_target] = status.target
-            out[ke] = status.error
-            out[ke + 1] = status.path_error
-            packed[k] = finish(float(status.progress), bool(status.success), bool(status.lost),
-                               float(prev[k]), ctl[k], obs32[k], out, *f._b_finish, obs64[k])
+            state_args = (*f._b_post, self._quats[i], self._vel6s[i], self._vel_rows,
+                          PLANAR_OVERLAY_HEIGHT)
+            packed[k], _ = python_task_stage(
+                self._tasks[i], block[k], f0._in_out, f0._k_errors, state_args, prev[k], ctl[k],
+                obs32[k], f._b_finish, obs64[k])
 
 
 __all__ = ["FAST_BASES", "FAST_PLANTS", "PLANAR_OVERLAY_HEIGHT", "PYTHON_STAGES", "STAGES",
-           "FastPath", "FastRows", "fast_path_refusal", "python_stages"]
+           "FastPath", "FastRows", "fast_path_refusal", "put_solution", "python_stages",
+           "python_task_stage"]

@@ -32,7 +32,7 @@ from gymnasium.vector.utils import batch_space
 
 from mm_phri_env._validation import as_real_array, check_int
 from mm_phri_env.envs.base import GENERAL_STAGES, REWARD_NAMES, MMPhriEnv
-from mm_phri_env.envs.fast_path import ROW_PYTHON_STAGES, FastPath, FastRows
+from mm_phri_env.envs.fast_path import ROW_PYTHON_STAGES, FastPath, FastRows, put_solution
 from mm_phri_env.exceptions import (
     InvalidParameterError,
     InvalidShapeError,
@@ -308,7 +308,6 @@ class MMPhriVectorEnv(VectorEnv):
                        A: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray],
                                                 np.ndarray, np.ndarray, np.ndarray]:
         """The sub-envs' step through their single env's kernels, row by row, around one solve."""
-        t, n, L = self._t, self._n, self._ee.shape[1]
         envs = self.envs
         if self._noisy:  # each sub-env's own generator, in the single env's order
             noises = np.array([envs[i].sensor.draw_noise() for i in idx.tolist()])
@@ -317,22 +316,18 @@ class MMPhriVectorEnv(VectorEnv):
         # the action, the transducer, the F/T model and the admittance (control_step, per row)
         ctl = fast_rows.control(idx, A, noises, self._sensor_state, self._adm_x, self._adm_v,
                                 self._q)
-        xdot = ctl[:, 4 * t:5 * t]
+        c_wrench, c_measured, c_sensed, c_xdot, c_qdot, c_primary, c_secondary, c_m = \
+            fast_rows.in_control
+        xdot = ctl[:, c_xdot]
         # one batched resolver call (the same compiled kernel, sample by sample, as a single solve)
-        sol = envs[0].resolver.solve(self._q[rows], xdot)
-        k = 5 * t
-        ctl[:, k:k + n] = sol.qdot
-        ctl[:, k + n:k + 2 * n] = sol.primary
-        ctl[:, k + 2 * n:k + 3 * n] = sol.secondary
-        ctl[:, k + 3 * n] = sol.manipulability
-        ctl[:, k + 3 * n + 1] = sol.gamma
-        ctl[:, k + 3 * n + 2] = sol.scale
+        put_solution(ctl, envs[0].resolver.solve(self._q[rows], xdot), self._t, self._n)
         # the drive, MuJoCo's physics, then the state, task, rewards and observation (per row)
         block, packed, obs = fast_rows.advance(idx, ctl, self._progress[rows])
-        q, qd = block[:, :n], block[:, n:2 * n]
-        ee, ee_vel = block[:, 2 * n:2 * n + L], block[:, 2 * n + L:2 * n + L + t]
-        target = block[:, 2 * n + L + t:2 * n + 2 * L + t]
-        c = 2 * n + 2 * L + t + 3
+        o_q, o_qd, o_ee, o_eev, o_target, _, o_scalars, _ = fast_rows.in_out
+        q, qd, ee, ee_vel, target = (block[:, o_q], block[:, o_qd], block[:, o_ee],
+                                     block[:, o_eev], block[:, o_target])
+        # error, path error, the reward terms (5), the reward, the progress
+        c = o_scalars.start
         err, path_err = block[:, c], block[:, c + 1]
         terms = block[:, c + 2:c + 7]
         reward, progress = block[:, c + 7], block[:, c + 8]
@@ -343,16 +338,16 @@ class MMPhriVectorEnv(VectorEnv):
         steps = self._steps[rows] + 1
         self._steps[rows] = steps
         self._progress[rows] = progress
-        m, gamma = ctl[:, k + 3 * n], ctl[:, k + 3 * n + 1]
+        m, gamma, scale = (ctl[:, c_m.start], ctl[:, c_m.start + 1], ctl[:, c_m.start + 2])
         self._m[rows], self._gamma[rows] = m, gamma
         self._obs[rows] = obs
-        values = {"manipulability": m, "gamma": gamma, "qdot": ctl[:, k:k + n], "q": q,
+        values = {"manipulability": m, "gamma": gamma, "qdot": ctl[:, c_qdot], "q": q,
                   "q_velocity": qd, "ee_pose": ee, "ee_velocity": ee_vel, "target": target,
                   "tracking_error": err, "path_error": path_err, "progress": progress,
                   "is_success": success, "step": steps, "xdot": xdot,
-                  "wrench": ctl[:, t:2 * t], "measured_wrench": ctl[:, 2 * t:3 * t],
-                  "sensed_wrench": ctl[:, 3 * t:4 * t], "scale": ctl[:, k + 3 * n + 2],
-                  "primary": ctl[:, k + n:k + 2 * n], "secondary": ctl[:, k + 2 * n:k + 3 * n],
+                  "wrench": ctl[:, c_wrench], "measured_wrench": ctl[:, c_measured],
+                  "sensed_wrench": ctl[:, c_sensed], "scale": scale,
+                  "primary": ctl[:, c_primary], "secondary": ctl[:, c_secondary],
                   "unrecoverable": unrecoverable}
         comps = {name: terms[:, j] for j, name in enumerate(REWARD_NAMES)}
         return values, comps, reward, success, unrecoverable
