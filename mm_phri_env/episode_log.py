@@ -240,3 +240,134 @@ def record_episode(env: Any, operator: Any, seed: int, meta: dict[str, Any] | No
             "n_segments": int(max(int(segments.max()) + 1, 1)), **(meta or {})}
     return EpisodeLog({k: np.asarray(v) for k, v in rows.items()},
                       {k: np.asarray(v) for k, v in comps.items()}, full)
+
+
+#: "Every row" (a slice), where the stepped rows are all of them.
+ALL = slice(None)
+#: Per-step fields read from the info at a step's start (log name → info key).
+_START_FIELDS = {"q": "q", "q_velocity": "q_velocity", "ee_pose": "ee_pose",
+                 "ee_velocity": "ee_velocity", "intended": "target"}
+#: Per-step fields read from the step's own info (log name → info key).
+_STEP_FIELDS = {"qdot": "qdot", "secondary": "secondary", "wrench": "wrench",
+                "sensed_wrench": "sensed_wrench", "manipulability": "manipulability",
+                "gamma": "gamma", "path_error": "path_error", "tracking_error": "tracking_error"}
+
+
+def record_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str, Any]] | None = None,
+                    max_steps: int | None = None) -> list[EpisodeLog]:
+    """Run one episode in every row of a native vector env at once and log each, as :func:`record_episode`.
+
+    Row i is reset with ``seeds[i]`` and its operator row with a generator seeded with it, so its
+    log is bit for bit the one :func:`record_episode` writes for a single env of the same
+    configuration, seed and person (tested). A row whose episode ends stands still (the vector
+    env's ``active`` mask) while the others go on; the logs are filled from the batched arrays.
+
+    Args:
+        vec_env: A :class:`~mm_phri_env.envs.vector.MMPhriVectorEnv` of N rows.
+        operator: A batched operator (``reset(infos, rngs)``, ``act(obs, infos)`` → (N, n_task)),
+            e.g. :class:`agents.ScriptedOperator` over N people.
+        seeds: N env seeds (integers >= 0).
+        metas: N dicts of extra metadata (default: none).
+        max_steps: Stop every row after this many steps (None: at its own end).
+
+    Raises:
+        InvalidTypeError: if ``vec_env`` is not a native vector env or ``operator`` lacks its methods.
+        InvalidParameterError: on seeds or metas that are not one per row.
+    """
+    from mm_phri_env.envs.vector import MMPhriVectorEnv
+
+    base = getattr(vec_env, "unwrapped", vec_env)
+    if not isinstance(base, MMPhriVectorEnv):
+        raise InvalidTypeError(
+            f"vec_env must be a native vector env (gym.make_vec(..., vectorization_mode="
+            f"'vector_entry_point')), got {vec_env!r:.80}")
+    if not (callable(getattr(operator, "reset", None)) and callable(getattr(operator, "act", None))):
+        raise InvalidTypeError(
+            f"operator must have reset(infos, rngs) and act(obs, infos), got {operator!r:.80}")
+    N = base.num_envs
+    if not isinstance(seeds, list | tuple | np.ndarray) or len(seeds) != N:
+        raise InvalidParameterError(f"seeds must be a list of {N} integers >= 0, got {seeds!r:.80}")
+    seeds = [check_int("seeds entry", s, 0) for s in seeds]
+    if metas is None:
+        metas = [{} for _ in range(N)]
+    if not isinstance(metas, list | tuple) or len(metas) != N:
+        raise InvalidParameterError(f"metas must be a list of {N} dicts, got {metas!r:.80}")
+    for m in metas:
+        check_mapping("metas entry", m)
+    if max_steps is not None:
+        check_int("max_steps", max_steps, 1)
+
+    obs, info = vec_env.reset(seed=list(seeds))
+    operator.reset(info, [np.random.default_rng(s) for s in seeds])
+    dt = float(base.envs[0].control_dt)
+    segments = [np.asarray(info["reference"][i]["segment"]) for i in range(N)]
+    limit = max_steps if max_steps is not None else max(
+        min(e.time_limit_steps, base.max_episode_steps or e.time_limit_steps) for e in base.envs)
+    cap = max(int(limit), 1)
+    store: dict[str, np.ndarray] = {}
+    comps: dict[str, np.ndarray] = {}
+
+    def keep(target: dict[str, np.ndarray], name: str, k: int, value: Any, rows: Any) -> None:
+        v = np.asarray(value)
+        if name not in target:
+            target[name] = np.zeros((cap, N, *v.shape[1:]))
+        target[name][k, rows] = v if rows is ALL else v[rows]
+
+    current = {key: np.array(info[key], dtype=np.float64) for key in _START_FIELDS.values()}
+    seen: dict[str, Any] = info  # what the operator reads: each row's latest info (a finished row's last)
+    done = np.zeros(N, dtype=bool)
+    steps = np.zeros(N, dtype=np.int64)
+    outcome = [{"is_success": False, "unrecoverable": False, "truncated": False, "steps": 0}
+               for _ in range(N)]
+    k = 0
+    while not done.all() and (max_steps is None or k < max_steps):
+        if k >= cap:  # a limit longer than the first guess: grow the store
+            for target in (store, comps):
+                for name, a in target.items():
+                    target[name] = np.concatenate([a, np.zeros_like(a)])
+            cap *= 2
+        live = ~done
+        rows: Any = ALL if not done.any() else np.flatnonzero(live)
+        actions = np.asarray(operator.act(obs, seen), dtype=np.float64)
+        for name, key in _START_FIELDS.items():
+            keep(store, name, k, current[key], rows)
+        obs, reward, terminated, truncated, step_info = vec_env.step(
+            actions, active=None if rows is ALL else live)
+        for name, key in _STEP_FIELDS.items():
+            keep(store, name, k, step_info[key], rows)
+        keep(store, "reward", k, reward, rows)
+        for name, value in step_info["reward_components"].items():
+            if not name.startswith("_"):
+                keep(comps, name, k, value, rows)
+        if k == 0:  # from now on the operator reads each row's latest step info, kept in place
+            seen = {key: np.array(value) for key, value in step_info.items()
+                    if not key.startswith("_") and key != "reward_components"}
+        else:
+            for key, value in seen.items():
+                value[rows] = step_info[key] if rows is ALL else step_info[key][rows]
+        for key in _START_FIELDS.values():
+            current[key][rows] = step_info[key] if rows is ALL else step_info[key][rows]
+        steps[rows] += 1
+        ended = np.flatnonzero(live & (terminated | truncated))
+        if max_steps is not None and k + 1 == max_steps:
+            ended = np.flatnonzero(live)
+        for e in ended:
+            outcome[e] = {"is_success": bool(step_info["is_success"][e]),
+                          "unrecoverable": bool(step_info["unrecoverable"][e]),
+                          "truncated": bool(truncated[e]), "steps": int(steps[e])}
+        done[ended] = True
+        k += 1
+    robot = base.robot
+    logs = []
+    for i in range(N):
+        T = int(steps[i])
+        seg = segments[i]
+        arrays = {name: a[:T, i] for name, a in store.items()}
+        arrays["t"] = np.arange(T) * dt
+        arrays["segment"] = seg[np.minimum(np.arange(T), seg.shape[0] - 1)].astype(np.float64)
+        full = {"control_dt": dt, "joint_names": list(robot.joint_names),
+                "n_platform": robot.n_platform, "manipulability_scale": robot.manipulability_scale,
+                "seed": int(seeds[i]), "outcome": outcome[i],
+                "n_segments": int(max(int(seg.max()) + 1, 1)), **metas[i]}
+        logs.append(EpisodeLog(arrays, {name: a[:T, i] for name, a in comps.items()}, full))
+    return logs

@@ -206,6 +206,17 @@ def smoothness(log: EpisodeLog) -> float:
     return spectral_arc_length(np.linalg.norm(log.ee_velocity[:, :d], axis=1), log.control_dt)
 
 
+#: The columns :func:`episode_metrics` gives before the per-joint peak speeds, in order.
+METRIC_NAMES = ("success", "completion_time", "steps", "tracking_rms", "tracking_max", "timing_rms",
+                "platform_path", "platform_share", "platform_onsets", "time_low_m", "min_m",
+                "mean_m", "effort_impulse", "work", "peak_force", "rms_jerk", "sparc")
+
+
+def metric_columns(joint_names: list[str] | tuple[str, ...]) -> list[str]:
+    """Every column :func:`episode_metrics` gives for a robot with these joints, in order."""
+    return [*METRIC_NAMES, *(f"peak_speed_{name}" for name in joint_names)]
+
+
 @_takes_log
 def episode_metrics(log: EpisodeLog, low_m_fraction: float = 0.25) -> dict[str, Any]:
     """Every metric of one episode, flat and JSON-ready (one row of a study's table).

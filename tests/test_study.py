@@ -12,7 +12,16 @@ import pytest
 from mm_phri_env.exceptions import InvalidParameterError, UnknownNameError
 from mm_phri_env.study.config import StudyConfig
 from mm_phri_env.study.runner import job_key, read_rows, run_study
-from mm_phri_env.study.summary import box_plots, mean_ci, paired, summary_markdown
+from mm_phri_env.study.summary import (
+    box_plots,
+    censored_rank_test,
+    holm,
+    mcnemar_exact,
+    mean_ci,
+    paired,
+    summary_markdown,
+    wilson,
+)
 
 ROOT = Path(__file__).parents[1]
 TINY = {"tasks": ["random-reach"], "profiles": ["novice"], "users": 2, "max_seconds": 15.0,
@@ -48,13 +57,15 @@ def test_config_refuses_bad_studies_before_running(tmp_path):
         StudyConfig.from_toml(f)
 
 
-def test_local_and_ray_backends_give_identical_rows(tmp_path):
+def test_local_and_ray_backends_and_batched_and_single_episodes_give_identical_rows(tmp_path):
     import ray  # noqa: F401  (a dev dependency: the test fails, not skips, without it)
     config = StudyConfig(**TINY)
     local = run_study(config, tmp_path / "local", backend="local", workers=2, progress=False)
     ray_rows = run_study(config, tmp_path / "ray", backend="ray", workers=2, progress=False)
+    alone = run_study(config, tmp_path / "alone", workers=1, progress=False, batch=1)
     assert len(local) == 2 * 3 * 2  # resolvers × (trajectory + 2 users) × seeds
-    assert _key_rows(local) == _key_rows(ray_rows)
+    assert _key_rows(local) == _key_rows(ray_rows) == _key_rows(alone)
+    assert len({r["steps"] for r in local if r["operator"] == "scripted"}) > 1  # rows end apart
     assert len({job_key(r) for r in local}) == len(local)
     # the study's configuration and package version are written beside the rows
     assert (tmp_path / "local" / "study.json").is_file()
@@ -90,6 +101,63 @@ def test_a_killed_study_resumes_without_lost_or_duplicated_rows(tmp_path):
     assert (out / "boxplots.png").stat().st_size > 10_000
 
 
+def test_exact_and_interval_statistics_on_known_data():
+    # Wilson at the edges: 0/8 and 8/8 keep a width; z² / (n + z²) is the closed form of the bound
+    z2 = 1.959963984540054 ** 2
+    assert wilson(0, 8)[1:] == pytest.approx((0.0, z2 / (8 + z2)))
+    assert wilson(8, 8)[1:] == pytest.approx((8 / (8 + z2), 1.0))
+    # McNemar: 5 pairs only a succeeded, none only b: p = 2 · 0.5⁵
+    a = np.array([1, 1, 1, 1, 1, 1, 0, 0.0])
+    b = np.array([0, 0, 0, 0, 0, 1, 0, 0.0])
+    m = mcnemar_exact(a, b)
+    assert (m["a_only"], m["b_only"], m["p"]) == (5, 0, pytest.approx(0.0625))
+    assert np.isnan(mcnemar_exact(a, a)["p"])  # no discordant pair: no test
+    # censored completion times: the two failures of a rank after every success of b
+    ta, tb = np.array([10.0, 12, 0, 0, 9]), np.array([11.0, 11, 9, 30, 9])
+    ok_a, ok_b = np.array([1, 1, 0, 0, 1], bool), np.ones(5, bool)
+    c = censored_rank_test(ta, ok_a, tb, ok_b)
+    from scipy import stats
+    expected = stats.wilcoxon([-1.0, 1.0, 100.0, 100.0, 0.0]).pvalue  # failures: the top ranks
+    assert (c["both"], c["a_only_failed"], c["p"]) == (3, 2, pytest.approx(expected))
+    # Holm on three p-values: 0.01·3, 0.03·2, then max(0.04·1, 0.06)
+    np.testing.assert_allclose(holm([0.01, 0.04, 0.03, np.nan]), [0.03, 0.06, 0.06, np.nan])
+
+
+def test_undefined_statistics_are_nan_and_print_as_a_dash_with_a_reason():
+    one = paired(np.array([2.0]), np.array([1.0]))
+    assert one["mean"] == 1.0 and all(np.isnan(one[k]) for k in ("lo", "hi", "p", "dz"))
+    same = paired(np.array([2.0, 3.0, 4.0]), np.array([1.0, 2.0, 3.0]))  # Δ = 1 each time
+    assert (same["lo"], same["hi"]) == (1.0, 1.0) and np.isnan(same["dz"]) and same["p"] < 1
+    rows = []
+    for res in ("mpp", "pg-exp1"):
+        rows.append({"resolver": res, "operator": "trajectory", "profile": "ideal", "user": "0",
+                     "task": "t", "seed": "0", "success": "True", "completion_time": "10",
+                     "tracking_rms": "0.01", "platform_path": "1", "platform_share": "0.1",
+                     "platform_onsets": "1", "effort_impulse": "5", "peak_force": "10",
+                     "min_m": "1", "trained_under": "", "error": ""})
+        for prof in ("novice", "elderly"):
+            for u in range(4):
+                ok = not (res == "pg-exp1" and prof == "elderly" and u < 2)
+                rows.append({**rows[0], "resolver": res, "operator": "scripted", "profile": prof,
+                             "user": str(u), "success": str(ok), "completion_time": "20" if ok else "",
+                             "platform_path": str(u + (res == "mpp"))})
+    rows.append({**rows[-1], "resolver": "pg-exp1", "profile": "novice", "user": "9", "error": "boom"})
+    text = summary_markdown(rows)
+    ideal = next(ln for ln in text.splitlines() if ln.startswith("| pg-exp1 | ideal | platform path"))
+    assert "| 1 / 1 | 0 [–" in ideal and ideal.count("–") == 4  # no interval, p, Holm p or d_z
+    assert "¹ " in text or "² " in text  # the reasons are written out
+    # the pooled row covers the simulated people only, and failures count in completion time
+    pooled = next(ln for ln in text.splitlines() if ln.startswith("| pg-exp1 | all simulated people |")
+                  and "/ 8 |" in ln)
+    assert "| 6 / 8 |" in pooled and "| 2 | 0 |" in pooled
+    succ = next(ln for ln in text.splitlines() if ln.startswith("| pg-exp1 | elderly | 4 | 0.5 |"))
+    assert "| 0.5 | 1 | 0 | 2 |" in succ  # rates, then the discordant pairs
+    estimates = next(ln for ln in text.splitlines() if ln.startswith("| pg-exp1 | elderly | 4 | 0.5 ["))
+    assert "20 [20, 20] (2/4)" in estimates  # completion time over the successes: n used / n
+    assert "1 episode(s) could not be run" in text and "boom" in text
+    assert "p (Holm)" in text
+
+
 def test_statistics_on_known_data():
     m, lo, hi = mean_ci(np.array([1.0, 2.0, 3.0, 4.0]))
     assert m == 2.5 and lo == pytest.approx(2.5 - 3.182446 * np.std([1, 2, 3, 4], ddof=1) / 2)
@@ -111,7 +179,7 @@ def test_summary_pairs_on_the_same_users(tmp_path):
                          "peak_force": "10", "min_m": "1", "trained_under": ""})
     text = summary_markdown(rows)
     line = next(ln for ln in text.splitlines() if "| pg-exp1 | novice | platform path" in ln)
-    assert "| 5 | -1 [-1, -1] |" in line
+    assert "| 5 / 5 | -1 [-1, -1] |" in line
     box_plots(rows, tmp_path / "b.png")
     assert (tmp_path / "b.png").is_file()
 

@@ -57,7 +57,9 @@ class MMPhriVectorEnv(VectorEnv):
         env_class: The single env class (:class:`~mm_phri_env.envs.PlanarMMEnv` or
             :class:`~mm_phri_env.envs.MobileUR10eEnv`).
         num_envs: Number of sub-environments, in [1, :data:`MAX_NUM_ENVS`].
-        max_episode_steps: Steps after which a sub-env's episode is truncated (None: never).
+        max_episode_steps: Steps after which a sub-env's episode is truncated, if its task's own
+            time limit has not ended it first (None: the task's limit alone), as ``gym.make``'s
+            ``max_episode_steps`` does for a single env.
         **kwargs: Keyword arguments of the single env, shared by every sub-env (instances are
             copied per sub-env by the single env's constructor).
 
@@ -299,8 +301,10 @@ class MMPhriVectorEnv(VectorEnv):
         rewards[idx] = reward
         terminated[idx] = success | unrecoverable
         self._elapsed[rows] += 1
-        # each sub-env's own time limit (its task's), or the vector env's max_episode_steps
-        limit = self._limits[rows] if self.max_episode_steps is None else self.max_episode_steps
+        # each sub-env's own time limit (its task's), cut to max_episode_steps as gym.make's
+        # TimeLimit cuts a single env's
+        limit = self._limits[rows] if self.max_episode_steps is None else np.minimum(
+            self._limits[rows], self.max_episode_steps)
         truncated[idx] = (self._elapsed[rows] >= limit) & ~terminated[idx]
         return self._batched_info(idx, all_step, values, comps)
 

@@ -29,6 +29,7 @@ from mm_phri_env.study.config import StudyConfig
 
 BACKENDS = ("local", "ray")
 ROWS = "rows.csv"
+TIMING = "timing.json"
 KEY_COLUMNS = ("resolver", "operator", "profile", "user", "task", "seed")
 
 
@@ -74,45 +75,127 @@ def job_key(row: dict[str, Any]) -> tuple[str, ...]:
 
 
 def run_job(job: dict[str, Any], episode_path: str | None = None) -> dict[str, Any]:
-    """Run one job and return its row (and save its episode log when ``episode_path`` is given).
+    """Run one job alone and return its row (and save its episode log when ``episode_path`` is given).
+
+    This is the one-episode path; :func:`run_group` runs many scripted people at once and gives
+    the same rows.
 
     Raises:
         InvalidTypeError / InvalidParameterError: if ``job`` is not a dict from :func:`jobs`.
     """
     import gymnasium as gym
 
-    check_mapping("job", job, (*KEY_COLUMNS, "env", "env_kwargs", "max_seconds"),
-                  "pass a job from jobs(config, out)")
+    _check_job(job)
     if episode_path is not None:
         check_path("episode_path", episode_path)
 
-    import mm_phri_env  # noqa: F401  (registers the envs in a worker)
-    from agents import PolicyOperator, ScriptedOperator, TrajectoryOperator, load_population
+    from agents import PolicyOperator, ScriptedOperator, TrajectoryOperator
     from mm_phri_env.episode_log import record_episode
-    from mm_phri_env.metrics import episode_metrics
-    from mm_phri_env.study.config import import_modules
 
-    import_modules(job.get("imports", ()))  # a worker's fresh interpreter: the user's resolvers
-
-    env = gym.make(job["env"], resolver=job["resolver"], task=job["task"], **job["env_kwargs"])
-    if job["max_seconds"] is not None:  # cut short; otherwise the env's own time limit applies
-        steps = round(job["max_seconds"] / env.unwrapped.control_dt)  # type: ignore[attr-defined]
-        env = gym.make(job["env"], resolver=job["resolver"], task=job["task"],
-                       max_episode_steps=steps, **job["env_kwargs"])
+    steps = _limit_steps(job)
+    env = gym.make(job["env"], resolver=job["resolver"], task=job["task"],
+                   max_episode_steps=steps, **job["env_kwargs"])
     if job["operator"] == "trajectory":
         op: Any = TrajectoryOperator()
     elif job["operator"] == "scripted":
-        op = ScriptedOperator(load_population(job["population"])[job["user"]])
+        op = ScriptedOperator(_people(job["population"])[job["user"]])
     else:
         op = PolicyOperator.load(job["policy"])
     log = record_episode(env, op, int(job["seed"]), meta={k: job[k] for k in KEY_COLUMNS})
     env.close()
+    return _row(job, log, episode_path)
+
+
+def _check_job(job: Any) -> None:
+    check_mapping("job", job, (*KEY_COLUMNS, "env", "env_kwargs", "max_seconds"),
+                  "pass a job from jobs(config, out)")
+    import mm_phri_env  # noqa: F401  (registers the envs in a worker)
+    from mm_phri_env.study.config import import_modules
+
+    import_modules(job.get("imports", ()))  # a worker's fresh interpreter: the user's resolvers
+
+
+def _limit_steps(job: dict[str, Any]) -> int | None:
+    """The job's ``max_seconds`` in control steps (None: the env's own time limit alone)."""
+    if job["max_seconds"] is None:
+        return None
+    import gymnasium as gym
+
+    env = gym.make(job["env"], resolver=job["resolver"], task=job["task"], **job["env_kwargs"])
+    dt = float(env.unwrapped.control_dt)  # type: ignore[attr-defined]
+    env.close()
+    return round(job["max_seconds"] / dt)
+
+
+_PEOPLE: dict[str, list[Any]] = {}
+
+
+def _people(path: str) -> list[Any]:
+    """A population file's people (read once per process)."""
+    from agents import load_population
+
+    if path not in _PEOPLE:
+        _PEOPLE[path] = load_population(path)
+    return _PEOPLE[path]
+
+
+def _row(job: dict[str, Any], log: Any, episode_path: str | None) -> dict[str, Any]:
+    from mm_phri_env.metrics import episode_metrics
+
     if episode_path is not None:
         log.save(episode_path)
     row = {k: job[k] for k in KEY_COLUMNS}
     row["trained_under"] = job.get("trained_under", "")
+    row["error"] = ""
     row.update(episode_metrics(log))
     return row
+
+
+def group_key(job: dict[str, Any]) -> tuple[str, ...] | None:
+    """Jobs with one group key can run as rows of one vector env (None: the job runs alone).
+
+    Scripted people group on the resolver, task, env and its configuration; the trajectory
+    follower and learned operators run one episode at a time.
+    """
+    if job["operator"] != "scripted":
+        return None
+    return (job["resolver"], job["task"], job["env"], json.dumps(job["env_kwargs"], sort_keys=True),
+            repr(job["max_seconds"]), json.dumps(list(job.get("imports", ()))))
+
+
+def run_group(tasks: list[tuple[dict[str, Any], str | None]]) -> list[dict[str, Any]]:
+    """Run jobs of one :func:`group_key` as the rows of one native vector env; their rows, in order.
+
+    Each row is the one :func:`run_job` gives for its job (the vector env and the batched people
+    are the single ones row by row: tested).
+
+    Raises:
+        InvalidParameterError: if the jobs do not share a group key.
+    """
+    import gymnasium as gym
+
+    from agents import ScriptedOperator
+    from mm_phri_env.episode_log import record_episodes
+
+    if not isinstance(tasks, list) or not tasks:
+        raise InvalidParameterError(
+            f"tasks must be a non-empty list of (job, episode path), got {tasks!r:.80}")
+    for job, _ in tasks:
+        _check_job(job)
+    j0 = tasks[0][0]
+    key = group_key(j0)
+    if key is None or any(group_key(job) != key for job, _ in tasks):
+        raise InvalidParameterError(
+            "run_group runs scripted jobs that share a group_key; run others with run_job")
+    steps = _limit_steps(j0)
+    vec = gym.make_vec(j0["env"], num_envs=len(tasks), vectorization_mode="vector_entry_point",
+                       max_episode_steps=steps, resolver=j0["resolver"], task=j0["task"],
+                       **j0["env_kwargs"])
+    people = ScriptedOperator([_people(job["population"])[job["user"]] for job, _ in tasks])
+    logs = record_episodes(vec, people, [int(job["seed"]) for job, _ in tasks],
+                           [{k: job[k] for k in KEY_COLUMNS} for job, _ in tasks])
+    vec.close()
+    return [_row(job, log, path) for (job, path), log in zip(tasks, logs, strict=True)]
 
 
 def _episode_path(job: dict[str, Any], out: Path, keep: int) -> str | None:
@@ -124,26 +207,124 @@ def _episode_path(job: dict[str, Any], out: Path, keep: int) -> str | None:
     return str(out / "episodes" / name)
 
 
-def _run_local(tasks: list[tuple[dict[str, Any], str | None]], workers: int) -> Iterator[dict[str, Any]]:
-    import multiprocessing as mp
+def failed_row(job: dict[str, Any], error: str) -> dict[str, Any]:
+    """The row of a job whose episode could not be run: its key, ``error`` and no metrics."""
+    row = {k: job[k] for k in KEY_COLUMNS}
+    row["trained_under"] = job.get("trained_under", "")
+    row["error"] = " ".join(str(error).split())[:500] or "failed"
+    row["success"] = False
+    return row
 
-    if workers <= 1:
-        for job, path in tasks:
-            yield run_job(job, path)
+
+def run_unit(tasks: list[tuple[dict[str, Any], str | None]]) -> list[dict[str, Any]]:
+    """A unit of the pool's or Ray's work: a group of scripted people together, any other job alone.
+
+    An episode that raises costs only itself: the group is run again one episode at a time, and
+    the episode that raises gets a failed row naming its error.
+    """
+    if len(tasks) > 1:
+        try:
+            return run_group(tasks)
+        except Exception:  # find the episode at fault below
+            pass
+    rows = []
+    for job, path in tasks:
+        try:
+            rows.append(run_job(job, path))
+        except Exception as err:  # recorded as the job's failed row
+            rows.append(failed_row(job, f"{type(err).__name__}: {err}"))
+    return rows
+
+
+#: Most episodes of one group (one vector env): enough rows to spread Python's per-step cost.
+BATCH = 256
+
+
+def units(tasks: list[tuple[dict[str, Any], str | None]], batch: int = BATCH, workers: int = 1
+          ) -> list[list[tuple[dict[str, Any], str | None]]]:
+    """The study's work in units: groups of at most ``batch`` jobs, split so every worker has one."""
+    groups: dict[tuple[str, ...], list[tuple[dict[str, Any], str | None]]] = {}
+    alone = []
+    for task in tasks:
+        key = group_key(task[0])
+        if key is None or batch <= 1:
+            alone.append([task])
+        else:
+            groups.setdefault(key, []).append(task)
+    n_groups = len(groups)
+    out = []
+    for members in groups.values():
+        # as many pieces as it takes for groups to fill the workers, each at most batch long
+        pieces = max(-(-len(members) // batch), min(max(workers // max(n_groups, 1), 1), len(members)))
+        size = -(-len(members) // pieces)
+        out += [members[i:i + size] for i in range(0, len(members), size)]
+    return out + alone
+
+
+def _unit_name(unit: list[tuple[dict[str, Any], str | None]]) -> str:
+    j = unit[0][0]
+    more = f" and {len(unit) - 1} more" if len(unit) > 1 else ""
+    return f"{'/'.join(job_key(j))}{more}"
+
+
+def _run_local(work: list[list[tuple[dict[str, Any], str | None]]], workers: int
+               ) -> Iterator[list[dict[str, Any]]]:
+    """Each unit's rows as it finishes.
+
+    A worker that dies breaks the pool: the units it took with it run again in a new pool, and a
+    unit that breaks a pool twice runs once more alone in a pool of its own; if it dies there too
+    its jobs get failed rows naming the cause. So a dead worker costs only its own unit, and a
+    unit is failed only when it alone killed its worker.
+    """
+    import multiprocessing as mp
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
+
+    if workers <= 1:  # in this process (a crash here ends the study, which resumes where it was)
+        for unit in work:
+            yield run_unit(unit)
         return
     ctx = mp.get_context("spawn")  # a clean interpreter per worker: no inherited MuJoCo/GL state
-    with ctx.Pool(workers) as pool:
-        yield from pool.imap_unordered(_star_run, tasks)
+    broke = [0] * len(work)
+    todo = list(range(len(work)))
+    while todo:
+        alone = [i for i in todo if broke[i] >= 2]
+        shared = [i for i in todo if broke[i] < 2]
+        todo = []
+        for i in alone:  # a unit that broke two pools: does it kill a worker of its own?
+            with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
+                try:
+                    yield pool.submit(run_unit, work[i]).result()
+                except BrokenProcessPool:
+                    yield [failed_row(job, "its worker process died (three tries, the last alone)")
+                           for job, _ in work[i]]
+                except Exception as err:  # the unit's rows say what failed
+                    yield [failed_row(job, f"{type(err).__name__}: {err}") for job, _ in work[i]]
+        if not shared:
+            continue
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+            futures = {pool.submit(run_unit, work[i]): i for i in shared}
+            pending = set(futures)
+            while pending:
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for f in done:
+                    i = futures[f]
+                    try:
+                        rows = f.result()
+                    except BrokenProcessPool:
+                        broke[i] += 1
+                        todo.append(i)
+                        continue
+                    except Exception as err:  # the unit's rows say what failed
+                        rows = [failed_row(job, f"{type(err).__name__}: {err}") for job, _ in work[i]]
+                    yield rows
 
 
-def _star_run(args: tuple[dict[str, Any], str | None]) -> dict[str, Any]:
-    return run_job(*args)
-
-
-def _run_ray(tasks: list[tuple[dict[str, Any], str | None]], workers: int,
-             address: str | None) -> Iterator[dict[str, Any]]:
+def _run_ray(work: list[list[tuple[dict[str, Any], str | None]]], workers: int,
+             address: str | None) -> Iterator[list[dict[str, Any]]]:
     try:
         import ray
+        from ray.exceptions import RayError
     except ImportError as err:
         raise InvalidParameterError(
             "the ray backend needs Ray: pip install -e \".[ray]\" (or use --backend local)") from err
@@ -155,12 +336,19 @@ def _run_ray(tasks: list[tuple[dict[str, Any], str | None]], workers: int,
             ray.init(num_cpus=max(workers, 1), ignore_reinit_error=True, log_to_driver=False,
                      include_dashboard=False)
         started = True
-    remote = ray.remote(run_job)
+    # a lost worker or node: Ray runs the unit once more, then its rows are failed ones
+    remote = ray.remote(max_retries=1, retry_exceptions=False)(run_unit)
     try:
-        pending = [remote.remote(job, path) for job, path in tasks]
+        refs = {remote.remote(unit): i for i, unit in enumerate(work)}
+        pending = list(refs)
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
-            yield ray.get(done[0])
+            i = refs[done[0]]
+            try:
+                yield ray.get(done[0])
+            except RayError as err:
+                reason = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+                yield [failed_row(job, f"{type(err).__name__}: {reason}") for job, _ in work[i]]
     finally:
         if started:
             ray.shutdown()
@@ -178,65 +366,140 @@ def read_rows(path: Path) -> list[dict[str, str]]:
     return list(csv.DictReader(text.splitlines()))
 
 
+#: Study keys whose lists are sets: their order changes no job.
+SET_KEYS = ("resolvers", "tasks", "profiles", "seeds", "policies", "imports")
+
+
+def _comparable(config: dict[str, Any]) -> dict[str, Any]:
+    """A study configuration with its order-free lists as sorted lists (so the order does not count)."""
+    out = {**LATER_KEYS, **config}
+    for key in SET_KEYS:
+        if isinstance(out.get(key), list):
+            out[key] = sorted(json.dumps(v, sort_keys=True) for v in out[key])
+    return out
+
+
+def _check_record(out: Path, record: dict[str, Any], allow_version_mix: bool) -> None:
+    """Refuse to resume a study of another configuration (naming the keys) or, unless allowed, version."""
+    old = json.loads((out / "study.json").read_text(encoding="utf-8"))
+    before, now = _comparable(old.get("config", {})), _comparable(record["config"])
+    differ = sorted(k for k in set(before) | set(now) if before.get(k) != now.get(k))
+    if differ:
+        detail = "; ".join(f"{k}: {json.dumps(old.get('config', {}).get(k, LATER_KEYS.get(k)))} "
+                           f"there, {json.dumps(record['config'].get(k))} here" for k in differ)
+        raise InvalidParameterError(
+            f"{str(out)!r} holds a study of another configuration ({detail}); use a new folder")
+    version = old.get("package_version")
+    if version != record["package_version"] and not allow_version_mix:
+        raise InvalidParameterError(
+            f"{str(out)!r} holds a study begun with mm-phri-env {version}, and this is "
+            f"{record['package_version']}: its rows would mix code versions; use a new folder, or "
+            f"allow_version_mix=True (--allow-version-mix) to go on anyway")
+
+
+def study_seconds(out: str | os.PathLike[str]) -> float:
+    """Seconds every run of the study in ``out`` has taken so far, a killed one included."""
+    path = check_path("out", out) / TIMING
+    if not path.is_file():
+        return 0.0
+    return float(json.loads(path.read_text(encoding="utf-8")).get("seconds", 0.0))
+
+
 def run_study(config: StudyConfig, out: str | os.PathLike[str], backend: str = "local",
               workers: int = 2, address: str | None = None, progress: bool = True,
-              on_row: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, str]]:
+              on_row: Callable[[dict[str, Any]], None] | None = None, batch: int = BATCH,
+              allow_version_mix: bool = False) -> list[dict[str, str]]:
     """Run (or resume) the study into ``out``; return every row.
+
+    Scripted people of one resolver, task and env run as the rows of one vector env (groups of
+    at most ``batch``; 1 runs every episode alone); the rows are the same either way.
 
     Raises:
         UnknownNameError: on an unknown backend.
-        InvalidParameterError: if ``out`` holds a study of another configuration.
+        InvalidParameterError: if ``out`` holds a study of another configuration (naming the
+            keys that differ) or, unless ``allow_version_mix``, of another package version.
     """
+    import time
+
     import mm_phri_env
 
     check_instance("config", config, StudyConfig, "a StudyConfig (StudyConfig.from_toml or from_mapping)")
     backend = check_name("backend", backend, BACKENDS)
     check_int("workers", workers, 1, 256)
+    check_int("batch", batch, 1, 65536)
     if address is not None and not isinstance(address, str):
         raise InvalidTypeError(f"address must be a Ray address string or None, got {address!r}")
     if on_row is not None and not callable(on_row):
         raise InvalidTypeError(f"on_row must be callable or None, got {on_row!r}")
+    if not isinstance(allow_version_mix, bool):
+        raise InvalidTypeError(f"allow_version_mix must be True or False, got {allow_version_mix!r}")
     out = check_path("out", out)
+    if out.exists() and not out.is_dir():
+        raise InvalidParameterError(f"out {str(out)!r} is a file, not a folder")
+    for parent in out.parents:
+        if parent.exists() and not parent.is_dir():
+            raise InvalidParameterError(f"out {str(out)!r} lies under {str(parent)!r}, which is a file")
+    started = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     cfg_path = out / "study.json"
     record = {"config": config.to_dict(), "package_version": mm_phri_env.__version__}
     if cfg_path.is_file():
-        old = json.loads(cfg_path.read_text(encoding="utf-8"))
-        # keys added since a study was written read as their defaults
-        if {**LATER_KEYS, **old.get("config", {})} != record["config"]:
-            raise InvalidParameterError(
-                f"{str(out)!r} holds a study of another configuration; use a new folder")
+        _check_record(out, record, allow_version_mix)
     else:
         cfg_path.write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
+    before = study_seconds(out)
+
+    def clock() -> None:
+        (out / TIMING).write_text(json.dumps(
+            {"seconds": before + time.perf_counter() - started}) + "\n", encoding="utf-8")
+
     all_jobs = jobs(config, out)
     first_seed = min(config.seeds)
     rows_path = out / ROWS
-    done = {job_key(r) for r in read_rows(rows_path)}
+    old_rows = read_rows(rows_path)
+    done = {job_key(r) for r in old_rows}
     todo = [j for j in all_jobs if job_key(j) not in done]
     tasks = [(j, _episode_path({**j, "_first_seed": first_seed}, out, config.save_episodes))
              for j in todo]
-    results = (_run_local(tasks, workers) if backend == "local"
-               else _run_ray(tasks, workers, address))
+    work = units(tasks, batch, workers)
+    results = (_run_local(work, workers) if backend == "local"
+               else _run_ray(work, workers, address))
     from tqdm import tqdm
 
-    bar = tqdm(total=len(all_jobs), initial=len(all_jobs) - len(todo), desc="episodes",
-               disable=not progress, unit="ep")
-    writer = None
+    from mm_phri_env.metrics import metric_columns
+
     with rows_path.open("a", encoding="utf-8", newline="") as fh:
-        header_needed = rows_path.stat().st_size == 0
-        for row in results:
-            if writer is None:
-                writer = csv.DictWriter(fh, fieldnames=list(row))
-                if header_needed:
-                    writer.writeheader()
-            writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
-            fh.flush()
-            os.fsync(fh.fileno())
-            bar.update(1)
-            if on_row is not None:
-                on_row(row)
-    bar.close()
+        if rows_path.stat().st_size == 0:
+            columns = [*KEY_COLUMNS, "trained_under", "error", *metric_columns(_joint_names(config))]
+            writer = csv.DictWriter(fh, fieldnames=columns, restval="", extrasaction="ignore")
+            writer.writeheader()
+        else:  # a study begun earlier: its own columns
+            with rows_path.open(encoding="utf-8") as rh:
+                columns = next(csv.reader(rh))
+            writer = csv.DictWriter(fh, fieldnames=columns, restval="", extrasaction="ignore")
+        with tqdm(total=len(all_jobs), initial=len(all_jobs) - len(todo), desc="episodes",
+                  disable=not progress, unit="ep", smoothing=0.0) as bar:
+            for rows in results:
+                for row in rows:
+                    writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
+                fh.flush()
+                os.fsync(fh.fileno())
+                clock()
+                bar.update(len(rows))
+                if on_row is not None:
+                    for row in rows:
+                        on_row(row)
+    clock()
     return read_rows(rows_path)
+
+
+def _joint_names(config: StudyConfig) -> list[str]:
+    import gymnasium as gym
+
+    env = gym.make(config.env, task=config.tasks[0], **config.env_kwargs)
+    names = list(env.unwrapped.robot.joint_names)  # type: ignore[attr-defined]
+    env.close()
+    return names
 
 
 def numeric(rows: list[dict[str, str]], column: str) -> np.ndarray:

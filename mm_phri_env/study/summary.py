@@ -60,7 +60,11 @@ def mean_ci(x: np.ndarray) -> tuple[float, float, float] | None:
 
 
 def paired(a: np.ndarray, b: np.ndarray) -> dict[str, float] | None:
-    """Paired comparison a − b: mean difference with its 95 % CI, Wilcoxon p, effect size d_z."""
+    """Paired comparison a − b: mean difference with its 95 % CI, Wilcoxon p, effect size d_z.
+
+    Undefined values are NaN, never a stand-in: the interval with fewer than two pairs, p when
+    every difference is zero (or one pair), d_z when sd(Δ) = 0.
+    """
     a, b = _profile("a", a), _profile("b", b)
     if a.shape != b.shape:
         raise InvalidShapeError(f"a and b must pair up, got shapes {a.shape} and {b.shape}")
@@ -68,19 +72,94 @@ def paired(a: np.ndarray, b: np.ndarray) -> dict[str, float] | None:
     d = a[ok] - b[ok]
     if d.size == 0:
         return None
-    ci = mean_ci(d)
-    assert ci is not None
-    if d.size < 2 or np.all(d == 0):
-        p, dz = 1.0, 0.0
-    else:
-        p = float(stats.wilcoxon(d).pvalue) if np.any(d != 0) else 1.0
+    m = float(d.mean())
+    lo = hi = p = dz = np.nan  # undefined unless there is something to estimate or test
+    if d.size >= 2:
         sd = float(d.std(ddof=1))
-        dz = float(d.mean() / sd) if sd > 0 else 0.0
-    return {"n": float(d.size), "mean": ci[0], "lo": ci[1], "hi": ci[2], "p": p, "dz": dz}
+        if sd > 0:
+            lo, hi = (float(v) for v in stats.t.interval(0.95, d.size - 1, loc=m, scale=stats.sem(d)))
+            dz = m / sd
+        else:
+            lo = hi = m  # every difference equal: the mean is exact
+        if np.any(d != 0):
+            p = float(stats.wilcoxon(d).pvalue)
+    return {"n": float(d.size), "mean": m, "lo": lo, "hi": hi, "p": p, "dz": dz}
 
 
 def _fmt(v: float) -> str:
     return f"{v:.3g}"
+
+
+def holm(p: list[float] | np.ndarray) -> np.ndarray:
+    """Holm's step-down adjustment of a family of p-values (NaN entries, untested, stay NaN)."""
+    a = _profile("p", p)
+    out = np.full(a.shape, np.nan)
+    ok = np.flatnonzero(np.isfinite(a))
+    if ok.size:
+        order = ok[np.argsort(a[ok], kind="stable")]
+        m = order.size
+        adj = np.maximum.accumulate((m - np.arange(m)) * a[order])
+        out[order] = np.minimum(adj, 1.0)
+    return out
+
+
+def mcnemar_exact(a: np.ndarray, b: np.ndarray) -> dict[str, float]:
+    """The exact (binomial) McNemar test of paired successes a and b (0/1 arrays of one length).
+
+    Returns ``n``, ``a_only`` (pairs where only a succeeded), ``b_only`` and the two-sided ``p``
+    (NaN when no pair is discordant: there is nothing to test).
+    """
+    a, b = _profile("a", a), _profile("b", b)
+    if a.shape != b.shape:
+        raise InvalidShapeError(f"a and b must pair up, got shapes {a.shape} and {b.shape}")
+    a_only = int(np.sum((a == 1) & (b == 0)))
+    b_only = int(np.sum((a == 0) & (b == 1)))
+    k = a_only + b_only
+    p = float(stats.binomtest(a_only, k, 0.5).pvalue) if k else np.nan
+    return {"n": float(a.size), "a_only": float(a_only), "b_only": float(b_only), "p": p}
+
+
+def censored_rank_test(time_a: np.ndarray, ok_a: np.ndarray, time_b: np.ndarray, ok_b: np.ndarray
+                       ) -> dict[str, float]:
+    """Paired completion times with failures counted: a Wilcoxon signed-rank test, failures last.
+
+    A failed episode has no completion time; it is ranked after every success (its time is
+    censored at the limit and beyond any difference of two successes), and two failures tie.
+    Returns ``n`` (pairs), ``both`` (pairs where both succeeded), ``a_only_failed``,
+    ``b_only_failed``, and ``p`` (NaN with one pair, or when every pair ties).
+    """
+    ta, tb = _profile("time_a", time_a), _profile("time_b", time_b)
+    oa, ob = np.asarray(ok_a, dtype=bool), np.asarray(ok_b, dtype=bool)
+    if not (ta.shape == tb.shape == oa.shape == ob.shape):
+        raise InvalidShapeError("time_a, ok_a, time_b and ok_b must pair up")
+    both = oa & ob
+    d = np.zeros(ta.shape)
+    d[both] = ta[both] - tb[both]
+    big = 1.0 + 2.0 * float(np.max(np.abs(d[both]), initial=0.0))  # beyond every finite |Δ|
+    d[~oa & ob] = big   # only a failed: a is slower
+    d[oa & ~ob] = -big  # only b failed
+    p = float(stats.wilcoxon(d).pvalue) if d.size >= 2 and np.any(d != 0) else np.nan
+    return {"n": float(d.size), "both": float(both.sum()), "a_only_failed": float(np.sum(~oa & ob)),
+            "b_only_failed": float(np.sum(oa & ~ob)), "p": p}
+
+
+class _Notes:
+    """Footnotes for undefined cells: each reason numbered once, the cell shows "–" and its number."""
+
+    MARKS = "¹²³⁴⁵⁶⁷⁸⁹"
+
+    def __init__(self) -> None:
+        self.reasons: list[str] = []
+
+    def dash(self, reason: str) -> str:
+        if reason not in self.reasons:
+            self.reasons.append(reason)
+        i = self.reasons.index(reason)
+        return "–" + (self.MARKS[i] if i < len(self.MARKS) else f"[{i + 1}]")
+
+    def lines(self) -> list[str]:
+        return ["", *(f"{self.MARKS[i] if i < len(self.MARKS) else f'[{i + 1}]'} {r}"
+                      for i, r in enumerate(self.reasons))] if self.reasons else []
 
 
 def wilson(successes: int, n: int) -> tuple[float, float, float]:
@@ -130,20 +209,41 @@ def transfer_table(rows: list[dict[str, str]]) -> list[str]:
     return lines
 
 
+def _is_simulated(r: dict[str, str]) -> bool:
+    return r.get("operator") == "scripted"
+
+
 def summary_markdown(rows: list[dict[str, str]], baseline: str = "mpp",
                      header: str = "") -> str:
-    """The study's summary as Markdown."""
+    """The study's summary as Markdown: per-cell estimates, paired comparisons, transfer.
+
+    See ``docs/statistics.md`` for each method and why it was chosen.
+    """
     rows = check_rows("rows", rows, ("resolver", "profile"))
     for label, v in (("baseline", baseline), ("header", header)):
         if not isinstance(v, str):
             raise InvalidTypeError(f"{label} must be a string, got {v!r}")
     lines = [header] if header else []
+    failed = [r for r in rows if r.get("error")]
+    rows = [r for r in rows if not r.get("error")]
+    if failed:
+        lines += ["", f"**{len(failed)} episode(s) could not be run** and are left out of every "
+                  "table below (rows.csv's `error` column says why):", ""]
+        lines += [f"- {r['resolver']} / {r['profile']} / user {r.get('user', '')} / "
+                  f"{r.get('task', '')} / seed {r.get('seed', '')}: {r['error']}" for r in failed[:10]]
+        if len(failed) > 10:
+            lines.append(f"- … and {len(failed) - 10} more")
+        lines.append("")
     by = defaultdict(list)
     for r in rows:
         by[(r["resolver"], r["profile"])].append(r)
     resolvers = sorted({r["resolver"] for r in rows})
     profiles = sorted({r["profile"] for r in rows})
-    lines += ["## Mean and 95 % CI per resolver and user profile", ""]
+    notes = _Notes()
+    lines += ["## Estimates per resolver and user profile", "",
+              "Success: the rate with its 95 % Wilson score interval. Other metrics: the mean with "
+              "its 95 % t-interval; completion time over the successful episodes only (n used / "
+              "n beside it).", ""]
     cols = list(KEY_METRICS)
     lines.append("| resolver | profile | n | " + " | ".join(
         f"{KEY_METRICS[c][0]} [{KEY_METRICS[c][1]}]" for c in cols) + " |")
@@ -155,38 +255,124 @@ def summary_markdown(rows: list[dict[str, str]], baseline: str = "mpp",
                 continue
             cells = []
             for c in cols:
-                mc = mean_ci(_values(group, c))
-                cells.append("–" if mc is None else f"{_fmt(mc[0])} [{_fmt(mc[1])}, {_fmt(mc[2])}]")
+                x = _values(group, c)
+                if c == "success":
+                    rate, lo, hi = wilson(int(x.sum()), x.size)
+                    cells.append(f"{_fmt(rate)} [{_fmt(lo)}, {_fmt(hi)}]")
+                    continue
+                finite = x[np.isfinite(x)]
+                used = f" ({finite.size}/{x.size})" if c == "completion_time" else ""
+                if finite.size == 0:
+                    cells.append(notes.dash("no episode has this value (no success: no "
+                                            "completion time)"))
+                elif finite.size == 1:
+                    cells.append(f"{_fmt(float(finite[0]))} [{notes.dash('one value: no interval')}]"
+                                 + used)
+                else:
+                    mc = mean_ci(finite)
+                    assert mc is not None
+                    cells.append(f"{_fmt(mc[0])} [{_fmt(mc[1])}, {_fmt(mc[2])}]{used}")
             lines.append(f"| {res} | {prof} | {len(group)} | " + " | ".join(cells) + " |")
-    lines += ["", f"## Each resolver paired against {baseline} (same operator, user, task and seed)", "",
-              "Δ = resolver − baseline; CI: 95 % t-interval of the mean difference; p: Wilcoxon "
-              "signed-rank test; d_z: mean(Δ) / sd(Δ).", "",
-              "| resolver | profile | metric | n | mean Δ [95 % CI] | p | d_z |",
-              "|---|---|---|---|---|---|---|"]
+    lines += notes.lines()
     base = {(r["operator"], r["profile"], r["user"], r["task"], r["seed"]): r
             for r in rows if r["resolver"] == baseline}
+    families: dict[str, list[tuple[str, str, str, dict[str, float]]]] = {
+        "success": [], "completion_time": [], "metrics": []}
     for res in resolvers:
         if res == baseline:
             continue
-        for prof in [*profiles, "all"]:
-            mine = [r for r in rows if r["resolver"] == res and (prof == "all" or r["profile"] == prof)]
+        for prof in [*profiles, "all simulated people"]:
+            mine = [r for r in rows if r["resolver"] == res and (
+                _is_simulated(r) if prof == "all simulated people" else r["profile"] == prof)]
             pairs = [(r, base[k]) for r in mine
                      if (k := (r["operator"], r["profile"], r["user"], r["task"], r["seed"])) in base]
-            if not pairs:
+            if not pairs or (prof == "all simulated people" and len(
+                    {r["profile"] for r, _ in pairs}) < 2):
                 continue
-            for c in ("platform_path", "tracking_rms", "effort_impulse", "completion_time"):
-                a = _values([p[0] for p in pairs], c)
-                b = _values([p[1] for p in pairs], c)
-                pr = paired(a, b)
-                if pr is None:
-                    continue
-                lines.append(f"| {res} | {prof} | {KEY_METRICS[c][0]} [{KEY_METRICS[c][1]}] | "
-                             f"{int(pr['n'])} | {_fmt(pr['mean'])} [{_fmt(pr['lo'])}, {_fmt(pr['hi'])}] "
-                             f"| {pr['p']:.2g} | {_fmt(pr['dz'])} |")
+            mine_rows, base_rows = [p[0] for p in pairs], [p[1] for p in pairs]
+            sa, sb = _values(mine_rows, "success"), _values(base_rows, "success")
+            families["success"].append((res, prof, "", {**mcnemar_exact(sa, sb),
+                                                        "rate_a": float(sa.mean()),
+                                                        "rate_b": float(sb.mean())}))
+            ta, tb = _values(mine_rows, "completion_time"), _values(base_rows, "completion_time")
+            ct = censored_rank_test(np.nan_to_num(ta), sa == 1, np.nan_to_num(tb), sb == 1)
+            both = paired(np.where(sa * sb == 1, ta, np.nan), np.where(sa * sb == 1, tb, np.nan))
+            families["completion_time"].append((res, prof, "", {**ct, **(
+                {"mean": both["mean"], "lo": both["lo"], "hi": both["hi"]} if both else {})}))
+            for c in ("platform_path", "tracking_rms", "effort_impulse"):
+                pr = paired(_values(mine_rows, c), _values(base_rows, c))
+                if pr is not None:
+                    families["metrics"].append((res, prof, c, {**pr, "total": float(len(pairs))}))
+    if any(families.values()):
+        lines += _paired_tables(families, baseline)
     learned = [r for r in rows if r.get("trained_under")]
     if learned:
         lines += transfer_table(learned)
     return "\n".join(lines) + "\n"
+
+
+def _p(v: float, notes: _Notes, reason: str) -> str:
+    return notes.dash(reason) if not np.isfinite(v) else f"{v:.2g}"
+
+
+def _paired_tables(families: dict[str, list[tuple[str, str, str, dict[str, float]]]],
+                   baseline: str) -> list[str]:
+    """The three paired tables against the baseline, each with Holm-adjusted p-values across it."""
+    notes = _Notes()
+    lines = ["", f"## Each resolver paired against {baseline} (same operator, user, task and seed)", "",
+             "Rows pair on the same person, task and seed; \"all simulated people\" pools the "
+             "scripted people of every profile (not the ideal follower or learned operators). "
+             "p (Holm): Holm's step-down adjustment across every p-value of the table.", "",
+             "### Success", "", "Exact McNemar test on the discordant pairs.", "",
+             "| resolver | profile | pairs | success | success of " + baseline
+             + " | only resolver succeeded | only " + baseline + " succeeded | p | p (Holm) |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    fam = families["success"]
+    adj = holm([v["p"] for *_, v in fam])
+    no_discord = "no discordant pair: nothing to test"
+    for (res, prof, _, v), pa in zip(fam, adj, strict=True):
+        lines.append(f"| {res} | {prof} | {int(v['n'])} | {_fmt(v['rate_a'])} | {_fmt(v['rate_b'])} | "
+                     f"{int(v['a_only'])} | {int(v['b_only'])} | {_p(v['p'], notes, no_discord)} | "
+                     f"{_p(pa, notes, no_discord)} |")
+    lines += ["", "### Completion time [s]", "",
+              "Failures are counted, not dropped: a Wilcoxon signed-rank test over every pair with a "
+              "failed episode ranked after every success (censored at the limit). Mean Δ over the "
+              "pairs where both succeeded (n used / n total).", "",
+              "| resolver | profile | n used / n total | mean Δ [95 % CI] (both succeeded) | only "
+              "resolver failed | only " + baseline + " failed | p | p (Holm) |",
+              "|---|---|---|---|---|---|---|---|"]
+    fam = families["completion_time"]
+    adj = holm([v["p"] for *_, v in fam])
+    for (res, prof, _, v), pa in zip(fam, adj, strict=True):
+        ties = "one pair: nothing to test" if v["n"] < 2 else "every pair ties: nothing to test"
+        if "mean" not in v:
+            delta = notes.dash("no pair where both succeeded")
+        elif v["both"] < 2:
+            delta = f"{_fmt(v['mean'])} [{notes.dash('one value: no interval')}]"
+        else:
+            delta = f"{_fmt(v['mean'])} [{_fmt(v['lo'])}, {_fmt(v['hi'])}]"
+        lines.append(f"| {res} | {prof} | {int(v['both'])} / {int(v['n'])} | {delta} | "
+                     f"{int(v['a_only_failed'])} | {int(v['b_only_failed'])} | "
+                     f"{_p(v['p'], notes, ties)} | {_p(pa, notes, ties)} |")
+    lines += ["", "### Other metrics", "",
+              "Δ = resolver − baseline; CI: 95 % t-interval of the mean difference; p: Wilcoxon "
+              "signed-rank test; d_z: mean(Δ) / sd(Δ).", "",
+              "| resolver | profile | metric | n used / n total | mean Δ [95 % CI] | p | p (Holm) | d_z |",
+              "|---|---|---|---|---|---|---|---|"]
+    fam = families["metrics"]
+    adj = holm([v["p"] for *_, v in fam])
+    zero = "every difference is zero: nothing to test"
+    for (res, prof, c, v), pa in zip(fam, adj, strict=True):
+        n = int(v["n"])
+        ci = (f"[{_fmt(v['lo'])}, {_fmt(v['hi'])}]" if np.isfinite(v["lo"]) and n > 1
+              else f"[{notes.dash('one value: no interval')}]")
+        reason = "one pair: nothing to test" if n < 2 else zero
+        dz = (notes.dash("one pair: no effect size") if n < 2 else
+              notes.dash("sd(Δ) = 0: no effect size") if not np.isfinite(v["dz"]) else _fmt(v["dz"]))
+        lines.append(f"| {res} | {prof} | {KEY_METRICS[c][0]} [{KEY_METRICS[c][1]}] | {n} / "
+                     f"{int(v['total'])} | {_fmt(v['mean'])} {ci} | {_p(v['p'], notes, reason)} | "
+                     f"{_p(pa, notes, reason)} | {dz} |")
+    return lines + notes.lines()
 
 
 def box_plots(rows: list[dict[str, str]], path: str | PathLike[str],

@@ -1,0 +1,36 @@
+"""Resolvers that fail on purpose, for the study's fault tests (imported by a study with --import).
+
+``crash-once`` kills its process the first time it is built (a marker file, named by the
+environment variable ``MM_PHRI_FAULT_MARKER``, remembers that it did), then behaves as MPP;
+``crash-always`` kills its process every time; ``raises`` raises an exception.
+"""
+
+import os
+import signal
+from pathlib import Path
+
+from mm_phri_env.redundancy import make_resolver, register_resolver
+
+
+def _die() -> None:
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+def crash_once(robot, **options):
+    marker = Path(os.environ["MM_PHRI_FAULT_MARKER"])
+    if not marker.exists():
+        marker.write_text("crashed once\n")
+        _die()
+    return make_resolver("mpp", robot, **options)
+
+
+def crash_always(robot, **options):
+    _die()
+
+
+def raises(robot, **options):
+    raise RuntimeError("this resolver fails on purpose")
+
+
+for name, factory in (("crash-once", crash_once), ("crash-always", crash_always), ("raises", raises)):
+    register_resolver(name, factory, replace=True)
