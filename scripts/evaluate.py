@@ -22,13 +22,14 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import time
+import sys
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from mm_phri_env.exceptions import MMPhriError
 from mm_phri_env.study.config import StudyConfig
-from mm_phri_env.study.runner import BACKENDS, run_study
+from mm_phri_env.study.runner import BACKENDS, BATCH, run_study, study_seconds
 from mm_phri_env.study.summary import box_plots, summary_markdown, velocity_scatter
 
 
@@ -44,9 +45,27 @@ def _policy(arg: str) -> dict[str, str]:
     return {"path": path, "name": name}
 
 
+def _seeds(text: str) -> list[int]:
+    try:
+        return [int(s) for s in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"seeds are comma-separated integers >= 0, got {text!r}") from None
+
+
 def main(argv: list[str] | None = None) -> None:
-    """Parse the study, run it, write the summary and figures."""
+    """Parse the study, run it, write the summary and figures.
+
+    A refused input ends the run with one line on stderr and exit code 2 (``--debug``: the
+    traceback too).
+    """
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+
+    def refuse(message: str) -> None:  # argparse's own errors: one line too, no usage block
+        print(f"{p.prog}: error: {message} (--help lists the options)", file=sys.stderr)
+        raise SystemExit(2)
+
+    p.error = refuse  # type: ignore[method-assign,assignment]
     p.add_argument("--config", type=Path, default=None, help="a study TOML file")
     p.add_argument("--out", type=Path, default=Path("results/study"), help="output folder")
     p.add_argument("--resolvers", default=None,
@@ -57,33 +76,49 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--tasks", default=None, help="comma-separated task names")
     p.add_argument("--profiles", default=None, help="comma-separated profiles ('' for none)")
     p.add_argument("--users", type=int, default=None, help="people per profile")
-    p.add_argument("--seeds", default=None, help="comma-separated env seeds")
+    p.add_argument("--seeds", default=None, type=_seeds, help="comma-separated env seeds")
     p.add_argument("--policy", action="append", default=[],
                    help="a trained operator: NAME=RUN_FOLDER (or RUN_FOLDER, named after its folder)")
     p.add_argument("--env", default=None, help="environment id")
     p.add_argument("--backend", default="local", choices=BACKENDS)
     p.add_argument("--address", default=None, help="address of an existing Ray cluster")
     p.add_argument("--workers", type=int, default=2, help="processes (local) or CPUs (ray)")
+    p.add_argument("--batch", type=int, default=BATCH,
+                   help="most scripted people stepped together in one vector env (1: one at a time)")
+    p.add_argument("--allow-version-mix", action="store_true",
+                   help="resume a study begun with another package version")
     p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--debug", action="store_true", help="show the traceback of a refused input")
     args = p.parse_args(argv)
+    try:
+        _run(args)
+    except (MMPhriError, OSError) as err:
+        if args.debug:
+            raise
+        message = " ".join(str(err).split()) or type(err).__name__
+        print(f"{p.prog}: error: {message}", file=sys.stderr)
+        raise SystemExit(2) from None
+
+
+def _run(args: argparse.Namespace) -> None:
     data = {} if args.config is None else StudyConfig.from_toml(args.config).to_dict()
     for key, value in (("resolvers", _names(args.resolvers)), ("tasks", _names(args.tasks)),
                        ("profiles", _names(args.profiles)), ("users", args.users), ("env", args.env)):
         if value is not None:
             data[key] = value
     if args.seeds is not None:
-        data["seeds"] = [int(s) for s in args.seeds.split(",")]
+        data["seeds"] = args.seeds
     if args.policy:
         data["policies"] = [_policy(arg) for arg in args.policy]
     if args.imports:
         data["imports"] = [*data.get("imports", []), *args.imports]
     config = StudyConfig.from_mapping(data)
-    start = time.perf_counter()
     rows = run_study(config, args.out, backend=args.backend, workers=args.workers,
-                     address=args.address, progress=not args.no_progress)
-    wall = time.perf_counter() - start
+                     address=args.address, progress=not args.no_progress, batch=args.batch,
+                     allow_version_mix=args.allow_version_mix)
     header = (f"# Study summary\n\n{len(rows)} episodes; configuration in study.json "
-              f"(`{json.dumps(config.to_dict())}`); this run took {wall:.0f} s.\n")
+              f"(`{json.dumps(config.to_dict())}`); the study took {study_seconds(args.out):.0f} s "
+              f"in all (every run of it, a killed one included).\n")
     text = summary_markdown(rows, header=header)
     (args.out / "summary.md").write_text(text, encoding="utf-8")
     box_plots(rows, args.out / "boxplots.png")

@@ -230,3 +230,101 @@ def test_the_transfer_table_counts_training_runs_as_units():
     assert rate == 0 and lo == 0 and hi == pytest.approx(0.3244, abs=1e-4)
     rate, lo, hi = wilson(8, 8)
     assert rate == 1 and hi == 1 and lo == pytest.approx(1 - 0.3244, abs=1e-4)
+
+
+def _evaluate(*args, cwd=None):
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    return subprocess.run([sys.executable, str(ROOT / "scripts" / "evaluate.py"), *args], env=env,
+                          capture_output=True, text=True, cwd=cwd)
+
+
+@pytest.mark.parametrize(("args", "match"), [
+    (["--seeds", "a"], "--seeds: seeds are comma-separated integers"),
+    (["--seeds", "0,0"], "seeds list 0 twice"),
+    (["--resolvers", "mpp,pg-exp1,mpp"], "resolvers list 'mpp' twice"),
+    (["--profiles", "novice,novice"], "profiles list 'novice' twice"),
+    (["--resolvers", "pg-exp9"], "unknown resolver 'pg-exp9'; valid choices: mpp"),
+    (["--out", "README.md/sub"], "which is a file"),
+    (["--bogus"], "unrecognized arguments: --bogus"),
+])
+def test_cli_refusals_are_one_line_with_exit_code_2(args, match):
+    r = _evaluate(*args, "--no-progress", cwd=ROOT)
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.count("\n") == 1 and match in r.stderr and "Traceback" not in r.stderr
+    debug = _evaluate(*args, "--no-progress", "--debug", cwd=ROOT)
+    assert debug.returncode != 0
+    if not args[0] in ("--seeds", "--bogus") or args[1:] == ["0,0"]:  # argparse's own stay one line
+        assert "Traceback" in debug.stderr
+
+
+def test_a_policy_folder_without_a_model_is_refused_before_any_episode(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.json").write_text("{}")
+    with pytest.raises(InvalidParameterError, match=r"policy .*run.* cannot be loaded: no saved model"):
+        StudyConfig(policies=({"path": str(run), "name": "a"},))
+    with pytest.raises(InvalidParameterError, match="policy paths list"):
+        StudyConfig(policies=({"path": str(run), "name": "a"}, {"path": str(run), "name": "b"}))
+
+
+def test_resume_refuses_another_configuration_naming_keys_and_another_version(tmp_path):
+    import json
+
+    import mm_phri_env.study.runner as runner
+
+    small = {**TINY, "profiles": [], "seeds": [0], "resolvers": ["mpp", "pg-exp1"], "max_seconds": 2.0}
+    out = tmp_path / "s"
+    first = run_study(StudyConfig(**small), out, workers=1, progress=False)
+    seconds = runner.study_seconds(out)
+    assert seconds > 0
+    # the same jobs, lists in another order: the same study, nothing to run
+    again = run_study(StudyConfig(**{**small, "resolvers": ["pg-exp1", "mpp"]}), out, workers=1,
+                      progress=False)
+    assert _key_rows(again) == _key_rows(first)
+    assert runner.study_seconds(out) >= seconds  # the timing adds up every run of the study
+    with pytest.raises(InvalidParameterError, match=r"another configuration \(max_seconds: 2.0 there, "
+                       r"3.0 here; seeds: \[0\] there, \[0, 1\] here\)"):
+        run_study(StudyConfig(**{**small, "max_seconds": 3.0, "seeds": [0, 1]}), out, progress=False)
+    record = json.loads((out / "study.json").read_text())
+    record["package_version"] = "0.0.1"
+    (out / "study.json").write_text(json.dumps(record))
+    with pytest.raises(InvalidParameterError, match=r"begun with mm-phri-env 0.0.1.*--allow-version-mix"):
+        run_study(StudyConfig(**small), out, workers=1, progress=False)
+    assert len(run_study(StudyConfig(**small), out, workers=1, progress=False,
+                         allow_version_mix=True)) == len(first)
+
+
+FAULTS = str(ROOT / "tests" / "study_faults.py")
+
+
+def test_an_episode_that_raises_is_a_failed_row_and_the_study_goes_on(tmp_path):
+    config = StudyConfig(**{**TINY, "seeds": [0], "max_seconds": 2.0, "resolvers": ["mpp", "raises"],
+                            "imports": [FAULTS]})
+    rows = run_study(config, tmp_path / "s", workers=1, progress=False)
+    bad = [r for r in rows if r["resolver"] == "raises"]
+    good = [r for r in rows if r["resolver"] == "mpp"]
+    assert len(bad) == len(good) == 3
+    assert all("RuntimeError: this resolver fails on purpose" in r["error"] for r in bad)
+    assert all(r["error"] == "" and r["steps"] for r in good)
+    text = summary_markdown(rows)
+    assert "3 episode(s) could not be run" in text
+
+
+@pytest.mark.parametrize("backend", ["local", "ray"])
+def test_a_killed_worker_costs_only_its_own_unit_and_the_study_never_hangs(tmp_path, monkeypatch,
+                                                                            backend):
+    if backend == "ray":
+        import ray  # noqa: F401  (a dev dependency: the test fails, not skips, without it)
+    monkeypatch.setenv("MM_PHRI_FAULT_MARKER", str(tmp_path / "crashed"))
+    config = StudyConfig(**{**TINY, "seeds": [0], "max_seconds": 2.0,
+                            "resolvers": ["mpp", "crash-once", "crash-always"], "imports": [FAULTS]})
+    start = time.time()
+    rows = run_study(config, tmp_path / "s", backend=backend, workers=2, progress=False)
+    assert time.time() - start < 240
+    assert (tmp_path / "crashed").is_file()  # crash-once did kill its worker, once
+    by = {res: [r for r in rows if r["resolver"] == res] for res in config.resolvers}
+    assert all(len(v) == 3 for v in by.values())
+    # the unit that died once was run again and is whole; the one that always dies is failed, named
+    assert all(r["error"] == "" for r in by["mpp"] + by["crash-once"])
+    assert all(r["error"] and r["success"] == "False" for r in by["crash-always"])
+    assert {r["steps"] for r in by["crash-once"]} == {r["steps"] for r in by["mpp"]}

@@ -31,7 +31,7 @@ from typing import Any
 import gymnasium as gym
 
 from mm_phri_env._validation import check_mapping, check_path
-from mm_phri_env.exceptions import InvalidParameterError, UnknownNameError
+from mm_phri_env.exceptions import InvalidParameterError, MMPhriError, UnknownNameError
 from mm_phri_env.redundancy import resolver_names
 from mm_phri_env.tasks import TASKS
 
@@ -79,6 +79,27 @@ def import_modules(names: tuple[str, ...] | list[str]) -> None:
                 f"study import {name!r} failed: {type(err).__name__}: {err}") from err
 
 
+def _refuse_duplicates(what: str, values: Any) -> None:
+    """Refuse a list that names one thing twice: it would repeat jobs and inflate n."""
+    seen: list[Any] = []
+    for v in values:
+        if v in seen:
+            raise InvalidParameterError(
+                f"{what} list {v!r} twice; each may appear once (a repeat would duplicate rows "
+                f"and inflate n)")
+        seen.append(v)
+
+
+def _check_policy(path: str) -> None:
+    """A policy folder (or model file) must hold a loadable model and its config, checked now."""
+    from agents import PolicyOperator
+
+    try:
+        PolicyOperator.load(path)
+    except MMPhriError as err:
+        raise InvalidParameterError(f"policy {path!r} cannot be loaded: {err}") from err
+
+
 @dataclass(frozen=True)
 class StudyConfig:
     """A validated study configuration (see the module docstring for the keys).
@@ -119,6 +140,7 @@ class StudyConfig:
             for v in values:
                 if v not in valid:
                     raise UnknownNameError(name, v, valid)
+            _refuse_duplicates(f"{name}s", values)
             object.__setattr__(self, f"{name}s", tuple(values))
         if not self.resolvers or not self.tasks:
             raise InvalidParameterError("a study needs at least one resolver and one task")
@@ -135,6 +157,7 @@ class StudyConfig:
         if not seeds or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds):
             raise InvalidParameterError(
                 f"seeds must be a non-empty list of integers >= 0, got {self.seeds!r}")
+        _refuse_duplicates("seeds", seeds)
         object.__setattr__(self, "seeds", seeds)
         if self.max_seconds is not None and (isinstance(self.max_seconds, bool) or not isinstance(
                 self.max_seconds, int | float) or not 0 < float(self.max_seconds) < 1e5):
@@ -154,6 +177,9 @@ class StudyConfig:
             raise InvalidParameterError(
                 f"policy name {name!r} is given to {len(paths)} policies ({', '.join(paths)}); "
                 f"name each one (--policy NAME=PATH, or name = ... in the study file)")
+        _refuse_duplicates("policy paths", [str(Path(p["path"]).resolve()) for p in pols])
+        for p in pols:
+            _check_policy(p["path"])
         object.__setattr__(self, "policies", tuple(pols))
         if not self.profiles and not self.trajectory and not self.policies:
             raise InvalidParameterError("a study needs at least one operator")
