@@ -254,7 +254,7 @@ _STEP_FIELDS = {"qdot": "qdot", "secondary": "secondary", "wrench": "wrench",
 
 
 def record_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str, Any]] | None = None,
-                    max_steps: int | None = None) -> list[EpisodeLog]:
+                    max_steps: int | None = None, on_done: Any = None) -> list[EpisodeLog]:
     """Run one episode in every row of a native vector env at once and log each, as :func:`record_episode`.
 
     Row i is reset with ``seeds[i]`` and its operator row with a generator seeded with it, so its
@@ -269,9 +269,12 @@ def record_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[st
         seeds: N env seeds (integers >= 0).
         metas: N dicts of extra metadata (default: none).
         max_steps: Stop every row after this many steps (None: at its own end).
+        on_done: Called with the number of rows whose episode has ended, each time it grows
+            (e.g. a progress bar's update).
 
     Raises:
-        InvalidTypeError: if ``vec_env`` is not a native vector env or ``operator`` lacks its methods.
+        InvalidTypeError: if ``vec_env`` is not a native vector env or ``operator`` lacks its
+            methods, or ``on_done`` is not callable.
         InvalidParameterError: on seeds or metas that are not one per row.
     """
     from mm_phri_env.envs.vector import MMPhriVectorEnv
@@ -296,6 +299,8 @@ def record_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[st
         check_mapping("metas entry", m)
     if max_steps is not None:
         check_int("max_steps", max_steps, 1)
+    if on_done is not None and not callable(on_done):
+        raise InvalidTypeError(f"on_done must be callable or None, got {on_done!r:.80}")
 
     obs, info = vec_env.reset(seed=list(seeds))
     operator.reset(info, [np.random.default_rng(s) for s in seeds])
@@ -356,6 +361,8 @@ def record_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[st
                           "unrecoverable": bool(step_info["unrecoverable"][e]),
                           "truncated": bool(truncated[e]), "steps": int(steps[e])}
         done[ended] = True
+        if ended.size and on_done is not None:
+            on_done(int(done.sum()))
         k += 1
     robot = base.robot
     logs = []

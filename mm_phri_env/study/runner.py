@@ -163,11 +163,12 @@ def group_key(job: dict[str, Any]) -> tuple[str, ...] | None:
             repr(job["max_seconds"]), json.dumps(list(job.get("imports", ()))))
 
 
-def run_group(tasks: list[tuple[dict[str, Any], str | None]]) -> list[dict[str, Any]]:
+def run_group(tasks: list[tuple[dict[str, Any], str | None]],
+              on_done: Callable[[int], None] | None = None) -> list[dict[str, Any]]:
     """Run jobs of one :func:`group_key` as the rows of one native vector env; their rows, in order.
 
     Each row is the one :func:`run_job` gives for its job (the vector env and the batched people
-    are the single ones row by row: tested).
+    are the single ones row by row: tested). ``on_done(k)`` hears how many episodes have ended.
 
     Raises:
         InvalidParameterError: if the jobs do not share a group key.
@@ -193,7 +194,7 @@ def run_group(tasks: list[tuple[dict[str, Any], str | None]]) -> list[dict[str, 
                        **j0["env_kwargs"])
     people = ScriptedOperator([_people(job["population"])[job["user"]] for job, _ in tasks])
     logs = record_episodes(vec, people, [int(job["seed"]) for job, _ in tasks],
-                           [{k: job[k] for k in KEY_COLUMNS} for job, _ in tasks])
+                           [{k: job[k] for k in KEY_COLUMNS} for job, _ in tasks], on_done=on_done)
     vec.close()
     return [_row(job, log, path) for (job, path), log in zip(tasks, logs, strict=True)]
 
@@ -216,19 +217,23 @@ def failed_row(job: dict[str, Any], error: str) -> dict[str, Any]:
     return row
 
 
-def run_unit(tasks: list[tuple[dict[str, Any], str | None]]) -> list[dict[str, Any]]:
+def run_unit(tasks: list[tuple[dict[str, Any], str | None]],
+             on_done: Callable[[int], None] | None = None) -> list[dict[str, Any]]:
     """A unit of the pool's or Ray's work: a group of scripted people together, any other job alone.
 
     An episode that raises costs only itself: the group is run again one episode at a time, and
-    the episode that raises gets a failed row naming its error.
+    the episode that raises gets a failed row naming its error. ``on_done(k)`` hears how many of
+    the unit's episodes have ended (for a progress bar).
     """
     if len(tasks) > 1:
         try:
-            return run_group(tasks)
+            return run_group(tasks, on_done)
         except Exception:  # find the episode at fault below
             pass
-    rows = []
+    rows: list[dict[str, Any]] = []
     for job, path in tasks:
+        if on_done is not None and rows:
+            on_done(len(rows))
         try:
             rows.append(run_job(job, path))
         except Exception as err:  # recorded as the job's failed row
@@ -267,24 +272,48 @@ def _unit_name(unit: list[tuple[dict[str, Any], str | None]]) -> str:
     return f"{'/'.join(job_key(j))}{more}"
 
 
-def _run_local(work: list[list[tuple[dict[str, Any], str | None]]], workers: int
-               ) -> Iterator[list[dict[str, Any]]]:
+_PROGRESS: Any = None  # a worker's queue to the study's progress bar (set when the worker starts)
+
+
+def _init_worker(queue: Any) -> None:
+    global _PROGRESS
+    _PROGRESS = queue
+
+
+def _run_unit_reporting(i: int, unit: list[tuple[dict[str, Any], str | None]]) -> list[dict[str, Any]]:
+    """:func:`run_unit` in a pool worker, telling the study how many of unit ``i``'s episodes ended."""
+    queue = _PROGRESS
+    return run_unit(unit, None if queue is None else lambda k: queue.put((i, k)))
+
+
+def _run_local(work: list[list[tuple[dict[str, Any], str | None]]], workers: int,
+               progress: Callable[[int, int], None] | None = None) -> Iterator[list[dict[str, Any]]]:
     """Each unit's rows as it finishes.
 
     A worker that dies breaks the pool: the units it took with it run again in a new pool, and a
     unit that breaks a pool twice runs once more alone in a pool of its own; if it dies there too
     its jobs get failed rows naming the cause. So a dead worker costs only its own unit, and a
-    unit is failed only when it alone killed its worker.
+    unit is failed only when it alone killed its worker. ``progress(i, k)`` hears that k of unit
+    i's episodes have ended.
     """
+    import functools
     import multiprocessing as mp
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
     if workers <= 1:  # in this process (a crash here ends the study, which resumes where it was)
-        for unit in work:
-            yield run_unit(unit)
+        for i, unit in enumerate(work):
+            yield run_unit(unit, None if progress is None else functools.partial(progress, i))
         return
     ctx = mp.get_context("spawn")  # a clean interpreter per worker: no inherited MuJoCo/GL state
+    queue = ctx.Queue()
+
+    def drain() -> None:
+        while progress is not None:
+            try:
+                progress(*queue.get_nowait())
+            except Exception:  # queue.Empty, or a worker's half-written message
+                return
     broke = [0] * len(work)
     todo = list(range(len(work)))
     while todo:
@@ -292,9 +321,10 @@ def _run_local(work: list[list[tuple[dict[str, Any], str | None]]], workers: int
         shared = [i for i in todo if broke[i] < 2]
         todo = []
         for i in alone:  # a unit that broke two pools: does it kill a worker of its own?
-            with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
+            with ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=_init_worker,
+                                     initargs=(queue,)) as pool:
                 try:
-                    yield pool.submit(run_unit, work[i]).result()
+                    yield pool.submit(_run_unit_reporting, i, work[i]).result()
                 except BrokenProcessPool:
                     yield [failed_row(job, "its worker process died (three tries, the last alone)")
                            for job, _ in work[i]]
@@ -302,11 +332,13 @@ def _run_local(work: list[list[tuple[dict[str, Any], str | None]]], workers: int
                     yield [failed_row(job, f"{type(err).__name__}: {err}") for job, _ in work[i]]
         if not shared:
             continue
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            futures = {pool.submit(run_unit, work[i]): i for i in shared}
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
+                                 initargs=(queue,)) as pool:
+            futures = {pool.submit(_run_unit_reporting, i, work[i]): i for i in shared}
             pending = set(futures)
             while pending:
-                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+                drain()
                 for f in done:
                     i = futures[f]
                     try:
@@ -317,6 +349,7 @@ def _run_local(work: list[list[tuple[dict[str, Any], str | None]]], workers: int
                         continue
                     except Exception as err:  # the unit's rows say what failed
                         rows = [failed_row(job, f"{type(err).__name__}: {err}") for job, _ in work[i]]
+                    drain()
                     yield rows
 
 
@@ -462,9 +495,29 @@ def run_study(config: StudyConfig, out: str | os.PathLike[str], backend: str = "
     tasks = [(j, _episode_path({**j, "_first_seed": first_seed}, out, config.save_episodes))
              for j in todo]
     work = units(tasks, batch, workers)
-    results = (_run_local(work, workers) if backend == "local"
-               else _run_ray(work, workers, address))
     from tqdm import tqdm
+
+    written = len(all_jobs) - len(todo)
+    running: dict[int, int] = {}  # unit → its episodes ended so far, not yet written
+    bar = tqdm(total=len(all_jobs), initial=written, desc="episodes", disable=not progress,
+               unit="ep", smoothing=0.0, dynamic_ncols=True)
+    ran_from, t0 = written, time.perf_counter()
+
+    def show() -> None:
+        bar.n = written + sum(running.values())
+        finished = bar.n - ran_from
+        if finished > 0 and bar.n < len(all_jobs):
+            left = (time.perf_counter() - t0) / finished * (len(all_jobs) - bar.n)
+            bar.set_postfix_str(f"finish ≈ {time.strftime('%H:%M', time.localtime(time.time() + left))}",
+                                refresh=False)
+        bar.refresh()
+
+    def heard(i: int, k: int) -> None:
+        running[i] = max(running.get(i, 0), k)
+        show()
+
+    results = (_run_local(work, workers, heard) if backend == "local"
+               else _run_ray(work, workers, address))
 
     from mm_phri_env.metrics import metric_columns
 
@@ -477,18 +530,20 @@ def run_study(config: StudyConfig, out: str | os.PathLike[str], backend: str = "
             with rows_path.open(encoding="utf-8") as rh:
                 columns = next(csv.reader(rh))
             writer = csv.DictWriter(fh, fieldnames=columns, restval="", extrasaction="ignore")
-        with tqdm(total=len(all_jobs), initial=len(all_jobs) - len(todo), desc="episodes",
-                  disable=not progress, unit="ep", smoothing=0.0) as bar:
-            for rows in results:
+        for rows in results:
+            for row in rows:
+                writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
+            fh.flush()
+            os.fsync(fh.fileno())
+            clock()
+            written += len(rows)
+            keys = {job_key(r) for r in rows}
+            running.pop(next((i for i, u in enumerate(work) if job_key(u[0][0]) in keys), -1), None)
+            show()
+            if on_row is not None:
                 for row in rows:
-                    writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
-                fh.flush()
-                os.fsync(fh.fileno())
-                clock()
-                bar.update(len(rows))
-                if on_row is not None:
-                    for row in rows:
-                        on_row(row)
+                    on_row(row)
+    bar.close()
     clock()
     return read_rows(rows_path)
 

@@ -412,7 +412,13 @@ def box_plots(rows: list[dict[str, str]], path: str | PathLike[str],
                     box.set_facecolor(colours[i % len(colours)])
                     box.set_alpha(0.5)
                 ax.plot([], [], color=colours[i % len(colours)], label=res, linewidth=6, alpha=0.5)
-        ax.set_xticks(range(len(profiles)), profiles, rotation=30)
+        labels = []
+        for prof in profiles:  # n of each box under its profile (one number when they agree)
+            ns = [int(np.isfinite(_values([r for r in rows if r["resolver"] == res
+                                           and r["profile"] == prof], metric)).sum())
+                  for res in resolvers]
+            labels.append(f"{prof}\nn = {ns[0] if len(set(ns)) == 1 else ' / '.join(map(str, ns))}")
+        ax.set_xticks(range(len(profiles)), labels, rotation=30, fontsize=8)
         ax.set_title(f"{KEY_METRICS[metric][0]} [{KEY_METRICS[metric][1]}]", fontsize=10)
         ax.grid(alpha=0.3)
     axes[0].legend()
@@ -455,8 +461,10 @@ def velocity_scatter(episode_paths: list[Path], path: str | PathLike[str]) -> Pa
             if j == 0:
                 ax.set_title(res)
             if c == 0:
-                ax.set_ylabel(f"|q̇| {name}", fontsize=8)
-        axes[-1, c].set_xlabel("manipulability m")
+                unit = "m/s" if j < logs[res][0].n_platform and name.startswith("platform_") \
+                    and name not in ("platform_yaw", "platform_theta") else "rad/s"
+                ax.set_ylabel(f"|q̇| {name} [{unit}]", fontsize=8)
+        axes[-1, c].set_xlabel("manipulability m [-]")
     fig.suptitle("Joint speed against manipulability (the saved episodes of the study)")
     p = Path(path)
     fig.savefig(p, dpi=120)
