@@ -16,6 +16,12 @@ Sections:
     people the scripted operator's ``act`` for 256 people in rows (people per second) against
            the vector env's step for 256 robots (robot steps per second), and one person's
            ``act`` against one env's step, in the same run.
+    study  a study's env steps per second on one core (``--study-people`` scripted people under
+           PG Exp. 1 on the paper's path, whole episodes, rows and metrics written) against the
+           vector env's zero-action rate at N = 256 in the same run; then the default study
+           (``scripts/evaluate.py`` as the README runs it, two workers) end to end, and with
+           ``--population`` the population study (1,000 people, 250 per profile, × MPP and
+           PG Exp. 1 on the paper's path, two workers), each against its time target.
 
 Every section ends in one summary table: each figure beside its baseline from the same run, the
 ratio, and the issue's target.
@@ -291,6 +297,59 @@ def bench_people(min_time: float, num_envs: int = 256) -> list[tuple]:
     return [(f"{len(people)} people in rows", act_rate, vec_rate), ("1 person", act_rate1, env_rate1)]
 
 
+def bench_study(people: int, population: bool) -> tuple[list[tuple], list[tuple]]:
+    """Rows (figure, value, baseline, baseline value, ratio, target) and (study, wall s, target s)."""
+    import os
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    import gymnasium as gym
+
+    import mm_phri_env  # noqa: F401
+    from mm_phri_env.study.config import StudyConfig
+    from mm_phri_env.study.runner import numeric, run_study
+
+    env_id, task = "mm_phri_env/PlanarMM-v0", "paper-rectangle"
+    vec = gym.make_vec(env_id, num_envs=256, vectorization_mode="vector_entry_point", task=task,
+                       resolver="pg-exp1")
+    vec.reset(seed=0)
+    zeros = np.zeros((256, vec.single_action_space.shape[0]))
+
+    def run(vec=vec) -> None:
+        for _ in range(20):
+            vec.step(zeros)
+
+    zero_rate = rate(run, 20 * 256, 2.0)
+    vec.close()
+    per_profile = max(people // 4, 1)
+    with tempfile.TemporaryDirectory() as tmp:
+        config = StudyConfig(resolvers=("pg-exp1",), tasks=(task,), users=per_profile, trajectory=False)
+        start = time.perf_counter()
+        rows = run_study(config, Path(tmp) / "rate", workers=1, progress=False)
+        wall = time.perf_counter() - start
+        steps = float(np.nansum(numeric(rows, "steps")))
+        study_rate = steps / wall
+        figures = [(f"study env steps/s, one core ({len(rows)} people, whole episodes)", study_rate,
+                    "vector env N=256, zero actions", zero_rate, study_rate / zero_rate, ">= 0.5")]
+        env = {**os.environ, "MUJOCO_GL": "egl"}
+        script = str(Path(__file__).parent / "evaluate.py")
+        walls = []
+        runs = [("default study (66 episodes, two workers)", [], 20.0)]
+        if population:
+            runs.append(("population study (1,000 people x MPP and PG Exp. 1, two workers)",
+                         ["--users", "250", "--resolvers", "mpp,pg-exp1"], 600.0))
+        for name, extra, target in runs:
+            start = time.perf_counter()
+            # every core of the machine, even when this process is pinned to one (taskset)
+            subprocess.run([sys.executable, script, "--out", str(Path(tmp) / name.split()[0]),
+                            "--no-progress", *extra], env=env, check=True, stdout=subprocess.DEVNULL,
+                           preexec_fn=lambda: os.sched_setaffinity(0, range(os.cpu_count() or 1)))
+            walls.append((name, time.perf_counter() - start, target))
+    return figures, walls
+
+
 def _single_rate(env, action, min_time: float) -> float:
     """Steps per second of one env under a fixed action (resets included)."""
     def run() -> None:
@@ -315,8 +374,12 @@ def print_table(title: str, header: tuple[str, ...], rows: list[tuple]) -> None:
 def main(argv: list[str] | None = None) -> None:
     """Parse arguments and run the chosen sections."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--section", choices=("all", "solve", "env", "vector", "people"),
+    parser.add_argument("--section", choices=("all", "solve", "env", "vector", "people", "study"),
                         default="all")
+    parser.add_argument("--study-people", type=int, default=64,
+                        help="scripted people of the study section's one-core rate (default 64)")
+    parser.add_argument("--population", action="store_true",
+                        help="also time the population study (1,000 people x 2 resolvers: minutes)")
     parser.add_argument("--min-time", type=float, default=1.0,
                         help="seconds each measurement runs for (default 1.0)")
     args = parser.parse_args(argv)
@@ -358,6 +421,11 @@ def main(argv: list[str] | None = None) -> None:
             target = ">= 1" if what.endswith("rows") else ""
             summary.append((f"ScriptedOperator.act, {what}: acts/s per person", act,
                             "env steps/s per robot", env_steps, act / env_steps, target))
+    if args.section in ("all", "study"):
+        figures, walls = bench_study(args.study_people, args.population)
+        summary += figures
+        print_table("Studies end to end (wall-clock time)", ("study", "wall [s]", "target [s]"),
+                    [(name, wall, f"<= {target:.0f}") for name, wall, target in walls])
     print_table("Summary: every figure beside its baseline from this run",
                 ("figure", "value [1/s]", "baseline", "baseline [1/s]", "ratio", "target"), summary)
 
