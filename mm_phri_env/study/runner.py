@@ -92,9 +92,10 @@ def run_job(job: dict[str, Any], episode_path: str | None = None) -> dict[str, A
     from agents import PolicyOperator, ScriptedOperator, TrajectoryOperator
     from mm_phri_env.episode_log import record_episode
 
-    steps = _limit_steps(job)
-    env = gym.make(job["env"], resolver=job["resolver"], task=job["task"],
-                   max_episode_steps=steps, **job["env_kwargs"])
+    env = gym.make(job["env"], resolver=job["resolver"], task=job["task"], **job["env_kwargs"])
+    if job["max_seconds"] is not None:  # cut short, as gym.make(max_episode_steps=...) would
+        steps = round(job["max_seconds"] / env.unwrapped.control_dt)  # type: ignore[attr-defined]
+        env = gym.wrappers.TimeLimit(env, steps)
     if job["operator"] == "trajectory":
         op: Any = TrajectoryOperator()
     elif job["operator"] == "scripted":
