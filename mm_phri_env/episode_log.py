@@ -12,6 +12,7 @@ names, outcome) and writes one ``.npz`` file that loads back bit for bit.
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from os import PathLike
 from pathlib import Path
@@ -257,10 +258,26 @@ def record_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[st
                     max_steps: int | None = None, on_done: Any = None) -> list[EpisodeLog]:
     """Run one episode in every row of a native vector env at once and log each, as :func:`record_episode`.
 
+    The list of :func:`iter_episodes`' logs; see there.
+    """
+    return list(iter_episodes(vec_env, operator, seeds, metas, max_steps, on_done))
+
+
+#: Control steps per block of :func:`iter_episodes`' store (it grows a block at a time).
+BLOCK = 1024
+
+
+def iter_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str, Any]] | None = None,
+                  max_steps: int | None = None, on_done: Any = None) -> Iterator[EpisodeLog]:
+    """Run one episode in every row of a native vector env at once; then yield row i's log, i = 0, 1, ...
+
     Row i is reset with ``seeds[i]`` and its operator row with a generator seeded with it, so its
     log is bit for bit the one :func:`record_episode` writes for a single env of the same
     configuration, seed and person (tested). A row whose episode ends stands still (the vector
-    env's ``active`` mask) while the others go on; the logs are filled from the batched arrays.
+    env's ``active`` mask) while the others go on. The steps are kept in blocks of
+    :data:`BLOCK` steps of every row (float64: about 400 bytes per robot-step on the planar
+    robot), and each log is cut out of them when it is yielded, so a caller that turns each log
+    into a row and drops it holds one log at a time besides the blocks.
 
     Args:
         vec_env: A :class:`~mm_phri_env.envs.vector.MMPhriVectorEnv` of N rows.
@@ -306,17 +323,15 @@ def record_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[st
     operator.reset(info, [np.random.default_rng(s) for s in seeds])
     dt = float(base.envs[0].control_dt)
     segments = [np.asarray(info["reference"][i]["segment"]) for i in range(N)]
-    limit = max_steps if max_steps is not None else max(
-        min(e.time_limit_steps, base.max_episode_steps or e.time_limit_steps) for e in base.envs)
-    cap = max(int(limit), 1)
-    store: dict[str, np.ndarray] = {}
-    comps: dict[str, np.ndarray] = {}
+    store: dict[str, list[np.ndarray]] = {}  # name → blocks of (BLOCK, N, ...)
+    comps: dict[str, list[np.ndarray]] = {}
 
-    def keep(target: dict[str, np.ndarray], name: str, k: int, value: Any, rows: Any) -> None:
+    def keep(target: dict[str, list[np.ndarray]], name: str, k: int, value: Any, rows: Any) -> None:
         v = np.asarray(value)
-        if name not in target:
-            target[name] = np.zeros((cap, N, *v.shape[1:]))
-        target[name][k, rows] = v if rows is ALL else v[rows]
+        blocks = target.setdefault(name, [])
+        if k // BLOCK == len(blocks):
+            blocks.append(np.zeros((BLOCK, N, *v.shape[1:])))
+        blocks[k // BLOCK][k % BLOCK, rows] = v if rows is ALL else v[rows]
 
     current = {key: np.array(info[key], dtype=np.float64) for key in _START_FIELDS.values()}
     seen: dict[str, Any] = info  # what the operator reads: each row's latest info (a finished row's last)
@@ -326,11 +341,6 @@ def record_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[st
                for _ in range(N)]
     k = 0
     while not done.all() and (max_steps is None or k < max_steps):
-        if k >= cap:  # a limit longer than the first guess: grow the store
-            for target in (store, comps):
-                for name, a in target.items():
-                    target[name] = np.concatenate([a, np.zeros_like(a)])
-            cap *= 2
         live = ~done
         rows: Any = ALL if not done.any() else np.flatnonzero(live)
         actions = np.asarray(operator.act(obs, seen), dtype=np.float64)
@@ -365,16 +375,21 @@ def record_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[st
             on_done(int(done.sum()))
         k += 1
     robot = base.robot
-    logs = []
-    for i in range(N):
-        T = int(steps[i])
-        seg = segments[i]
-        arrays = {name: a[:T, i] for name, a in store.items()}
-        arrays["t"] = np.arange(T) * dt
-        arrays["segment"] = seg[np.minimum(np.arange(T), seg.shape[0] - 1)].astype(np.float64)
-        full = {"control_dt": dt, "joint_names": list(robot.joint_names),
-                "n_platform": robot.n_platform, "manipulability_scale": robot.manipulability_scale,
-                "seed": int(seeds[i]), "outcome": outcome[i],
-                "n_segments": int(max(int(seg.max()) + 1, 1)), **metas[i]}
-        logs.append(EpisodeLog(arrays, {name: a[:T, i] for name, a in comps.items()}, full))
-    return logs
+
+    def row(blocks: list[np.ndarray], i: int, T: int) -> np.ndarray:
+        return np.concatenate([b[:, i] for b in blocks[: -(-T // BLOCK)]])[:T]
+
+    def cut() -> Iterator[EpisodeLog]:  # every episode has run: the logs, one at a time
+        for i in range(N):
+            T = int(steps[i])
+            seg = segments[i]
+            arrays = {name: row(blocks, i, T) for name, blocks in store.items()}
+            arrays["t"] = np.arange(T) * dt
+            arrays["segment"] = seg[np.minimum(np.arange(T), seg.shape[0] - 1)].astype(np.float64)
+            full = {"control_dt": dt, "joint_names": list(robot.joint_names),
+                    "n_platform": robot.n_platform, "manipulability_scale": robot.manipulability_scale,
+                    "seed": int(seeds[i]), "outcome": outcome[i],
+                    "n_segments": int(max(int(seg.max()) + 1, 1)), **metas[i]}
+            yield EpisodeLog(arrays, {name: row(blocks, i, T) for name, blocks in comps.items()}, full)
+
+    return cut()

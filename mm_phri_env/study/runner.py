@@ -1,10 +1,14 @@
 """Run a study: every job an episode, on a local process pool or on Ray, resumable row by row.
 
 A job is one (resolver, operator, task, seed); its row is the study's configuration of that
-episode plus :func:`mm_phri_env.metrics.episode_metrics`. Rows are appended to ``rows.csv`` as
-their episodes finish, so a study that is killed and started again with the same command skips
-the jobs already written and loses or duplicates none. Both backends give the same rows (the
-episodes are seeded; only their order in the file may differ).
+episode plus :func:`mm_phri_env.metrics.episode_metrics`. The jobs run in units: scripted people
+who share a resolver, task and env configuration as the rows of one native vector env
+(:func:`run_group`), every other job alone (:func:`run_job`); a row is the same either way.
+Rows are appended to ``rows.csv`` as their unit finishes, so a study that is killed and started
+again with the same command skips the jobs already written and loses or duplicates none. Both
+backends give the same rows (the episodes are seeded; only their order in the file may differ).
+An episode that raises, or a worker that dies, costs only its own unit (see :func:`run_unit`
+and :func:`_run_local`).
 """
 
 from __future__ import annotations
@@ -177,7 +181,7 @@ def run_group(tasks: list[tuple[dict[str, Any], str | None]],
     import gymnasium as gym
 
     from agents import ScriptedOperator
-    from mm_phri_env.episode_log import record_episodes
+    from mm_phri_env.episode_log import iter_episodes
 
     if not isinstance(tasks, list) or not tasks:
         raise InvalidParameterError(
@@ -194,10 +198,11 @@ def run_group(tasks: list[tuple[dict[str, Any], str | None]],
                        max_episode_steps=steps, resolver=j0["resolver"], task=j0["task"],
                        **j0["env_kwargs"])
     people = ScriptedOperator([_people(job["population"])[job["user"]] for job, _ in tasks])
-    logs = record_episodes(vec, people, [int(job["seed"]) for job, _ in tasks],
-                           [{k: job[k] for k in KEY_COLUMNS} for job, _ in tasks], on_done=on_done)
+    logs = iter_episodes(vec, people, [int(job["seed"]) for job, _ in tasks],
+                         [{k: job[k] for k in KEY_COLUMNS} for job, _ in tasks], on_done=on_done)
+    rows = [_row(job, log, path) for (job, path), log in zip(tasks, logs, strict=True)]  # a log at a time
     vec.close()
-    return [_row(job, log, path) for (job, path), log in zip(tasks, logs, strict=True)]
+    return rows
 
 
 def _episode_path(job: dict[str, Any], out: Path, keep: int) -> str | None:
@@ -264,13 +269,7 @@ def units(tasks: list[tuple[dict[str, Any], str | None]], batch: int = BATCH, wo
         pieces = max(-(-len(members) // batch), min(max(workers // max(n_groups, 1), 1), len(members)))
         size = -(-len(members) // pieces)
         out += [members[i:i + size] for i in range(0, len(members), size)]
-    return out + alone
-
-
-def _unit_name(unit: list[tuple[dict[str, Any], str | None]]) -> str:
-    j = unit[0][0]
-    more = f" and {len(unit) - 1} more" if len(unit) > 1 else ""
-    return f"{'/'.join(job_key(j))}{more}"
+    return alone + out  # the short units first: the progress bar moves from the start
 
 
 _PROGRESS: Any = None  # a worker's queue to the study's progress bar (set when the worker starts)
