@@ -5,7 +5,7 @@ from mm_phri_env.control import AdmittanceController, AdmittanceParams, ForceTor
 from mm_phri_env.kinematics import mobile_ur10e, planar_2p3r
 from mm_phri_env.redundancy import make_resolver, manipulability, manipulability_gradient
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 import gymnasium as _gym
 

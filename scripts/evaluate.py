@@ -7,14 +7,20 @@
 
 Runs resolvers × operators (the ideal trajectory follower, synthetic populations by profile,
 learned policies when given) × tasks × seeds, one episode per job, on a local process pool
-(default) or Ray. Writes into ``--out``: ``rows.csv`` (one row per episode, appended as episodes
-finish: running the same command again resumes a killed study), ``study.json`` (the full
-configuration and the package version), ``populations/`` (the users, to repeat the study
-exactly), ``summary.md`` (means with 95 % CIs per resolver and profile; each resolver paired against
-MPP with a Wilcoxon signed-rank test and an effect size; the transfer table of learned
-operators), ``boxplots.png``, ``velocity_scatter.png`` and a few episode logs in ``episodes/``.
-The keys of a study file are in ``mm_phri_env/study/config.py``; unknown keys and names, and
-impossible values, are refused before any episode runs.
+(default) or Ray; the scripted people of one resolver and task run together as the rows of one
+vector env (``--batch``). Writes into ``--out``:
+
+- ``rows.csv``: one row per episode, appended as episodes finish. Running the same command again
+  resumes a killed study and runs failed rows again.
+- ``study.json``: the full configuration and the package version.
+- ``populations/``: the users, to repeat the study exactly.
+- ``summary.md``: see docs/statistics.md. It holds success with Wilson intervals and exact McNemar
+  tests, completion time with failures counted, the other metrics with t-intervals, Wilcoxon
+  tests and d_z, Holm-adjusted p-values, and the transfer table of learned operators.
+- ``boxplots.png``, ``velocity_scatter.png``, and a few episode logs in ``episodes/``.
+
+The keys of a study file are in ``mm_phri_env/study/config.py``. Unknown keys and names, and
+impossible values, are refused before any episode runs: one line on stderr, exit code 2.
 """
 
 from __future__ import annotations

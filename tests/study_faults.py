@@ -2,7 +2,8 @@
 
 ``crash-once`` kills its process the first time it is built (a marker file, named by the
 environment variable ``MM_PHRI_FAULT_MARKER``, remembers that it did), then behaves as MPP;
-``crash-always`` kills its process every time; ``raises`` raises an exception.
+``crash-always`` kills its process every time; ``raises`` raises an exception; ``raises-once``
+raises while the marker file does not exist yet (and creates it), then behaves as MPP.
 """
 
 import os
@@ -32,5 +33,13 @@ def raises(robot, **options):
     raise RuntimeError("this resolver fails on purpose")
 
 
-for name, factory in (("crash-once", crash_once), ("crash-always", crash_always), ("raises", raises)):
+def raises_once(robot, **options):
+    marker = Path(os.environ["MM_PHRI_FAULT_MARKER"])
+    if not marker.exists():
+        raise RuntimeError("this resolver fails on its first study")
+    return make_resolver("mpp", robot, **options)
+
+
+for name, factory in (("crash-once", crash_once), ("crash-always", crash_always), ("raises", raises),
+                      ("raises-once", raises_once)):
     register_resolver(name, factory, replace=True)

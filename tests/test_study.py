@@ -117,7 +117,7 @@ def test_exact_and_interval_statistics_on_known_data():
     ok_a, ok_b = np.array([1, 1, 0, 0, 1], bool), np.ones(5, bool)
     c = censored_rank_test(ta, ok_a, tb, ok_b)
     from scipy import stats
-    expected = stats.wilcoxon([-1.0, 1.0, 100.0, 100.0, 0.0]).pvalue  # failures: the top ranks
+    expected = stats.wilcoxon([-1.0, 1.0, 100.0, 100.0, 0.0], method="approx").pvalue  # ties: normal
     assert (c["both"], c["a_only_failed"], c["p"]) == (3, 2, pytest.approx(expected))
     # Holm on three p-values: 0.01·3, 0.03·2, then max(0.04·1, 0.06)
     np.testing.assert_allclose(holm([0.01, 0.04, 0.03, np.nan]), [0.03, 0.06, 0.06, np.nan])
@@ -253,7 +253,7 @@ def test_cli_refusals_are_one_line_with_exit_code_2(args, match):
     assert r.stderr.count("\n") == 1 and match in r.stderr and "Traceback" not in r.stderr
     debug = _evaluate(*args, "--no-progress", "--debug", cwd=ROOT)
     assert debug.returncode != 0
-    if not args[0] in ("--seeds", "--bogus") or args[1:] == ["0,0"]:  # argparse's own stay one line
+    if args[0] not in ("--seeds", "--bogus") or args[1:] == ["0,0"]:  # argparse's own stay one line
         assert "Traceback" in debug.stderr
 
 
@@ -328,3 +328,65 @@ def test_a_killed_worker_costs_only_its_own_unit_and_the_study_never_hangs(tmp_p
     assert all(r["error"] == "" for r in by["mpp"] + by["crash-once"])
     assert all(r["error"] and r["success"] == "False" for r in by["crash-always"])
     assert {r["steps"] for r in by["crash-once"]} == {r["steps"] for r in by["mpp"]}
+
+
+def test_a_resume_runs_failed_rows_again_and_upgrades_an_older_header(tmp_path, monkeypatch):
+    marker = tmp_path / "marker"
+    monkeypatch.setenv("MM_PHRI_FAULT_MARKER", str(marker))
+    config = StudyConfig(**{**TINY, "seeds": [0], "max_seconds": 2.0,
+                            "resolvers": ["mpp", "raises-once"], "imports": [FAULTS]})
+    out = tmp_path / "s"
+    first = run_study(config, out, workers=1, progress=False)
+    assert sum(bool(r["error"]) for r in first) == 3
+    marker.write_text("now it works\n")
+    second = run_study(config, out, workers=1, progress=False)
+    assert len(second) == len(first) and not any(r["error"] for r in second)
+    assert len({job_key(r) for r in second}) == len(second)
+    # a file from before the error column: rewritten with it, its rows kept, nothing dropped
+    rows_file = out / "rows.csv"
+    with rows_file.open() as fh:
+        reader = csv.DictReader(fh)
+        header, rows = [c for c in reader.fieldnames if c != "error"], list(reader)
+    with rows_file.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=header, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows[:-1])
+    third = run_study(config, out, workers=1, progress=False)
+    assert len(third) == len(first) and "error" in rows_file.read_text().splitlines()[0]
+    assert _key_rows([{k: v for k, v in r.items() if k != "error"} for r in third]) == _key_rows(
+        [{k: v for k, v in r.items() if k != "error"} for r in second])
+
+
+def test_junk_in_a_study_or_its_folder_is_a_named_error(tmp_path):
+    for bad, match in (({"resolvers": 5}, "resolvers must be a list"),
+                       ({"policies": 5}, "policies must be a list"),
+                       ({"policies": [{"path": 3}]}, "non-empty strings"),
+                       ({"env_kwargs": {"resolver": "mpp"}}, "may not set resolver"),
+                       ({"max_seconds": 1e-6}, "shorter than one control step")):
+        with pytest.raises(InvalidParameterError, match=match):
+            StudyConfig.from_mapping({**TINY, **bad})
+    config = StudyConfig(**{**TINY, "profiles": [], "seeds": [0], "max_seconds": 1.0})
+    out = tmp_path / "s"
+    run_study(config, out, workers=1, progress=False)
+    (out / "timing.json").write_text("")  # as a kill mid-write could once leave it
+    run_study(config, out, workers=1, progress=False)
+    (out / "study.json").write_text("[1, 2]")
+    with pytest.raises(InvalidParameterError, match="is not a study record"):
+        run_study(config, out, workers=1, progress=False)
+    other = tmp_path / "o"
+    other.mkdir()
+    (other / "rows.csv").write_text("a,b\n1,2\n")
+    with pytest.raises(InvalidParameterError, match="header lacks resolver"):
+        run_study(config, other, workers=1, progress=False)
+
+
+def test_a_population_file_written_again_is_read_again(tmp_path):
+    from agents import sample_population, save_population
+    from mm_phri_env.study.runner import _people
+
+    path = tmp_path / "p.json"
+    save_population(path, sample_population(2, 0, "novice"))
+    first = _people(str(path))
+    save_population(path, sample_population(3, 1, "novice"))
+    os.utime(path, ns=(time.time_ns(), time.time_ns() + 10**9))
+    assert len(_people(str(path))) == 3 and _people(str(path))[0] != first[0]

@@ -37,6 +37,8 @@ from mm_phri_env.tasks import TASKS
 
 ENVS = ("mm_phri_env/PlanarMM-v0", "mm_phri_env/MobileUR10e-v0")
 PROFILE_NAMES = ("expert", "novice", "elderly", "impaired")
+#: Env keyword arguments a study sets itself (per job), which ``env_kwargs`` may not.
+RESERVED_ENV_KWARGS = ("resolver", "task", "max_episode_steps")
 
 
 def import_modules(names: tuple[str, ...] | list[str]) -> None:
@@ -135,7 +137,7 @@ class StudyConfig:
         for name, values, valid in (("resolver", self.resolvers, resolver_names()),
                                     ("task", self.tasks, tuple(TASKS)),
                                     ("profile", self.profiles, PROFILE_NAMES)):
-            if isinstance(values, str) or not all(isinstance(v, str) for v in values):
+            if not isinstance(values, list | tuple) or not all(isinstance(v, str) for v in values):
                 raise InvalidParameterError(f"{name}s must be a list of names, got {values!r}")
             for v in values:
                 if v not in valid:
@@ -164,10 +166,20 @@ class StudyConfig:
             raise InvalidParameterError(f"max_seconds must lie in (0, 1e5) s, got {self.max_seconds!r}")
         if not isinstance(self.env_kwargs, dict):
             raise InvalidParameterError(f"env_kwargs must be a table, got {self.env_kwargs!r}")
+        reserved = sorted(set(self.env_kwargs) & set(RESERVED_ENV_KWARGS))
+        if reserved:
+            raise InvalidParameterError(
+                f"env_kwargs may not set {', '.join(reserved)}: the study sets them (use the "
+                f"study's resolvers, tasks and max_seconds)")
+        if not isinstance(self.policies, list | tuple):
+            raise InvalidParameterError(
+                f"policies must be a list of {{path = ..., name = ...}} tables, got {self.policies!r}")
         pols = []
         for p in self.policies:
-            if not isinstance(p, dict) or "path" not in p or set(p) - {"path", "name"}:
-                raise InvalidParameterError(f"a policy is {{path = ..., name = ...}}, got {p!r}")
+            if not isinstance(p, dict) or "path" not in p or set(p) - {"path", "name"} or not all(
+                    isinstance(v, str) and v for v in p.values()):
+                raise InvalidParameterError(
+                    f"a policy is {{path = \"...\", name = \"...\"}} (non-empty strings), got {p!r}")
             if not Path(p["path"]).exists():
                 raise InvalidParameterError(f"policy path {p['path']!r} does not exist")
             pols.append({"path": str(p["path"]), "name": str(p.get("name", Path(p["path"]).name))})
@@ -186,9 +198,15 @@ class StudyConfig:
         # every task must fit the env's robot: build the env once, before any episode runs
         for task in self.tasks:
             try:
-                gym.make(self.env, task=task, **self.env_kwargs).close()
+                env = gym.make(self.env, task=task, **self.env_kwargs)
             except TypeError as err:
                 raise InvalidParameterError(f"env_kwargs do not fit {self.env}: {err}") from err
+            dt = float(env.unwrapped.control_dt)  # type: ignore[attr-defined]
+            env.close()
+            if self.max_seconds is not None and round(float(self.max_seconds) / dt) < 1:
+                raise InvalidParameterError(
+                    f"max_seconds ({self.max_seconds!r} s) is shorter than one control step of "
+                    f"{self.env} ({dt:g} s)")
 
     @classmethod
     def from_mapping(cls, data: dict[str, Any]) -> StudyConfig:

@@ -14,6 +14,7 @@ and :func:`_run_local`).
 from __future__ import annotations
 
 import csv
+import io
 import json
 import os
 from collections.abc import Callable, Iterator
@@ -53,8 +54,8 @@ def jobs(config: StudyConfig, out: Path) -> list[dict[str, Any]]:
         operators += [{"operator": "scripted", "profile": profile, "user": i, "population": str(path)}
                       for i in range(len(users))]
     for p in config.policies:
-        cfg = json.loads((Path(p["path"]) / "config.json").read_text(encoding="utf-8")) if Path(
-            p["path"]).is_dir() else {}
+        folder = Path(p["path"]) if Path(p["path"]).is_dir() else Path(p["path"]).parent
+        cfg = json.loads((folder / "config.json").read_text(encoding="utf-8"))  # checked: it loads
         operators.append({"operator": "policy", "profile": f"learned:{p['name']}", "user": 0,
                           "policy": p["path"], "trained_under": cfg.get("resolver", "")})
     out_jobs = []
@@ -132,16 +133,19 @@ def _limit_steps(job: dict[str, Any]) -> int | None:
     return round(job["max_seconds"] / dt)
 
 
-_PEOPLE: dict[str, list[Any]] = {}
+_PEOPLE: dict[tuple[str, int, int], list[Any]] = {}
 
 
 def _people(path: str) -> list[Any]:
-    """A population file's people (read once per process)."""
+    """A population file's people (read once per process and version of the file)."""
     from agents import load_population
 
-    if path not in _PEOPLE:
-        _PEOPLE[path] = load_population(path)
-    return _PEOPLE[path]
+    st = os.stat(path)
+    key = (str(Path(path).resolve()), st.st_mtime_ns, st.st_size)
+    if key not in _PEOPLE:
+        _PEOPLE.clear()
+        _PEOPLE[key] = load_population(path)
+    return _PEOPLE[key]
 
 
 def _row(job: dict[str, Any], log: Any, episode_path: str | None) -> dict[str, Any]:
@@ -272,7 +276,7 @@ def units(tasks: list[tuple[dict[str, Any], str | None]], batch: int = BATCH, wo
     return alone + out  # the short units first: the progress bar moves from the start
 
 
-_PROGRESS: Any = None  # a worker's queue to the study's progress bar (set when the worker starts)
+_PROGRESS: Any = None  # a worker's queue to the study (set when the worker starts)
 
 
 def _init_worker(queue: Any) -> None:
@@ -281,59 +285,89 @@ def _init_worker(queue: Any) -> None:
 
 
 def _run_unit_reporting(i: int, unit: list[tuple[dict[str, Any], str | None]]) -> list[dict[str, Any]]:
-    """:func:`run_unit` in a pool worker, telling the study how many of unit ``i``'s episodes ended."""
+    """:func:`run_unit` in a pool worker: it says when unit ``i`` starts and as its episodes end."""
     queue = _PROGRESS
-    return run_unit(unit, None if queue is None else lambda k: queue.put((i, k)))
+    if queue is None:
+        return run_unit(unit)
+    queue.put(("start", i, 0))  # written before the unit runs: a worker that dies has said so
+    return run_unit(unit, lambda k: queue.put(("ended", i, k)))
 
 
-def _run_local(work: list[list[tuple[dict[str, Any], str | None]]], workers: int,
-               progress: Callable[[int, int], None] | None = None) -> Iterator[list[dict[str, Any]]]:
-    """Each unit's rows as it finishes.
+Units = list[list[tuple[dict[str, Any], str | None]]]
 
-    A worker that dies breaks the pool: the units it took with it run again in a new pool, and a
-    unit that breaks a pool twice runs once more alone in a pool of its own; if it dies there too
-    its jobs get failed rows naming the cause. So a dead worker costs only its own unit, and a
-    unit is failed only when it alone killed its worker. ``progress(i, k)`` hears that k of unit
-    i's episodes have ended.
+
+def _run_local(work: Units, workers: int, progress: Callable[[int, int], None] | None = None
+               ) -> Iterator[tuple[int, list[dict[str, Any]]]]:
+    """(unit index, its rows) as each unit finishes.
+
+    A worker that dies breaks the pool, and every unit not yet finished is lost with it and runs
+    again in a new pool. A unit that was running when its pool broke is a suspect; one that was a
+    suspect twice runs once more alone, in a pool of its own, and if it dies there too its jobs get
+    failed rows naming the cause. So a unit is failed only when it alone killed its worker, and
+    the others lose at most the work in flight. ``progress(i, k)`` hears that k of unit i's
+    episodes have ended.
     """
     import functools
     import multiprocessing as mp
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
     if workers <= 1:  # in this process (a crash here ends the study, which resumes where it was)
         for i, unit in enumerate(work):
-            yield run_unit(unit, None if progress is None else functools.partial(progress, i))
+            yield i, run_unit(unit, None if progress is None else functools.partial(progress, i))
         return
     ctx = mp.get_context("spawn")  # a clean interpreter per worker: no inherited MuJoCo/GL state
-    queue = ctx.Queue()
+    # each pool its own queue, written synchronously (a start is seen even if the worker dies);
+    # a new one per pool, since a worker killed inside put() keeps its queue's lock
+    queues: list[Any] = []
+    running: set[int] = set()
 
-    def drain() -> None:
-        while progress is not None:
-            try:
-                progress(*queue.get_nowait())
-            except Exception:  # queue.Empty, or a worker's half-written message
-                return
-    broke = [0] * len(work)
+    def drain() -> None:  # read every message, so no worker ever blocks on a full pipe
+        queue = queues[-1]
+        while not queue.empty():
+            what, i, k = queue.get()
+            if what == "start":
+                running.add(i)
+            elif progress is not None:
+                progress(i, k)
+
+    def outcome(f: Future, i: int) -> list[dict[str, Any]] | None:
+        """The unit's rows, or None if its pool broke (then a suspect if it was running)."""
+        try:
+            return f.result()
+        except BrokenProcessPool:
+            if i in running:
+                suspect[i] += 1
+            return None
+        except Exception as err:  # the unit's rows say what failed
+            return [failed_row(job, f"{type(err).__name__}: {err}") for job, _ in work[i]]
+
+    def pool_of(n: int) -> ProcessPoolExecutor:
+        queues[:] = [ctx.SimpleQueue()]
+        return ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_init_worker,
+                                   initargs=(queues[-1],))
+
+    suspect = [0] * len(work)
     todo = list(range(len(work)))
     while todo:
-        alone = [i for i in todo if broke[i] >= 2]
-        shared = [i for i in todo if broke[i] < 2]
+        alone = [i for i in todo if suspect[i] >= 2]
+        shared = [i for i in todo if suspect[i] < 2]
         todo = []
-        for i in alone:  # a unit that broke two pools: does it kill a worker of its own?
-            with ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=_init_worker,
-                                     initargs=(queue,)) as pool:
-                try:
-                    yield pool.submit(_run_unit_reporting, i, work[i]).result()
-                except BrokenProcessPool:
-                    yield [failed_row(job, "its worker process died (three tries, the last alone)")
-                           for job, _ in work[i]]
-                except Exception as err:  # the unit's rows say what failed
-                    yield [failed_row(job, f"{type(err).__name__}: {err}") for job, _ in work[i]]
+        for i in alone:  # twice a suspect: does it kill a worker of its own?
+            with pool_of(1) as pool:
+                f = pool.submit(_run_unit_reporting, i, work[i])
+                while not f.done():
+                    wait([f], timeout=0.5)
+                    drain()
+                drain()
+            rows = outcome(f, i)
+            running.discard(i)
+            yield i, rows if rows is not None else [
+                failed_row(job, "its worker process died (three tries, the last alone)")
+                for job, _ in work[i]]
         if not shared:
             continue
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
-                                 initargs=(queue,)) as pool:
+        with pool_of(workers) as pool:
             futures = {pool.submit(_run_unit_reporting, i, work[i]): i for i in shared}
             pending = set(futures)
             while pending:
@@ -341,20 +375,18 @@ def _run_local(work: list[list[tuple[dict[str, Any], str | None]]], workers: int
                 drain()
                 for f in done:
                     i = futures[f]
-                    try:
-                        rows = f.result()
-                    except BrokenProcessPool:
-                        broke[i] += 1
+                    rows = outcome(f, i)
+                    running.discard(i)
+                    if rows is None:
                         todo.append(i)
-                        continue
-                    except Exception as err:  # the unit's rows say what failed
-                        rows = [failed_row(job, f"{type(err).__name__}: {err}") for job, _ in work[i]]
-                    drain()
-                    yield rows
+                    else:
+                        yield i, rows
+            drain()
+        running.clear()
 
 
-def _run_ray(work: list[list[tuple[dict[str, Any], str | None]]], workers: int,
-             address: str | None) -> Iterator[list[dict[str, Any]]]:
+def _run_ray(work: Units, workers: int, address: str | None
+             ) -> Iterator[tuple[int, list[dict[str, Any]]]]:
     try:
         import ray
         from ray.exceptions import RayError
@@ -378,10 +410,11 @@ def _run_ray(work: list[list[tuple[dict[str, Any], str | None]]], workers: int,
             done, pending = ray.wait(pending, num_returns=1)
             i = refs[done[0]]
             try:
-                yield ray.get(done[0])
+                rows = ray.get(done[0])
             except RayError as err:
                 reason = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-                yield [failed_row(job, f"{type(err).__name__}: {reason}") for job, _ in work[i]]
+                rows = [failed_row(job, f"{type(err).__name__}: {reason}") for job, _ in work[i]]
+            yield i, rows
     finally:
         if started:
             ray.shutdown()
@@ -412,9 +445,21 @@ def _comparable(config: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _read_json(path: Path, what: str) -> dict[str, Any]:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as err:
+        raise InvalidParameterError(f"{str(path)!r} is not a readable {what}: {err}") from err
+    if not isinstance(data, dict):
+        raise InvalidParameterError(f"{str(path)!r} is not a {what} (it holds {type(data).__name__})")
+    return data
+
+
 def _check_record(out: Path, record: dict[str, Any], allow_version_mix: bool) -> None:
     """Refuse to resume a study of another configuration (naming the keys) or, unless allowed, version."""
-    old = json.loads((out / "study.json").read_text(encoding="utf-8"))
+    old = _read_json(out / "study.json", "study record (study.json)")
+    if not isinstance(old.get("config", {}), dict):
+        raise InvalidParameterError(f"{str(out / 'study.json')!r} holds no study configuration")
     before, now = _comparable(old.get("config", {})), _comparable(record["config"])
     differ = sorted(k for k in set(before) | set(now) if before.get(k) != now.get(k))
     if differ:
@@ -431,11 +476,48 @@ def _check_record(out: Path, record: dict[str, Any], allow_version_mix: bool) ->
 
 
 def study_seconds(out: str | os.PathLike[str]) -> float:
-    """Seconds every run of the study in ``out`` has taken so far, a killed one included."""
+    """Seconds every run of the study in ``out`` has taken so far (a killed run up to its last unit)."""
     path = check_path("out", out) / TIMING
-    if not path.is_file():
-        return 0.0
-    return float(json.loads(path.read_text(encoding="utf-8")).get("seconds", 0.0))
+    try:
+        seconds = float(json.loads(path.read_text(encoding="utf-8")).get("seconds", 0.0))
+    except (OSError, ValueError, TypeError, AttributeError):
+        return 0.0  # none yet (or one a kill left unreadable: the time from here on still counts)
+    return seconds if np.isfinite(seconds) and seconds >= 0 else 0.0
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def _prepare_rows(path: Path, columns: list[str]) -> tuple[set[tuple[str, ...]], list[str]]:
+    """The keys of the rows already written, and the columns to go on writing with.
+
+    Rows with an ``error`` are dropped from the file, so their jobs run again. A file whose header
+    lacks some of this version's columns is rewritten with them (its rows' new cells empty).
+
+    Raises:
+        InvalidParameterError: if the file's header lacks a key column.
+    """
+    rows = read_rows(path)
+    if not path.is_file() or path.stat().st_size == 0:
+        return set(), columns
+    with path.open(encoding="utf-8") as fh:
+        header = next(csv.reader(fh), [])
+    missing = [k for k in KEY_COLUMNS if k not in header]
+    if missing:
+        raise InvalidParameterError(
+            f"{str(path)!r} is not a study's rows: its header lacks {', '.join(missing)}")
+    kept = [r for r in rows if not r.get("error")]
+    full = [*header, *(c for c in columns if c not in header)]
+    if len(kept) < len(rows) or full != header:
+        buf = io.StringIO()
+        writer = csv.DictWriter(buf, fieldnames=full, restval="")
+        writer.writeheader()
+        writer.writerows(kept)
+        _write_atomic(path, buf.getvalue())
+    return {job_key(r) for r in kept}, full
 
 
 def run_study(config: StudyConfig, out: str | os.PathLike[str], backend: str = "local",
@@ -483,14 +565,15 @@ def run_study(config: StudyConfig, out: str | os.PathLike[str], backend: str = "
     before = study_seconds(out)
 
     def clock() -> None:
-        (out / TIMING).write_text(json.dumps(
-            {"seconds": before + time.perf_counter() - started}) + "\n", encoding="utf-8")
+        _write_atomic(out / TIMING, json.dumps({"seconds": before + time.perf_counter() - started}) + "\n")
 
     all_jobs = jobs(config, out)
     first_seed = min(config.seeds)
     rows_path = out / ROWS
-    old_rows = read_rows(rows_path)
-    done = {job_key(r) for r in old_rows}
+    from mm_phri_env.metrics import metric_columns
+
+    done, columns = _prepare_rows(
+        rows_path, [*KEY_COLUMNS, "trained_under", "error", *metric_columns(_joint_names(config))])
     todo = [j for j in all_jobs if job_key(j) not in done]
     tasks = [(j, _episode_path({**j, "_first_seed": first_seed}, out, config.save_episodes))
              for j in todo]
@@ -512,33 +595,30 @@ def run_study(config: StudyConfig, out: str | os.PathLike[str], backend: str = "
                                 refresh=False)
         bar.refresh()
 
+    finished: set[int] = set()
+
     def heard(i: int, k: int) -> None:
-        running[i] = max(running.get(i, 0), k)
-        show()
+        if i not in finished:  # a late message of a unit already written counts no more
+            running[i] = max(running.get(i, 0), k)
+            show()
 
     results = (_run_local(work, workers, heard) if backend == "local"
                else _run_ray(work, workers, address))
 
-    from mm_phri_env.metrics import metric_columns
-
     with rows_path.open("a", encoding="utf-8", newline="") as fh:
+        # every column a row has is in the header (extrasaction="raise": nothing dropped silently)
+        writer = csv.DictWriter(fh, fieldnames=columns, restval="")
         if rows_path.stat().st_size == 0:
-            columns = [*KEY_COLUMNS, "trained_under", "error", *metric_columns(_joint_names(config))]
-            writer = csv.DictWriter(fh, fieldnames=columns, restval="", extrasaction="ignore")
             writer.writeheader()
-        else:  # a study begun earlier: its own columns
-            with rows_path.open(encoding="utf-8") as rh:
-                columns = next(csv.reader(rh))
-            writer = csv.DictWriter(fh, fieldnames=columns, restval="", extrasaction="ignore")
-        for rows in results:
+        for i, rows in results:
             for row in rows:
                 writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
             fh.flush()
             os.fsync(fh.fileno())
             clock()
             written += len(rows)
-            keys = {job_key(r) for r in rows}
-            running.pop(next((i for i, u in enumerate(work) if job_key(u[0][0]) in keys), -1), None)
+            finished.add(i)
+            running.pop(i, None)
             show()
             if on_row is not None:
                 for row in rows:

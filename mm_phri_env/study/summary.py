@@ -82,8 +82,21 @@ def paired(a: np.ndarray, b: np.ndarray) -> dict[str, float] | None:
         else:
             lo = hi = m  # every difference equal: the mean is exact
         if np.any(d != 0):
-            p = float(stats.wilcoxon(d).pvalue)
+            p = signed_rank_p(d)
     return {"n": float(d.size), "mean": m, "lo": lo, "hi": hi, "p": p, "dz": dz}
+
+
+def signed_rank_p(d: np.ndarray) -> float:
+    """Two-sided Wilcoxon signed-rank p of paired differences ``d`` (zeros dropped).
+
+    The exact null distribution when it holds (no zeros, no tied |d|, n <= 50), else the normal
+    approximation with the tie correction, chosen here rather than left to scipy's "auto", whose
+    choice under ties differs between versions.
+    """
+    d = _profile("d", d)
+    nz = d[d != 0]
+    exact = nz.size == d.size and np.unique(np.abs(nz)).size == nz.size and nz.size <= 50
+    return float(stats.wilcoxon(d, method="exact" if exact else "approx").pvalue)
 
 
 def _fmt(v: float) -> str:
@@ -138,7 +151,7 @@ def censored_rank_test(time_a: np.ndarray, ok_a: np.ndarray, time_b: np.ndarray,
     big = 1.0 + 2.0 * float(np.max(np.abs(d[both]), initial=0.0))  # beyond every finite |Δ|
     d[~oa & ob] = big   # only a failed: a is slower
     d[oa & ~ob] = -big  # only b failed
-    p = float(stats.wilcoxon(d).pvalue) if d.size >= 2 and np.any(d != 0) else np.nan
+    p = signed_rank_p(d) if d.size >= 2 and np.any(d != 0) else np.nan
     return {"n": float(d.size), "both": float(both.sum()), "a_only_failed": float(np.sum(~oa & ob)),
             "b_only_failed": float(np.sum(oa & ~ob)), "p": p}
 
