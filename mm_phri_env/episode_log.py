@@ -154,6 +154,30 @@ class EpisodeLog:
 SETTLE_TIME = 5.0
 
 
+#: "Every row" (a slice), where the stepped rows are all of them.
+ALL = slice(None)
+#: Per-step fields read from the info at a step's start (log name → info key).
+_START_FIELDS = {"q": "q", "q_velocity": "q_velocity", "ee_pose": "ee_pose",
+                 "ee_velocity": "ee_velocity", "intended": "target"}
+#: Per-step fields read from the step's own info (log name → info key).
+_STEP_FIELDS = {"qdot": "qdot", "secondary": "secondary", "wrench": "wrench",
+                "sensed_wrench": "sensed_wrench", "manipulability": "manipulability",
+                "gamma": "gamma", "path_error": "path_error", "tracking_error": "tracking_error"}
+
+def _log(arrays: dict[str, np.ndarray], comps: dict[str, np.ndarray], robot: Any, dt: float,
+         seed: int, outcome: dict[str, Any], segments: np.ndarray, meta: dict[str, Any] | None
+         ) -> EpisodeLog:
+    """One episode's log from its per-step arrays (both recorders end here)."""
+    T = int(outcome["steps"])
+    arrays = {**arrays, "t": np.arange(T) * dt,
+              "segment": segments[np.minimum(np.arange(T), segments.shape[0] - 1)]}
+    full = {"control_dt": dt, "joint_names": list(robot.joint_names),
+            "n_platform": robot.n_platform, "manipulability_scale": robot.manipulability_scale,
+            "seed": int(seed), "outcome": outcome,
+            "n_segments": int(max(int(segments.max()) + 1, 1)), **(meta or {})}
+    return EpisodeLog({name: arrays[name] for name in FIELDS}, comps, full)
+
+
 def record_episode(env: Any, operator: Any, seed: int, meta: dict[str, Any] | None = None,
                    max_steps: int | None = None, frames: dict[int, np.ndarray] | None = None,
                    stop_at_path_end: bool = False) -> EpisodeLog:
@@ -193,7 +217,7 @@ def record_episode(env: Any, operator: Any, seed: int, meta: dict[str, Any] | No
     base = env.unwrapped
     obs, info = env.reset(seed=seed)
     operator.reset(info, np.random.default_rng(seed))
-    rows: dict[str, list] = {k: [] for k in FIELDS}
+    rows: dict[str, list] = {name: [] for name in (*_START_FIELDS, *_STEP_FIELDS, "reward")}
     comps: dict[str, list] = {}
     dt = float(info["control_dt"])
     segments = np.asarray(info["reference"]["segment"])
@@ -210,22 +234,11 @@ def record_episode(env: Any, operator: Any, seed: int, meta: dict[str, Any] | No
             break
         start = info
         obs, reward, terminated, truncated, info = env.step(operator.act(obs, start))
-        rows["t"].append(k * dt)
-        rows["q"].append(start["q"])
-        rows["q_velocity"].append(start["q_velocity"])
-        rows["ee_pose"].append(start["ee_pose"])
-        rows["ee_velocity"].append(start["ee_velocity"])
-        rows["intended"].append(start["target"])
-        rows["segment"].append(segments[min(k, segments.shape[0] - 1)])
-        rows["qdot"].append(info["qdot"])
-        rows["secondary"].append(info["secondary"])
-        rows["wrench"].append(info["wrench"])
-        rows["sensed_wrench"].append(info["sensed_wrench"])
-        rows["manipulability"].append(info["manipulability"])
-        rows["gamma"].append(info["gamma"])
+        for name, key in _START_FIELDS.items():
+            rows[name].append(start[key])
+        for name, key in _STEP_FIELDS.items():
+            rows[name].append(info[key])
         rows["reward"].append(reward)
-        rows["path_error"].append(info["path_error"])
-        rows["tracking_error"].append(info["tracking_error"])
         for name, value in info["reward_components"].items():
             comps.setdefault(name, []).append(value)
         k += 1
@@ -234,24 +247,9 @@ def record_episode(env: Any, operator: Any, seed: int, meta: dict[str, Any] | No
                    "truncated": bool(truncated), "steps": k}
         if terminated or truncated:
             break
-    robot = base.robot
-    full = {"control_dt": dt, "joint_names": list(robot.joint_names),
-            "n_platform": robot.n_platform, "manipulability_scale": robot.manipulability_scale,
-            "seed": int(seed), "outcome": outcome,
-            "n_segments": int(max(int(segments.max()) + 1, 1)), **(meta or {})}
-    return EpisodeLog({k: np.asarray(v) for k, v in rows.items()},
-                      {k: np.asarray(v) for k, v in comps.items()}, full)
-
-
-#: "Every row" (a slice), where the stepped rows are all of them.
-ALL = slice(None)
-#: Per-step fields read from the info at a step's start (log name → info key).
-_START_FIELDS = {"q": "q", "q_velocity": "q_velocity", "ee_pose": "ee_pose",
-                 "ee_velocity": "ee_velocity", "intended": "target"}
-#: Per-step fields read from the step's own info (log name → info key).
-_STEP_FIELDS = {"qdot": "qdot", "secondary": "secondary", "wrench": "wrench",
-                "sensed_wrench": "sensed_wrench", "manipulability": "manipulability",
-                "gamma": "gamma", "path_error": "path_error", "tracking_error": "tracking_error"}
+    return _log({name: np.asarray(v) for name, v in rows.items()},
+                {name: np.asarray(v) for name, v in comps.items()}, base.robot, dt, seed, outcome,
+                segments, meta)
 
 
 def record_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str, Any]] | None = None,
@@ -333,7 +331,6 @@ def iter_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str,
             blocks.append(np.zeros((BLOCK, N, *v.shape[1:])))
         blocks[k // BLOCK][k % BLOCK, rows] = v if rows is ALL else v[rows]
 
-    current = {key: np.array(info[key], dtype=np.float64) for key in _START_FIELDS.values()}
     seen: dict[str, Any] = info  # what the operator reads: each row's latest info (a finished row's last)
     done = np.zeros(N, dtype=bool)
     steps = np.zeros(N, dtype=np.int64)
@@ -344,8 +341,8 @@ def iter_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str,
         live = ~done
         rows: Any = ALL if not done.any() else np.flatnonzero(live)
         actions = np.asarray(operator.act(obs, seen), dtype=np.float64)
-        for name, key in _START_FIELDS.items():
-            keep(store, name, k, current[key], rows)
+        for name, key in _START_FIELDS.items():  # the state at the step's start: the last info's
+            keep(store, name, k, seen[key], rows)
         obs, reward, terminated, truncated, step_info = vec_env.step(
             actions, active=None if rows is ALL else live)
         for name, key in _STEP_FIELDS.items():
@@ -360,8 +357,6 @@ def iter_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str,
         else:
             for key, value in seen.items():
                 value[rows] = step_info[key] if rows is ALL else step_info[key][rows]
-        for key in _START_FIELDS.values():
-            current[key][rows] = step_info[key] if rows is ALL else step_info[key][rows]
         steps[rows] += 1
         ended = np.flatnonzero(live & (terminated | truncated))
         if max_steps is not None and k + 1 == max_steps:
@@ -374,7 +369,6 @@ def iter_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str,
         if ended.size and on_done is not None:
             on_done(int(done.sum()))
         k += 1
-    robot = base.robot
 
     def row(blocks: list[np.ndarray], i: int, T: int) -> np.ndarray:
         return np.concatenate([b[:, i] for b in blocks[: -(-T // BLOCK)]])[:T]
@@ -382,14 +376,8 @@ def iter_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str,
     def cut() -> Iterator[EpisodeLog]:  # every episode has run: the logs, one at a time
         for i in range(N):
             T = int(steps[i])
-            seg = segments[i]
-            arrays = {name: row(blocks, i, T) for name, blocks in store.items()}
-            arrays["t"] = np.arange(T) * dt
-            arrays["segment"] = seg[np.minimum(np.arange(T), seg.shape[0] - 1)].astype(np.float64)
-            full = {"control_dt": dt, "joint_names": list(robot.joint_names),
-                    "n_platform": robot.n_platform, "manipulability_scale": robot.manipulability_scale,
-                    "seed": int(seeds[i]), "outcome": outcome[i],
-                    "n_segments": int(max(int(seg.max()) + 1, 1)), **metas[i]}
-            yield EpisodeLog(arrays, {name: row(blocks, i, T) for name, blocks in comps.items()}, full)
+            yield _log({name: row(blocks, i, T) for name, blocks in store.items()},
+                       {name: row(blocks, i, T) for name, blocks in comps.items()},
+                       base.robot, dt, seeds[i], outcome[i], segments[i], metas[i])
 
     return cut()

@@ -13,6 +13,7 @@ and :func:`_run_local`).
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
@@ -236,18 +237,16 @@ def run_unit(tasks: list[tuple[dict[str, Any], str | None]],
     the unit's episodes have ended (for a progress bar).
     """
     if len(tasks) > 1:
-        try:
+        with contextlib.suppress(Exception):  # an episode raised: find it, one episode at a time
             return run_group(tasks, on_done)
-        except Exception:  # find the episode at fault below
-            pass
     rows: list[dict[str, Any]] = []
     for job, path in tasks:
-        if on_done is not None and rows:
-            on_done(len(rows))
         try:
             rows.append(run_job(job, path))
         except Exception as err:  # recorded as the job's failed row
             rows.append(failed_row(job, f"{type(err).__name__}: {err}"))
+        if on_done is not None:
+            on_done(len(rows))
     return rows
 
 

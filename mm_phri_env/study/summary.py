@@ -77,7 +77,7 @@ def paired(a: np.ndarray, b: np.ndarray) -> dict[str, float] | None:
     if d.size >= 2:
         sd = float(d.std(ddof=1))
         if sd > 0:
-            lo, hi = (float(v) for v in stats.t.interval(0.95, d.size - 1, loc=m, scale=stats.sem(d)))
+            _, lo, hi = mean_ci(d)  # type: ignore[misc]
             dz = m / sd
         else:
             lo = hi = m  # every difference equal: the mean is exact
@@ -164,15 +164,16 @@ class _Notes:
     def __init__(self) -> None:
         self.reasons: list[str] = []
 
+    def _mark(self, i: int) -> str:
+        return self.MARKS[i] if i < len(self.MARKS) else f"[{i + 1}]"
+
     def dash(self, reason: str) -> str:
         if reason not in self.reasons:
             self.reasons.append(reason)
-        i = self.reasons.index(reason)
-        return "–" + (self.MARKS[i] if i < len(self.MARKS) else f"[{i + 1}]")
+        return "–" + self._mark(self.reasons.index(reason))
 
     def lines(self) -> list[str]:
-        return ["", *(f"{self.MARKS[i] if i < len(self.MARKS) else f'[{i + 1}]'} {r}"
-                      for i, r in enumerate(self.reasons))] if self.reasons else []
+        return ["", *(f"{self._mark(i)} {r}" for i, r in enumerate(self.reasons))] if self.reasons else []
 
 
 def wilson(successes: int, n: int) -> tuple[float, float, float]:
