@@ -37,6 +37,7 @@ from typing import TYPE_CHECKING, Any
 import mujoco
 import numpy as np
 from numba import njit
+from numba.typed import List
 
 from mm_phri_env._validation import as_real_array
 from mm_phri_env.control.admittance import AdmittanceController
@@ -47,6 +48,8 @@ from mm_phri_env.redundancy import KernelResolver
 from mm_phri_env.redundancy import _kernels as K
 from mm_phri_env.redundancy.base import UNFIT_MESSAGE
 from mm_phri_env.rewards import HUGE_SPEED
+from mm_phri_env.sim import _mujoco_calls
+from mm_phri_env.sim._mujoco_calls import physics_rows, physics_stage
 from mm_phri_env.sim.base_models import IdealBase, LaggedBase
 from mm_phri_env.sim.mobile_ur10e_plant import MobileUR10ePlant, draw_wheels, ft_exchange, pose_wheels
 from mm_phri_env.sim.mujoco_plant import MujocoPlant, PlanarPlant
@@ -600,6 +603,36 @@ def observe_rows(
                                  obs64[k])
 
 
+@njit(cache=True)
+def _list_of(a):  # pragma: no cover - compiled
+    """A typed list holding ``a`` (made here, in a cached kernel, so no process compiles it)."""
+    out = List()
+    out.append(a)
+    return out
+
+
+@njit(cache=True)
+def _list_append(lst, a):  # pragma: no cover - compiled
+    lst.append(a)
+
+
+@njit(cache=True)
+def _list_set(lst, i, a):  # pragma: no cover - compiled
+    lst[i] = a
+
+
+def typed_list(arrays: list[np.ndarray]) -> Any:
+    """A numba typed list of ``arrays`` (all of one type), built by cached kernels.
+
+    numba's own Python-side ``List()``, ``append`` and ``__setitem__`` compile their helpers
+    afresh in every process (about two seconds for a vector env's lists); these are cached.
+    """
+    out = _list_of(arrays[0])
+    for a in arrays[1:]:
+        _list_append(out, a)
+    return out
+
+
 def pack_settings(wrench_scale: np.ndarray, weight: np.ndarray, bias: np.ndarray,
                   coefficients: np.ndarray, sw_params: np.ndarray, ctrl_lower: np.ndarray,
                   ctrl_upper: np.ndarray, scalars: tuple[float, ...], ints: tuple[int, ...],
@@ -819,6 +852,10 @@ class FastPath:
         self._b_limits = (_floats(env.robot.q_lower), _floats(env.robot.q_upper))
         self._b_model = model
         self._b_data = data
+        self._b_model_addr, self._b_data_addr = model._address, data._address
+        #: MuJoCo's calls from compiled code, where the plant steps as MujocoPlant does
+        self._compiled_physics = (_mujoco_calls.AVAILABLE
+                                  and type(plant).step_unchecked is MujocoPlant.step_unchecked)
         self._b_xmat = data.site_xmat[plant._ee_site]
         self._b_quat = np.zeros(4)
         self._b_vel6 = np.zeros(6)
@@ -939,10 +976,15 @@ class FastPath:
                         *self._b_sw, steer, wheel, heading, *self._b_ctrl, visual,
                         self._b_model.body_quat,
                         self._b_wheel_radius, env.control_dt, ctl[self._in_cmd])
-        plant.step_unchecked(env.frame_skip)  # MuJoCo's calls only
-        if not self._planar:
-            mujoco.mju_mat2Quat(self._b_quat, self._b_xmat)
-        _object_velocity(self._b_model, self._b_data, _SITE, self._b_site, self._b_vel6, 0)
+        if self._compiled_physics:  # MuJoCo's calls only
+            physics_stage(self._b_model_addr, self._b_data_addr, env.frame_skip, plant._acc_stage,
+                          not self._planar, self._b_site, self._b_post[5], self._b_quat,
+                          self._b_vel6)
+        else:
+            plant.step_unchecked(env.frame_skip)
+            if not self._planar:
+                mujoco.mju_mat2Quat(self._b_quat, self._b_xmat)
+            _object_velocity(self._b_model, self._b_data, _SITE, self._b_site, self._b_vel6, 0)
         task = env.task
         out = np.empty(self._obs_size)
         obs = np.empty(self._obs_len, dtype=np.float32)
@@ -1027,8 +1069,6 @@ class FastRows:
     """
 
     def __init__(self, fasts: list[FastPath]) -> None:
-        from numba.typed import List
-
         for f in fasts:
             if not f._bound:
                 f.bind()
@@ -1060,12 +1100,7 @@ class FastRows:
         #: where each quantity lies in the control rows and observe rows (FastPath's slices)
         self.in_control, self.in_cmd, self.in_out = f0._in_control, f0._in_cmd, f0._in_out
 
-        def typed(arrays: list[np.ndarray]) -> Any:
-            out = List()
-            for a in arrays:
-                out.append(a)
-            return out
-
+        typed = typed_list
         e = np.zeros(0)
         self._ctrls = typed([f._b_ctrl[2] for f in fasts])
         self._qposs = typed([f._b_post[0] for f in fasts])
@@ -1097,16 +1132,23 @@ class FastRows:
         self._xmat_rows = [f._b_xmat for f in fasts]
         # what the loop of MuJoCo's calls needs per sub-env, in one tuple
         self._calls = [(p.step_unchecked, f._b_model, f._b_data, self._vel6_rows[i],
-                        self._quat_rows[i], self._xmat_rows[i], self._tasks[i])
+                        self._quat_rows[i], self._xmat_rows[i])
                        for i, (p, f) in enumerate(zip(self._plants, fasts, strict=True))]
+        # MuJoCo's calls from a compiled loop, where every plant steps as MujocoPlant does
+        self._compiled_physics = all(f._compiled_physics for f in fasts)
+        self._model_addrs = np.array([f._b_model._address for f in fasts], dtype=np.intp)
+        self._data_addrs = np.array([f._b_data._address for f in fasts], dtype=np.intp)
+        self._acc_stages = np.array([p._acc_stage for p in self._plants], dtype=np.bool_)
 
     def rebind(self, i: int) -> None:
         """Fetch sub-env ``i``'s new path after its reset (its fast path is bound by the reset)."""
         f = self._fasts[i]
-        self._t_poss[i], self._t_corners[i], self._t_poses[i] = f._b_task[:3]
+        for lst, a in zip((self._t_poss, self._t_corners, self._t_poses), f._b_task[:3],
+                          strict=True):
+            _list_set(lst, i, a)
         self._lag_fresh[i] = True
         if self._ur10e:
-            self._tares[i] = self._plants[i]._tare  # taken afresh by the reset
+            _list_set(self._tares, i, self._plants[i]._tare)  # taken afresh by the reset
 
     def control(self, idx: np.ndarray, actions: np.ndarray, noises: np.ndarray,
                 filts: np.ndarray, adm_xs: np.ndarray, adm_vs: np.ndarray,
@@ -1142,7 +1184,7 @@ class FastRows:
                 v = bm._velocity
                 if v is None:  # LaggedBase starts its lag state on the first command
                     v = bm._velocity = np.zeros(n_p)
-                self._lag_vs[i] = v
+                _list_set(self._lag_vs, i, v)
                 self._lag_fresh[i] = False
             if self._lag[1] != 0.0:  # each sub-env's own generator, after its sensor noise
                 slips = np.array([bms[i]._rng.standard_normal(n_p) for i in idx.tolist()])
@@ -1161,21 +1203,23 @@ class FastRows:
                        self._steers, self._wheels, self._headings, *limits, self._ctrls, *acts,
                        self._visuals, self._body_quats, self._wheel_radius, self._dt, cmd)
         ctl[:, self.in_cmd] = cmd
-        calls, skip, site = self._calls, self._skip, self._site
+        skip, site = self._skip, self._site
         spatial = not self._planar
-        objvel, SITE, mat2quat = _object_velocity, _SITE, mujoco.mju_mat2Quat
-        reached_l: list[int] = []
-        steps_l: list[int] = []
-        add_reached, add_step = reached_l.append, steps_l.append
-        for i in idx.tolist():
-            physics, model, data, vel6, quat, xmat, task = calls[i]
-            physics(skip)
-            if spatial:
-                mat2quat(quat, xmat)
-            objvel(model, data, SITE, site, vel6, 0)
-            add_reached(task._reached)
-            add_step(task._step + 1)
-        reached = np.array(reached_l, dtype=np.int64)
+        rows = idx.tolist()
+        if self._compiled_physics:
+            physics_rows(idx, self._model_addrs, self._data_addrs, skip, self._acc_stages, spatial,
+                         site, self._xmats, self._quats, self._vel6s)
+        else:  # through the bindings, row by row: the same calls
+            calls = self._calls
+            objvel, SITE, mat2quat = _object_velocity, _SITE, mujoco.mju_mat2Quat
+            for i in rows:
+                physics, model, data, vel6, quat, xmat = calls[i]
+                physics(skip)
+                if spatial:
+                    mat2quat(quat, xmat)
+                objvel(model, data, SITE, site, vel6, 0)
+        steps_l = [tasks[i]._step + 1 for i in rows]
+        reached = np.array([tasks[i]._reached for i in rows], dtype=np.int64)
         steps = np.array(steps_l, dtype=np.int64)
         block = np.empty((K, self._width))
         packed = np.empty(K, dtype=np.int64)
