@@ -16,6 +16,10 @@ Every simulated person pushes through the same body, over rows of people: the sc
    included.
 
 Each row draws its standard normals from its own generator, a block at a time.
+
+The step runs as one compiled kernel over the rows (:func:`agents._kernels.push_rows`); the numpy
+code of this module stays as its reference (``compiled=False``), which the kernel equals bit for
+bit (tested).
 """
 
 from __future__ import annotations
@@ -25,7 +29,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from agents.fatigue import ThreeCompartmentFatigue
+from agents._kernels import push_rows
+from agents.fatigue import REST_LOAD, ThreeCompartmentFatigue
 
 #: Steps of random numbers a person draws at once (its stream is the same however it is consumed).
 BLOCK = 256
@@ -73,11 +78,14 @@ class Body:
         on: Each feature switch as an (N,) boolean array.
         linear: Which task axes are forces (True) or torques (False), (n_task,).
         control_dt: Control period [s].
+        compiled: Step through the compiled kernel (True) or this module's numpy code, its
+            reference (False); the two agree bit for bit.
     """
 
     def __init__(self, p: dict[str, np.ndarray], on: dict[str, np.ndarray], linear: np.ndarray,
-                 control_dt: float) -> None:
+                 control_dt: float, compiled: bool = True) -> None:
         self._p, self._on = p, on
+        self.compiled = bool(compiled)
         self.n = int(p["max_force"].shape[0])
         self.linear = np.asarray(linear, dtype=bool)
         self.k = int(self.linear.shape[0])
@@ -119,6 +127,9 @@ class Body:
         self._ptr = np.full(N, BLOCK, dtype=np.int64)
         self._gens: list[np.random.Generator | None] = [None] * N
         self._last = np.zeros((N, k))
+        # the tremor's wander coefficients per control step (as _tremor computes them)
+        self._rf = math.exp(-self.dt / TREMOR_FREQUENCY_TIME)
+        self._ra = math.exp(-self.dt / TREMOR_AMPLITUDE_TIME)
 
     def reset_rows(self, rows: np.ndarray, gens: Sequence[np.random.Generator],
                    phase: np.ndarray, wander: np.ndarray) -> None:
@@ -154,6 +165,28 @@ class Body:
 
     def push(self, meant: np.ndarray) -> np.ndarray:
         """One control step of every row: the force meant (N, n_task) → the force pushed with."""
+        if not self.compiled:
+            return self._push_reference(meant)
+        self.fill()
+        force = np.array(meant, dtype=np.float64)  # limited in place by the kernel
+        out = np.empty((self.n, self.k))
+        push_rows(force, out, *self.kernel_args())
+        self._last = out
+        return out
+
+    def kernel_args(self) -> tuple:
+        """The body's arguments of :func:`agents._kernels.push_row` (after ``out``), as they are now."""
+        p, on, fat = self._p, self._on, self.fatigue
+        return (self.linear, *self._vcap, self._max_force, self._max_torque,
+                p["max_voluntary_force"], fat._pools, fat.recruitment_gain, fat.fatigue_rate,
+                fat.recovery_rate, fat.rest_recovery, REST_LOAD, on["fatigue"], self.dt,
+                self._block, self._ptr, on["noise"], self._state, self._alpha, self._floor,
+                self._slope, self._dfreq, self._amod, self._phase, self._rf, self._ra,
+                p["tremor_bandwidth"], TREMOR_AMPLITUDE_SD, p["tremor_frequency"],
+                self.tremor_amplitude)
+
+    def _push_reference(self, meant: np.ndarray) -> np.ndarray:
+        """:meth:`push` in numpy (the kernel's reference)."""
         lin = self.linear
         force = limit_rows(meant, lin, *self._vcap)
         load = np.sqrt(np.sum(force[:, lin] ** 2, axis=1)) / self._p["max_voluntary_force"]
@@ -167,14 +200,18 @@ class Body:
         self._last = out
         return out
 
-    def _draw(self) -> np.ndarray:
-        """This step's standard normals (N, width): each row from its own stream, a block at a time."""
+    def fill(self) -> None:
+        """Draw a new block of standard normals for every row that has used up its block."""
         empty = np.flatnonzero(self._ptr >= BLOCK)
         for r in empty:
             g = self._gens[r]
             assert g is not None, "reset_rows first"
             self._block[r] = g.standard_normal((BLOCK, self._width))
         self._ptr[empty] = 0
+
+    def _draw(self) -> np.ndarray:
+        """This step's standard normals (N, width): each row from its own stream, a block at a time."""
+        self.fill()
         z = self._block[np.arange(self.n), self._ptr]
         self._ptr += 1
         return z

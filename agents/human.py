@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from agents import _kernels
 from agents.body import Body
 from agents.fatigue import ThreeCompartmentFatigue
 from agents.intention import ReachPlanner, corner_rests
@@ -275,14 +276,19 @@ class ScriptedOperator:
     single person is N = 1 of the same code, and row i of N behaves bit for bit as a single
     operator of model i would.
 
+    Each step runs as two compiled kernels over the rows (:mod:`agents._kernels`); the numpy code
+    of :meth:`_act_reference` is their reference, and the two agree bit for bit (tested).
+
     Args:
         models: The person (default: :class:`HumanModel` defaults) or a sequence of people.
+        compiled: Act through the compiled kernels (True) or the numpy reference (False).
 
     Raises:
         InvalidParameterError: if a model is not a HumanModel, or the sequence is empty.
     """
 
-    def __init__(self, models: HumanModel | Sequence[HumanModel] | None = None) -> None:
+    def __init__(self, models: HumanModel | Sequence[HumanModel] | None = None,
+                 compiled: bool = True) -> None:
         if models is None:
             models = HumanModel()
         self._single = isinstance(models, HumanModel)
@@ -293,6 +299,7 @@ class ScriptedOperator:
                 f"models must be a HumanModel or a non-empty sequence of them, got {models!r:.80}")
         self.models: tuple[HumanModel, ...] = tuple(people)
         self.n = len(people)
+        self.compiled = bool(compiled)
         self._ready = False
         self._reset_info: dict[str, Any] | None = None
         self._episodes = np.zeros(self.n, dtype=np.int64)
@@ -411,9 +418,16 @@ class ScriptedOperator:
         self._refs: list[tuple[np.ndarray, np.ndarray] | None] = [None] * N
         self.planner = ReachPlanner(N, "planar" if self._planar else "spatial")
         #: The muscles and hands of the rows (shared with the learned person's limb).
-        self.body = Body(p, on, lin, self._dt)
+        self.body = Body(p, on, lin, self._dt, compiled=self.compiled)
         self._vcap_force = self.body.voluntary_force
         self._last_intended = np.zeros((N, L))
+        # the compiled step's work arrays, and the rows that follow the reference
+        d = self._d
+        self._work = (np.zeros((N, L)), np.zeros((N, k)), np.zeros(N, dtype=np.int64), np.zeros(N),
+                      np.zeros((N, d)), np.zeros((N, d)), np.zeros((N, d)), np.zeros(N),
+                      np.zeros(N, dtype=np.int64))
+        self._ref_rows = np.flatnonzero(~on["intention"])
+        self._ref_now = (np.zeros((N, L)), np.zeros((N, k)))
 
     def _reset_rows(self, rows: np.ndarray, infos: list[dict[str, Any]],
                     gens: list[np.random.Generator]) -> None:
@@ -504,12 +518,51 @@ class ScriptedOperator:
             # the vector env reset these rows (autoreset): they start a new episode
             mask = np.asarray(info.get("_reference", np.ones(self.n, dtype=bool)), dtype=bool)
             self.reset_rows(np.flatnonzero(mask), info)
-        N, k, L, d = self.n, self._k, self._L, self._d
+        N, k, L = self.n, self._k, self._L
+        ee = np.ascontiguousarray(info["ee_pose"], dtype=np.float64).reshape(N, L)
+        vel = info.get("ee_velocity")
+        vel = np.zeros((N, k)) if vel is None else np.ascontiguousarray(
+            vel, dtype=np.float64).reshape(N, k)
+        action = self._act_compiled(ee, vel) if self.compiled else self._act_reference(ee, vel)
+        return action[0] if self._single else action
+
+    def _act_compiled(self, ee: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """:meth:`act`'s step through the kernels: (N, n_task) float32 actions."""
+        N, k, d = self.n, self._k, self._d
+        on, pl, body = self._on, self.planner, self.body
+        seen_pose, seen_vel, back, t, x, v, a, to_corner, codes = self._work
+        _kernels.perceive_plan_rows(
+            ee, vel, self._seen_pose, self._seen_vel, self._w, self._lag, self._step, self._dt,
+            self._force_plan, body.fatigue._pools, on["fatigue"], pl.force, pl.corners, pl.k,
+            pl.count, pl.rest, pl.t0, pl.T, pl.coef, pl.settle_distance, pl.settle_speed,
+            pl.replan_distance, pl.last_replan, pl.min_duration, on["intention"], seen_pose,
+            seen_vel, back, t, x, v, a, to_corner, codes)
+        if codes.any():  # a row moves on to its next corner or re-plans (in numpy: rare)
+            x, v, a = pl.carry_out(codes == _kernels.MOVE_ON, codes == _kernels.REPLAN, t,
+                                   seen_pose[:, :d], x, v, a, to_corner)
+            x, v, a = (np.ascontiguousarray(u) for u in (x, v, a))
+        ref_pose, ref_vel = self._ref_now
+        for r in self._ref_rows:  # the rows without intention follow the reference
+            ref = self._refs[r]
+            assert ref is not None, "reset() sets every row's reference"
+            i = min(int(self._step[r]) + 1, ref[0].shape[0] - 1)
+            ref_pose[r], ref_vel[r] = ref[0][i], ref[1][i]
+        body.fill()
+        action = np.empty((N, k), dtype=np.float32)
+        last = np.empty((N, k))
+        _kernels.hand_body_rows(
+            x, v, a, pl.corners, pl.k, d, on["intention"], ref_pose, ref_vel, self._w, back,
+            self._int_pose, self._int_vel, on["pacing"], seen_pose, seen_vel, self._K, self._D,
+            self._M, self._C, self._last_intended, self._step, self._scale, action, last,
+            *body.kernel_args())
+        body._last = last
+        return action
+
+    def _act_reference(self, ee: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """:meth:`act`'s step in numpy (the kernels' reference): (N, n_task) float32 actions."""
+        N, k, d = self.n, self._k, self._d
         on = self._on
         ar = np.arange(N)
-        ee = np.asarray(info["ee_pose"], dtype=np.float64).reshape(N, L)
-        vel = info.get("ee_velocity")
-        vel = np.zeros((N, k)) if vel is None else np.asarray(vel, dtype=np.float64).reshape(N, k)
         # 1. perception: write this step into the rings, read the one reaction_delay ago
         S = self._ring
         w = (self._w + 1) % S
@@ -551,8 +604,7 @@ class ScriptedOperator:
         out = self.body.push(force)
         self._last_intended = target
         self._step += 1
-        action = np.clip(out / self._scale, -1.0, 1.0).astype(np.float32)
-        return action[0] if self._single else action
+        return np.clip(out / self._scale, -1.0, 1.0).astype(np.float32)
 
     def _orient_update(self) -> None:
         """The orientation each row holds: the one of the corner its reach heads for."""

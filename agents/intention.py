@@ -298,15 +298,27 @@ class ReachPlanner:
         move_on = (active & done & (self.k < self.count - 1) & (to_corner < self.settle_distance)
                    & (speed < self.settle_speed))
         x, v, a = self.intended(t)
+        stray = np.sqrt(np.sum((p - x) ** 2, axis=-1))
+        replan = (active & ~move_on & (stray > self.replan_distance)
+                  & (t - self.last_replan >= self.min_duration) & (t - self.t0 >= self.min_duration))
+        return self.carry_out(move_on, replan, t, p, x, v, a, to_corner)
+
+    def carry_out(self, move_on: np.ndarray, replan: np.ndarray, t: np.ndarray, p: np.ndarray,
+                  x: np.ndarray, v: np.ndarray, a: np.ndarray, to_corner: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Carry out :meth:`update`'s decisions, taken on the state before any of them.
+
+        ``move_on`` and ``replan`` (N,) bool: the rows that start their next reach and those that
+        re-plan the current one; ``p`` (N, d) the perceived position, ``x, v, a`` the intention at
+        ``t`` before the decisions and ``to_corner`` (N,) the distance to the corner. Returns the
+        intention at ``t`` after them.
+        """
         if move_on.any():
             r = np.flatnonzero(move_on)
             for i in r:
                 self.corner_errors[i].append(float(to_corner[i]))
             self.k[r] += 1
             self._plan(r, x[r], v[r], a[r], x[r], t[r])
-        stray = np.sqrt(np.sum((p - x) ** 2, axis=-1))
-        replan = (active & ~move_on & (stray > self.replan_distance)
-                  & (t - self.last_replan >= self.min_duration) & (t - self.t0 >= self.min_duration))
         if replan.any():
             r = np.flatnonzero(replan)
             self._plan(r, x[r], v[r], a[r], p[r], t[r])

@@ -1,3 +1,4 @@
+import dataclasses
 import itertools
 
 import gymnasium as gym
@@ -376,6 +377,69 @@ def test_n_people_in_rows_act_bit_for_bit_as_n_single_people_through_resets():
             states[i] = [o, info, term or trunc]
         obs, rewards, term, trunc, infos = vec.step(actions)
     assert resets >= N
+
+
+@pytest.mark.parametrize(("env_id", "steps"), [("mm_phri_env/PlanarMM-v0", 1200),
+                                               ("mm_phri_env/MobileUR10e-v0", 600)])
+def test_the_compiled_person_is_its_numpy_reference_bit_for_bit(env_id, steps):
+    import mm_phri_env.envs.vector  # noqa: F401
+
+    # every profile, each feature off alone, all off, and a hard-pushing person the ceiling clips
+    users = [u for p in ("expert", "novice", "elderly", "impaired") for u in sample_population(1, 3, p)]
+    users += [users[1].without(f) for f in FEATURES] + [users[2].without(*FEATURES)]
+    users += [dataclasses.replace(users[3], stiffness=4000.0, max_force=25.0, seed=9),
+              dataclasses.replace(users[0], replan_distance=0.01, seed=10)]  # one who re-plans
+    N = len(users)
+    vec = gym.make_vec(env_id, num_envs=N, vectorization_mode="vector_entry_point",
+                       max_episode_steps=steps)
+    obs, infos = vec.reset(seed=list(range(N)))
+    fast, ref = ScriptedOperator(users), ScriptedOperator(users, compiled=False)
+    fast.reset(infos, [np.random.default_rng(s) for s in range(N)])
+    ref.reset(infos, [np.random.default_rng(s) for s in range(N)])
+    clipped = replans = moves = 0
+    for _ in range(steps + 100):  # through the autoresets of every row
+        a = fast.act(obs, infos)
+        np.testing.assert_array_equal(a, ref.act(obs, infos))
+        np.testing.assert_array_equal(fast.last_force, ref.last_force)
+        np.testing.assert_array_equal(fast.last_intended, ref.last_intended)
+        d = 2 if "Planar" in env_id else 3
+        clipped = max(clipped, float(np.linalg.norm(fast.last_force[N - 2, :d])))
+        replans = max(replans, int(fast.replans.sum()))
+        moves = max(moves, sum(map(len, fast.corner_errors)))
+        obs, _, _, _, infos = vec.step(a)
+    np.testing.assert_array_equal(fast.fatigue_capacity, ref.fatigue_capacity)
+    np.testing.assert_array_equal(fast.replans, ref.replans)
+    assert fast.corner_errors == ref.corner_errors
+    assert replans > 0 and moves > 0  # both of the planner's rare paths ran
+    assert clipped >= fast.body.voluntary_force[N - 2]  # the hard pusher pushed at its ceiling
+    vec.close()
+
+
+def test_the_compiled_body_is_its_numpy_reference_bit_for_bit():
+    from agents.body import Body
+    from agents.human import PARAMETERS
+
+    users = [u for p in ("expert", "elderly", "impaired") for u in sample_population(2, 1, p)]
+    users[0] = users[0].without("noise", "fatigue")
+    p = {f: np.array([getattr(u, f) for u in users], dtype=np.float64) for f in PARAMETERS}
+    on = {f: np.array([getattr(u, f) for u in users], dtype=bool) for f in FEATURES}
+    lin = np.array([True, True, True, False, False, False])
+    bodies = [Body(p, on, lin, DT, compiled=c) for c in (True, False)]
+    rows = np.arange(len(users))
+    for b in bodies:
+        b.reset_rows(rows, [np.random.default_rng(i) for i in rows],
+                     np.random.default_rng(7).uniform(0, 6, (len(users), 3)),
+                     np.random.default_rng(8).standard_normal((len(users), 2, 3)))
+    rng = np.random.default_rng(0)
+    for _ in range(700):  # past two blocks of random numbers, and into fatigue and the ceilings
+        meant = rng.normal(0.0, 60.0, (len(users), 6)) + 40.0
+        keep = meant.copy()
+        out = [b.push(meant) for b in bodies]
+        np.testing.assert_array_equal(meant, keep)  # the caller's force is not touched
+        np.testing.assert_array_equal(out[0], out[1])
+        np.testing.assert_array_equal(bodies[0].muscle_force, bodies[1].muscle_force)
+    np.testing.assert_array_equal(bodies[0].capacity(), bodies[1].capacity())
+    assert bodies[0].capacity().min() < 0.95  # they tired
 
 
 def test_every_person_has_its_own_stream():
