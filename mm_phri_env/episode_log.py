@@ -324,13 +324,18 @@ def iter_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str,
     store: dict[str, list[np.ndarray]] = {}  # name → blocks of (BLOCK, N, ...)
     comps: dict[str, list[np.ndarray]] = {}
 
-    def keep(target: dict[str, list[np.ndarray]], name: str, k: int, value: Any, rows: Any) -> None:
-        v = np.asarray(value)
-        blocks = target.setdefault(name, [])
+    def keep(target: dict[str, list[np.ndarray]], name: str, k: int, rows: Any, value: Any) -> None:
+        v = np.asarray(value)  # the rows stepped at step k, in order
+        blocks = target.get(name)
+        if blocks is None:
+            blocks = target[name] = []
         if k // BLOCK == len(blocks):
             blocks.append(np.zeros((BLOCK, N, *v.shape[1:])))
-        blocks[k // BLOCK][k % BLOCK, rows] = v if rows is ALL else v[rows]
+        blocks[k // BLOCK][k % BLOCK, rows] = v
 
+    # the vector env's own lean step where nothing wraps it (the same step, without Gymnasium's
+    # info: tested equal), else the public one
+    lean = vec_env is base
     seen: dict[str, Any] = info  # what the operator reads: each row's latest info (a finished row's last)
     done = np.zeros(N, dtype=bool)
     steps = np.zeros(N, dtype=np.int64)
@@ -342,28 +347,37 @@ def iter_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str,
         rows: Any = ALL if not done.any() else np.flatnonzero(live)
         actions = np.asarray(operator.act(obs, seen), dtype=np.float64)
         for name, key in _START_FIELDS.items():  # the state at the step's start: the last info's
-            keep(store, name, k, seen[key], rows)
-        obs, reward, terminated, truncated, step_info = vec_env.step(
-            actions, active=None if rows is ALL else live)
+            keep(store, name, k, rows, seen[key] if rows is ALL else seen[key][rows])
+        active = None if rows is ALL else live
+        if lean:
+            obs, reward, terminated, truncated, _, values, terms = base.step_rows(actions, active)
+        else:
+            obs, reward, terminated, truncated, step_info = vec_env.step(actions, active=active)
+            values = {key: value if rows is ALL else value[rows]
+                      for key, value in step_info.items()
+                      if not key.startswith("_") and key != "reward_components"}
+            terms = {name: value if rows is ALL else value[rows]
+                     for name, value in step_info["reward_components"].items()
+                     if not name.startswith("_")}
         for name, key in _STEP_FIELDS.items():
-            keep(store, name, k, step_info[key], rows)
-        keep(store, "reward", k, reward, rows)
-        for name, value in step_info["reward_components"].items():
-            if not name.startswith("_"):
-                keep(comps, name, k, value, rows)
+            keep(store, name, k, rows, values[key])
+        keep(store, "reward", k, rows, reward if rows is ALL else reward[rows])
+        for name, value in terms.items():
+            keep(comps, name, k, rows, value)
         if k == 0:  # from now on the operator reads each row's latest step info, kept in place
-            seen = {key: np.array(value) for key, value in step_info.items()
-                    if not key.startswith("_") and key != "reward_components"}
+            seen = {key: np.array(value) for key, value in values.items()}
+        elif rows is ALL:
+            seen = values
         else:
             for key, value in seen.items():
-                value[rows] = step_info[key] if rows is ALL else step_info[key][rows]
+                value[rows] = values[key]
         steps[rows] += 1
         ended = np.flatnonzero(live & (terminated | truncated))
         if max_steps is not None and k + 1 == max_steps:
             ended = np.flatnonzero(live)
         for e in ended:
-            outcome[e] = {"is_success": bool(step_info["is_success"][e]),
-                          "unrecoverable": bool(step_info["unrecoverable"][e]),
+            outcome[e] = {"is_success": bool(seen["is_success"][e]),
+                          "unrecoverable": bool(seen["unrecoverable"][e]),
                           "truncated": bool(truncated[e]), "steps": int(steps[e])}
         done[ended] = True
         if ended.size and on_done is not None:

@@ -53,3 +53,29 @@ def test_record_episodes_refuses_what_is_not_one_per_row():
         record_episodes(vec, people, [0, 1], on_done=3)
     with pytest.raises(InvalidTypeError, match="reset"):
         record_episodes(vec, object(), [0, 1])
+
+
+class _Forwarding(gym.vector.VectorWrapper):
+    """A wrapper that passes ``active`` on: iter_episodes then takes the env's public step."""
+
+    def step(self, actions, active=None):
+        return self.env.step(actions, active=active)
+
+
+def test_the_lean_step_logs_what_the_public_step_logs():
+    people = sample_population(3, 5, "novice")
+    seeds = [1, 2, 3]
+
+    def make():
+        return gym.make_vec("mm_phri_env/PlanarMM-v0", num_envs=3, vectorization_mode="vector_entry_point",
+                            task="random-reach", max_episode_steps=900)
+
+    lean = record_episodes(make(), ScriptedOperator(people), seeds)
+    public = record_episodes(_Forwarding(make()), ScriptedOperator(people), seeds)
+    assert len({lg.n_steps for lg in lean}) > 1  # rows that end apart
+    for a, b in zip(lean, public, strict=True):
+        assert a.meta == b.meta
+        for name in a.arrays:
+            np.testing.assert_array_equal(a.arrays[name], b.arrays[name], err_msg=name)
+        for name in a.reward_components:
+            np.testing.assert_array_equal(a.reward_components[name], b.reward_components[name])

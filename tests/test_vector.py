@@ -239,3 +239,35 @@ def test_a_sensor_of_your_own_is_used_by_the_single_env_and_the_vector_env():
     vec.reset(seed=0)
     assert vec._fasts is not None
     vec.step(np.zeros((2, 3)))
+
+
+def test_step_rows_is_step_without_the_info_and_refuses_pending_resets():
+    from mm_phri_env.envs.vector import STEP_INFO_KEYS
+
+    def make():
+        vec = gym.make_vec("mm_phri_env/PlanarMM-v0", num_envs=4, vectorization_mode="vector_entry_point",
+                           task="random-reach", max_episode_steps=30)
+        vec.reset(seed=[0, 1, 2, 3])
+        return vec
+
+    a, b = make(), make()
+    rng = np.random.default_rng(0)
+    active = np.array([True, False, True, True])
+    for k in range(29):
+        act = rng.uniform(-0.5, 0.5, (4, 3))
+        mask = None if k < 10 else active
+        o1, r1, te1, tr1, info = a.step(act, active=mask)
+        o2, r2, te2, tr2, idx, values, comps = b.unwrapped.step_rows(act, active=mask)
+        np.testing.assert_array_equal(idx, np.flatnonzero(mask) if mask is not None else np.arange(4))
+        for x, y in ((o1, o2), (r1, r2), (te1, te2), (tr1, tr2)):
+            np.testing.assert_array_equal(x, y)
+        assert set(values) == set(STEP_INFO_KEYS)
+        for key in STEP_INFO_KEYS:
+            np.testing.assert_array_equal(info[key][idx], values[key], err_msg=key)
+        for name, value in comps.items():
+            np.testing.assert_array_equal(info["reward_components"][name][idx], value)
+    _, _, _, truncated, _, _, _ = b.unwrapped.step_rows(np.zeros((4, 3)))
+    assert truncated.tolist() == [True, False, True, True]  # row 1 stood still for 19 steps
+    with pytest.raises(MMPhriError, match=r"rows \[0, 2, 3\] have an autoreset pending"):
+        b.unwrapped.step_rows(np.zeros((4, 3)))
+    b.unwrapped.step_rows(np.zeros((4, 3)), active=np.array([False, True, False, False]))

@@ -32,7 +32,13 @@ from gymnasium.vector.utils import batch_space
 
 from mm_phri_env._validation import as_real_array, check_int
 from mm_phri_env.envs.base import GENERAL_STAGES, REWARD_NAMES, MMPhriEnv
-from mm_phri_env.envs.fast_path import ROW_PYTHON_STAGES, FastPath, FastRows, put_solution
+from mm_phri_env.envs.fast_path import (
+    ROW_PYTHON_STAGES,
+    FastPath,
+    FastRows,
+    _compiled_resolver,
+    put_solution,
+)
 from mm_phri_env.exceptions import (
     InvalidParameterError,
     InvalidShapeError,
@@ -257,6 +263,61 @@ class MMPhriVectorEnv(VectorEnv):
             InvalidShapeError / NonFiniteInputError: on actions of the wrong shape or with NaN/inf.
             InvalidParameterError: on an ``active`` that is not an (N,) bool array.
         """
+        A, active, resetting, idx = self._prepare(actions, active)
+        N = self.num_envs
+        rewards = np.zeros(N)
+        terminated = np.zeros(N, dtype=bool)
+        truncated = np.zeros(N, dtype=bool)
+        all_step = idx.size == N
+        infos: dict[str, Any] = {}
+        if idx.size:
+            values, comps = self._step_rows(idx, all_step, A if all_step else A[idx], rewards,
+                                            terminated, truncated)
+            infos = self._batched_info(idx, all_step, values, comps)
+        for i in np.flatnonzero(resetting):
+            infos = self._add_info(infos, self._reset_one(int(i), None, None), int(i))
+        kept = self._autoreset & ~active if active is not None else False  # pending, stood still
+        self._autoreset = terminated | truncated | kept
+        return self._obs.copy(), rewards, terminated, truncated, infos
+
+    def step_rows(self, actions: Any, active: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                             dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """:meth:`step` for a recorder that reads the stepped rows itself, without Gymnasium's info.
+
+        The same step as :meth:`step` (same arguments, same checks), for rows none of which has an
+        autoreset pending. Returns the observations, rewards, terminated and truncated (N rows,
+        as :meth:`step`), the stepped rows ``idx``, and their info values and reward terms: each
+        key of :data:`STEP_INFO_KEYS` and of the reward components, an array of ``idx.size``
+        rows (the ``_key`` masks and the N-row padding of :meth:`step`'s info are not built).
+        :func:`mm_phri_env.episode_log.iter_episodes` steps through it.
+
+        Raises:
+            MMPhriError: if a row to step has an autoreset pending (step it with :meth:`step`),
+                or before the first :meth:`reset`.
+        """
+        A, active, resetting, idx = self._prepare(actions, active)
+        if resetting.any():
+            raise MMPhriError(
+                f"rows {np.flatnonzero(resetting).tolist()} have an autoreset pending: step them "
+                f"with step(), or leave them out of active")
+        N = self.num_envs
+        rewards = np.zeros(N)
+        terminated = np.zeros(N, dtype=bool)
+        truncated = np.zeros(N, dtype=bool)
+        values: dict[str, np.ndarray] = {}
+        comps: dict[str, np.ndarray] = {}
+        all_step = idx.size == N
+        if idx.size:
+            values, comps = self._step_rows(idx, all_step, A if all_step else A[idx], rewards,
+                                            terminated, truncated)
+        kept = self._autoreset & ~active if active is not None else False
+        self._autoreset = terminated | truncated | kept
+        return self._obs.copy(), rewards, terminated, truncated, idx, values, comps
+
+    def _prepare(self, actions: Any, active: np.ndarray | None
+                 ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray, np.ndarray]:
+        """A step's checks: the actions (N, t), ``active``, the rows to reset and those to step."""
         if not self._ready:
             raise MMPhriError("call reset() before step()")
         N, t = self.num_envs, self._t
@@ -265,9 +326,6 @@ class MMPhriVectorEnv(VectorEnv):
             raise InvalidShapeError(f"actions must have shape ({N}, {t}), got {A.shape}")
         if not np.isfinite(A).all():
             raise NonFiniteInputError(f"actions contain NaN or inf: {A!r}")
-        rewards = np.zeros(N)
-        terminated = np.zeros(N, dtype=bool)
-        truncated = np.zeros(N, dtype=bool)
         if active is None:
             resetting = self._autoreset.copy()
             idx = np.flatnonzero(~resetting)
@@ -277,20 +335,15 @@ class MMPhriVectorEnv(VectorEnv):
                 raise InvalidParameterError(f"active must be a ({N},) bool array, got {active!r}")
             resetting = self._autoreset & active
             idx = np.flatnonzero(~self._autoreset & active)
-        all_step = idx.size == N
-        infos: dict[str, Any] = {}
-        if idx.size:
-            infos = self._step_rows(idx, all_step, A if all_step else A[idx], rewards, terminated,
-                                    truncated)
-        for i in np.flatnonzero(resetting):
-            infos = self._add_info(infos, self._reset_one(int(i), None, None), int(i))
-        kept = self._autoreset & ~active if active is not None else False  # pending, stood still
-        self._autoreset = terminated | truncated | kept
-        return self._obs.copy(), rewards, terminated, truncated, infos
+        return A, active, resetting, idx
 
     def _step_rows(self, idx: np.ndarray, all_step: bool, A: np.ndarray, rewards: np.ndarray,
-                   terminated: np.ndarray, truncated: np.ndarray) -> dict[str, Any]:
-        """Step the sub-envs ``idx`` (A holds their actions) and fill their rows of the outputs."""
+                   terminated: np.ndarray, truncated: np.ndarray
+                   ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """Step the sub-envs ``idx`` (A holds their actions) and fill their rows of the outputs.
+
+        Returns their info values and reward terms (``idx.size`` rows each).
+        """
         rows = slice(None) if all_step else idx
         fast_rows = self._rows()
         if fast_rows is None:
@@ -306,7 +359,7 @@ class MMPhriVectorEnv(VectorEnv):
         limit = self._limits[rows] if self.max_episode_steps is None else np.minimum(
             self._limits[rows], self.max_episode_steps)
         truncated[idx] = (self._elapsed[rows] >= limit) & ~terminated[idx]
-        return self._batched_info(idx, all_step, values, comps)
+        return values, comps
 
     def _step_compiled(self, fast_rows: FastRows, idx: np.ndarray, rows: slice | np.ndarray,
                        A: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray],
@@ -323,8 +376,15 @@ class MMPhriVectorEnv(VectorEnv):
         c_wrench, c_measured, c_sensed, c_xdot, c_qdot, c_primary, c_secondary, c_m = \
             fast_rows.in_control
         xdot = ctl[:, c_xdot]
-        # one batched resolver call (the same compiled kernel, sample by sample, as a single solve)
-        put_solution(ctl, envs[0].resolver.solve(self._q[rows], xdot), self._t, self._n)
+        # one batched resolver call (the same compiled kernel, sample by sample, as a single solve);
+        # a compiled resolver's packed rows are control_step's solution columns as they stand
+        resolver = envs[0].resolver
+        if _compiled_resolver(resolver):
+            k = 5 * self._t
+            ctl[:, k:k + 3 * self._n + 3] = resolver._rows(np.ascontiguousarray(self._q[rows]),
+                                                           np.ascontiguousarray(xdot))
+        else:
+            put_solution(ctl, resolver.solve(self._q[rows], xdot), self._t, self._n)
         # the drive, MuJoCo's physics, then the state, task, rewards and observation (per row)
         block, packed, obs = fast_rows.advance(idx, ctl, self._progress[rows])
         o_q, o_qd, o_ee, o_eev, o_target, _, o_scalars, _ = fast_rows.in_out
