@@ -63,12 +63,12 @@ class _Forwarding(gym.vector.VectorWrapper):
 
 
 def test_the_lean_step_logs_what_the_public_step_logs():
-    people = sample_population(3, 5, "novice")
-    seeds = [1, 2, 3]
+    people = sample_population(2, 3, "expert") + sample_population(1, 3, "impaired")
+    seeds = [4, 0, 9]
 
     def make():
         return gym.make_vec("mm_phri_env/PlanarMM-v0", num_envs=3, vectorization_mode="vector_entry_point",
-                            task="random-reach", max_episode_steps=900)
+                            task="random-reach", max_episode_steps=1500)
 
     lean = record_episodes(make(), ScriptedOperator(people), seeds)
     public = record_episodes(_Forwarding(make()), ScriptedOperator(people), seeds)
