@@ -337,3 +337,22 @@ def test_top_camera_renders_the_robot(plant, tmp_path):
     assert blue.sum() > 100
     Image = pytest.importorskip("PIL.Image")
     Image.fromarray(image).save(tmp_path / "planar_scene.png")
+
+
+def test_load_model_gives_fresh_copies_of_the_parsed_scene_and_follows_the_file(tmp_path):
+    from mm_phri_env.sim.mujoco_plant import load_model
+
+    scene = tmp_path / "scene.xml"
+    scene.write_text('<mujoco><worldbody><body><joint/><geom size="0.1" mass="2"/></body>'
+                     '</worldbody></mujoco>')
+    a, b = load_model(scene), load_model(scene)
+    fresh = mujoco.MjModel.from_xml_path(str(scene))
+    for name in ("body_mass", "body_inertia", "geom_size", "dof_damping"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(fresh, name))
+    a.body_mass[1] = 7.0
+    a.opt.timestep = 0.001
+    assert b.body_mass[1] == fresh.body_mass[1] and load_model(scene).body_mass[1] == fresh.body_mass[1]
+    assert load_model(scene).opt.timestep == fresh.opt.timestep  # a copy's changes stay its own
+    scene.write_text('<mujoco><worldbody><body><joint/><geom size="0.1" mass="5.5"/></body>'
+                     '</worldbody></mujoco>')
+    assert load_model(scene).body_mass[1] == pytest.approx(5.5)  # the file changed: parsed afresh

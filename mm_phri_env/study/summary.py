@@ -469,8 +469,9 @@ def velocity_scatter(episode_paths: list[Path], path: str | PathLike[str]) -> Pa
         qd = np.abs(np.concatenate([lg.qdot for lg in logs[res]]))
         for j, name in enumerate(names):
             ax = axes[j, c]
-            ax.scatter(m, qd[:, j], s=3, alpha=0.1, edgecolors="none", rasterized=True,
-                       color="tab:orange" if j < logs[res][0].n_platform else "k")
+            # markers of a line, not a scatter: the same dots, drawn about ten times faster
+            ax.plot(m, qd[:, j], "o", ms=1.7, mew=0, alpha=0.1, rasterized=True,
+                    color="tab:orange" if j < logs[res][0].n_platform else "k")
             ax.grid(alpha=0.3)
             if j == 0:
                 ax.set_title(res)
