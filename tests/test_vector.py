@@ -271,3 +271,26 @@ def test_step_rows_is_step_without_the_info_and_refuses_pending_resets():
     with pytest.raises(MMPhriError, match=r"rows \[0, 2, 3\] have an autoreset pending"):
         b.unwrapped.step_rows(np.zeros((4, 3)))
     b.unwrapped.step_rows(np.zeros((4, 3)), active=np.array([False, True, False, False]))
+
+
+@pytest.mark.parametrize("env_id", ["mm_phri_env/PlanarMM-v0", "mm_phri_env/MobileUR10e-v0"])
+def test_one_pass_over_the_rows_is_the_three_loops(env_id):
+    def run(fused):
+        vec = gym.make_vec(env_id, num_envs=5, vectorization_mode="vector_entry_point",
+                           max_episode_steps=40)
+        vec.reset(seed=[5, 6, 7, 8, 9])
+        vec.step(np.zeros((5, vec.single_action_space.shape[0])))
+        vec.unwrapped._rows().fused = fused
+        rng = np.random.default_rng(3)
+        out = []
+        for k in range(90):  # through the autoresets, and with rows standing still
+            a = rng.uniform(-0.7, 0.7, (5, vec.single_action_space.shape[0]))
+            active = None if k % 3 else np.array([True, False, True, True, False])
+            obs, r, te, tr, info = vec.step(a, active=active)
+            out.append((obs, r, te, tr, info.get("q"), info.get("ee_velocity")))
+        vec.close()
+        return out
+
+    for one, three in zip(run(True), run(False), strict=True):
+        for x, y in zip(one, three, strict=True):
+            np.testing.assert_array_equal(x, y)

@@ -603,6 +603,41 @@ def observe_rows(
                                  obs64[k])
 
 
+@njit(cache=True, nogil=True)
+def advance_rows(
+    idx, qdot, cmd, cmd_start, n_p, base_kind, lag_alpha, slip_std, lag_vs, slips, sw_rows,
+    sw_params, steers, wheels, headings, ctrl_lower, ctrl_upper, ctrls, act_ids, wheels_drawn,
+    module_bodies, wheel_bodies, visuals, body_quats, wheel_radius, control_dt, models, datas,
+    n_substeps, acc_stages, site, reached, steps, prev, ctl, obs32, block, qposs, qvels, qpos_adr,
+    dof_adr, site_xposs, site_xmats, ee_site, planar, quats, vel6s, vel_rows, t_poss, t_corners,
+    t_poses, tol2, settle, lost_distance, look_ahead, weights, m_scale, q_lower, q_upper, overlay,
+    obs64, packed,
+):  # pragma: no cover - compiled
+    """drive_rows, physics_rows and observe_rows in one pass: each sub-env of ``idx`` in turn.
+
+    The same three stages per sub-env, in the same order, as the three loops (the sub-envs share
+    no state), so the results are theirs; a sub-env's MuJoCo data is fetched into the cache once
+    per step instead of three times, which is what a vector env of some hundred robots pays for.
+    The drive's command goes into ``ctl`` (from column ``cmd_start``) before the observation.
+    """
+    for k in range(idx.shape[0]):
+        i = idx[k]
+        drive_stage(qdot[k], n_p, base_kind, lag_alpha, slip_std, lag_vs[i], slips[k], sw_rows,
+                    sw_params, steers[i], wheels[i], headings[i], ctrl_lower, ctrl_upper,
+                    ctrls[i], act_ids, wheels_drawn, module_bodies, wheel_bodies, visuals[i],
+                    body_quats[i], wheel_radius, control_dt, cmd[k])
+        for j in range(cmd.shape[1]):
+            ctl[k, cmd_start + j] = cmd[k, j]
+        physics_stage(models[i], datas[i], n_substeps, acc_stages[i], not planar, site,
+                      site_xmats[i], quats[i], vel6s[i])
+        packed[k] = observe_step(reached[k], steps[k], prev[k], ctl[k], obs32[k], block[k],
+                                 qposs[i], qvels[i], qpos_adr, dof_adr, site_xposs[i],
+                                 site_xmats[i], ee_site, planar, quats[i], vel6s[i], vel_rows,
+                                 t_poss[i], t_corners[i], t_poses[i], tol2, settle, lost_distance,
+                                 look_ahead, weights, n_p, m_scale, control_dt, q_lower, q_upper,
+                                 overlay, obs64[k])
+
+
 @njit(cache=True)
 def _list_of(a):  # pragma: no cover - compiled
     """A typed list holding ``a`` (made here, in a cached kernel, so no process compiles it)."""
@@ -1139,6 +1174,9 @@ class FastRows:
         self._model_addrs = np.array([f._b_model._address for f in fasts], dtype=np.intp)
         self._data_addrs = np.array([f._b_data._address for f in fasts], dtype=np.intp)
         self._acc_stages = np.array([p._acc_stage for p in self._plants], dtype=np.bool_)
+        #: Drive, step and observe each sub-env in one pass (advance_rows) where its stages are
+        #: all compiled; False runs them as three loops over the rows (the same results).
+        self.fused = True
 
     def rebind(self, i: int) -> None:
         """Fetch sub-env ``i``'s new path after its reset (its fast path is bound by the reset)."""
@@ -1175,7 +1213,7 @@ class FastRows:
         """
         K = idx.shape[0]
         bms, tasks = self._bms, self._tasks
-        n_p, n, t = self._np, self._n, self._t
+        n_p, n = self._np, self._n
         qdot = np.ascontiguousarray(ctl[:, self.in_control[4]])
         if self._kind == 1:
             fresh = idx[self._lag_fresh[idx]]
@@ -1194,6 +1232,30 @@ class FastRows:
             slips = np.empty((K, 0))
         cmd = np.empty((K, n))
         limits, acts = self._ctrl
+        rows = idx.tolist()
+        steps_l = [tasks[i]._step + 1 for i in rows]
+        reached = np.array([tasks[i]._reached for i in rows], dtype=np.int64)
+        steps = np.array(steps_l, dtype=np.int64)
+        block = np.empty((K, self._width))
+        packed = np.empty(K, dtype=np.int64)
+        obs32 = np.empty((K, self._obs_len), dtype=np.float32)
+        obs64 = np.empty((K, self._obs_len))
+        (qpos_adr, dof_adr), (ee_site, planar) = self._post_static
+        prev = np.ascontiguousarray(prev, dtype=np.float64)
+        fused = (self.fused and self._kind != PYTHON_BASE and self._compiled_physics
+                 and not self._py_task)
+        if fused:  # the drive, the physics and the observation, sub-env by sub-env
+            advance_rows(idx, qdot, cmd, self.in_cmd.start, n_p, self._kind, *self._lag,
+                         self._lag_vs, slips, *self._sw, self._steers, self._wheels,
+                         self._headings, *limits, self._ctrls, *acts, self._visuals,
+                         self._body_quats, self._wheel_radius, self._dt, self._model_addrs,
+                         self._data_addrs, self._skip, self._acc_stages, self._site, reached,
+                         steps, prev, ctl, obs32, block, self._qposs, self._qvels, qpos_adr,
+                         dof_adr, self._xposs, self._xmats, ee_site, planar, self._quats,
+                         self._vel6s, self._vel_rows, self._t_poss, self._t_corners,
+                         self._t_poses, *self._task_static, self._reward_static[0],
+                         self._reward_static[2], *self._reward_static[4:], obs64, packed)
+            return self._finish_tasks(idx, rows, steps_l, block, packed, obs32)
         if self._kind == PYTHON_BASE:  # each plant's own drive, with the user's base model
             plants, dt = self._plants, self._dt
             for k, i in enumerate(idx.tolist()):
@@ -1205,7 +1267,6 @@ class FastRows:
         ctl[:, self.in_cmd] = cmd
         skip, site = self._skip, self._site
         spatial = not self._planar
-        rows = idx.tolist()
         if self._compiled_physics:
             physics_rows(idx, self._model_addrs, self._data_addrs, skip, self._acc_stages, spatial,
                          site, self._xmats, self._quats, self._vel6s)
@@ -1218,28 +1279,25 @@ class FastRows:
                 if spatial:
                     mat2quat(quat, xmat)
                 objvel(model, data, SITE, site, vel6, 0)
-        steps_l = [tasks[i]._step + 1 for i in rows]
-        reached = np.array([tasks[i]._reached for i in rows], dtype=np.int64)
-        steps = np.array(steps_l, dtype=np.int64)
-        block = np.empty((K, self._width))
-        packed = np.empty(K, dtype=np.int64)
-        obs32 = np.empty((K, self._obs_len), dtype=np.float32)
-        obs64 = np.empty((K, self._obs_len))
         if self._py_task:
             self._observe_python_tasks(idx, prev, ctl, obs32, block, obs64, packed)
             return block, packed, obs32
-        (qpos_adr, dof_adr), (ee_site, planar) = self._post_static
-        observe_rows(idx, reached, steps, np.ascontiguousarray(prev, dtype=np.float64), ctl,
+        observe_rows(idx, reached, steps, prev, ctl,
                      obs32, block, self._qposs, self._qvels, qpos_adr, dof_adr, self._xposs,
                      self._xmats, ee_site, planar, self._quats, self._vel6s, self._vel_rows,
                      self._t_poss, self._t_corners, self._t_poses, *self._task_static,
                      *self._reward_static, obs64, packed)
-        new_reached = packed >> 3
-        v0 = 2 * n + self._L  # the end-effector velocity's columns, for task.status()
-        velocities = block[:, v0:v0 + t].tolist()
+        return self._finish_tasks(idx, rows, steps_l, block, packed, obs32)
+
+    def _finish_tasks(self, idx: np.ndarray, rows: list[int], steps_l: list[int],
+                      block: np.ndarray, packed: np.ndarray, obs32: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The tasks' counters back to the tasks after observe_step; advance's return value."""
+        tasks = self._tasks
+        v0 = 2 * self._n + self._L  # the end-effector velocity's columns, for task.status()
+        velocities = block[:, v0:v0 + self._t].tolist()
         hypot = math.hypot
-        for i, r, st, v in zip(idx.tolist(), new_reached.tolist(), steps_l, velocities,
-                               strict=True):
+        for i, r, st, v in zip(rows, (packed >> 3).tolist(), steps_l, velocities, strict=True):
             task = tasks[i]
             task._reached = r
             task._step = st
