@@ -8,8 +8,13 @@ is about a hundred small numpy calls; here it is two kernel calls, with the rare
 for the next reach, a re-plan, a fresh block of random numbers) left to the Python code between
 them.
 
-``_max`` and ``_min`` are numpy's ``maximum`` and ``minimum`` on finite numbers (the first
-argument on a tie, so signed zeros come out as numpy's do).
+``_max`` and ``_min`` are numpy's ``maximum`` and ``minimum``: the second argument on a tie (so
+signed zeros come out as numpy's do), and a NaN in either passes through (tested).
+
+"Bit for bit" holds where numpy's float64 ``sin`` is the C library's, as on this project's
+machines (x86-64 without AVX-512). On a CPU with AVX-512 numpy may take its own SIMD sine, which
+can differ in the last bit; the tremor here uses the C library's, so there the compiled person and
+its numpy reference can drift apart by rounding.
 """
 
 from __future__ import annotations
@@ -27,12 +32,12 @@ STAY, MOVE_ON, REPLAN = 0, 1, 2
 
 @njit(cache=True, nogil=True, inline="always")
 def _max(a, b):  # pragma: no cover - compiled
-    return a if a >= b else b
+    return a if (a > b or a != a) else b
 
 
 @njit(cache=True, nogil=True, inline="always")
 def _min(a, b):  # pragma: no cover - compiled
-    return a if a <= b else b
+    return a if (a < b or a != a) else b
 
 
 @njit(cache=True, nogil=True)

@@ -151,8 +151,8 @@ class Body:
 
     @property
     def muscle_force(self) -> np.ndarray:
-        """The force the muscles push with now, without the tremor (N, n_task)."""
-        return self._state
+        """The force the muscles push with now, without the tremor (N, n_task), a copy."""
+        return self._state.copy()
 
     @property
     def last_force(self) -> np.ndarray:

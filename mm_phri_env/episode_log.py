@@ -366,9 +366,9 @@ def iter_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str,
             keep(comps, name, k, rows, value)
         if k == 0:  # from now on the operator reads each row's latest step info, kept in place
             seen = {key: np.array(value) for key, value in values.items()}
-        elif rows is ALL:
+        elif rows is ALL and lean:  # the lean step's arrays are fresh every step: kept as they are
             seen = values
-        else:
+        else:  # the same keys as at the first step, written in place (a wrapper's own stay its)
             for key, value in seen.items():
                 value[rows] = values[key]
         steps[rows] += 1

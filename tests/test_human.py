@@ -630,3 +630,14 @@ def test_measures_read_known_signals():
     points = np.array([[0, 0.0, 0], [0.93, 0.1, 0], [0.01, 0, 0]])
     assert overshoot(points, path) == pytest.approx(0.03)
     assert overshoot(points * 0.5, path) == pytest.approx(0.465 - 0.9)  # stopped short
+
+
+def test_the_kernels_max_and_min_are_numpys():
+    from agents import _kernels
+
+    values = [-1.0, -0.0, 0.0, 2.5, np.inf, -np.inf, np.nan]
+    for a, b in itertools.product(values, values):
+        for ours, theirs in ((_kernels._max, np.maximum), (_kernels._min, np.minimum)):
+            got, want = ours(a, b), theirs(a, b)
+            assert (np.isnan(got) and np.isnan(want)) or (
+                got == want and np.signbit(got) == np.signbit(want)), (ours, a, b, got, want)

@@ -890,7 +890,8 @@ class FastPath:
         self._b_model_addr, self._b_data_addr = model._address, data._address
         #: MuJoCo's calls from compiled code, where the plant steps as MujocoPlant does
         self._compiled_physics = (_mujoco_calls.AVAILABLE
-                                  and type(plant).step_unchecked is MujocoPlant.step_unchecked)
+                                  and type(plant).step_unchecked is MujocoPlant.step_unchecked
+                                  and "step_unchecked" not in getattr(plant, "__dict__", {}))
         self._b_xmat = data.site_xmat[plant._ee_site]
         self._b_quat = np.zeros(4)
         self._b_vel6 = np.zeros(6)

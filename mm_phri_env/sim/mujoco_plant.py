@@ -56,7 +56,9 @@ def load_model(path: str | Path) -> mujoco.MjModel:
 
     Parsing a scene takes 20–40 ms, and a vector env of 256 robots builds 256 plants; copying a
     parsed model (``mj_copyModel``) gives the same model in a fifth of that. The cache follows the
-    files: a scene or an included file that changed on disk is parsed afresh.
+    XML files in the scene's folder (the package's scenes and every file they include lie there):
+    one that changed on disk is parsed afresh. A mesh, a texture or an included file elsewhere is
+    not watched; a scene of one's own that uses them is re-read in a new process.
     """
     path = Path(path).resolve()
     stamp = tuple((f.name, f.stat().st_mtime_ns, f.stat().st_size)

@@ -470,7 +470,7 @@ def velocity_scatter(episode_paths: list[Path], path: str | PathLike[str]) -> Pa
         for j, name in enumerate(names):
             ax = axes[j, c]
             # markers of a line, not a scatter: the same dots, drawn about ten times faster
-            ax.plot(m, qd[:, j], "o", ms=1.7, mew=0, alpha=0.1, rasterized=True,
+            ax.plot(m, qd[:, j], "o", ms=1.7, mew=0, alpha=0.1, rasterized=True, zorder=1,
                     color="tab:orange" if j < logs[res][0].n_platform else "k")
             ax.grid(alpha=0.3)
             if j == 0:
