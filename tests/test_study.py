@@ -390,3 +390,15 @@ def test_a_population_file_written_again_is_read_again(tmp_path):
     save_population(path, sample_population(3, 1, "novice"))
     os.utime(path, ns=(time.time_ns(), time.time_ns() + 10**9))
     assert len(_people(str(path))) == 3 and _people(str(path))[0] != first[0]
+
+
+def test_every_group_hands_its_freed_memory_back(tmp_path, monkeypatch):
+    from mm_phri_env.study import runner
+
+    calls = []
+    monkeypatch.setattr(runner, "give_back_memory", lambda: calls.append(1))
+    rows = run_study(StudyConfig(**TINY), tmp_path / "s", workers=1, progress=False)
+    groups = {r["resolver"] for r in rows if r["operator"] == "scripted"}  # a group per resolver
+    assert len(calls) == len(groups) == 2
+    monkeypatch.undo()
+    runner.give_back_memory()  # and the real one runs here

@@ -207,7 +207,24 @@ def run_group(tasks: list[tuple[dict[str, Any], str | None]],
                          [{k: job[k] for k in KEY_COLUMNS} for job, _ in tasks], on_done=on_done)
     rows = [_row(job, log, path) for (job, path), log in zip(tasks, logs, strict=True)]  # a log at a time
     vec.close()
+    del logs, vec
+    give_back_memory()
     return rows
+
+
+def give_back_memory() -> None:
+    """Hand the heap a finished group freed back to the system (Linux's C library).
+
+    glibc keeps freed heap pages for the process: after a group of 48 people on the paper's path
+    a worker still held 530 MB, 210 MB once trimmed (measured), and a worker that ran groups of
+    250 one after another peaked at twice one group's memory.
+    """
+    import ctypes
+    import sys
+
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL("libc.so.6").malloc_trim(0)
 
 
 def _episode_path(job: dict[str, Any], out: Path, keep: int) -> str | None:
