@@ -7,7 +7,7 @@ import pytest
 
 import mm_phri_env  # noqa: F401
 from mm_phri_env.sim import _mujoco_calls
-from mm_phri_env.sim._mujoco_calls import physics_rows, physics_stage
+from mm_phri_env.sim._mujoco_calls import physics_stage
 from mm_phri_env.sim.mobile_ur10e_plant import MobileUR10ePlant
 from mm_phri_env.sim.mujoco_plant import PlanarPlant
 
@@ -41,27 +41,6 @@ def test_physics_stage_is_the_plants_step_and_the_bindings_calls(plant_class):
             assert np.array_equal(getattr(a.data, name), getattr(b.data, name)), name
         assert np.array_equal(qa, qb) and np.array_equal(va, vb)
     assert np.abs(a.data.qvel).max() > 0  # it moved
-
-
-def test_physics_rows_steps_exactly_the_rows_it_is_given():
-    plants = [_moving(PlanarPlant, s) for s in range(3)]
-    alone = [_moving(PlanarPlant, s) for s in range(3)]
-    models = np.array([p.model._address for p in plants], dtype=np.intp)
-    datas = np.array([p.data._address for p in plants], dtype=np.intp)
-    from mm_phri_env.envs.fast_path import typed_list
-
-    xmats = typed_list([p.data.site_xmat for p in plants])
-    quats, vel6s = np.zeros((3, 4)), np.zeros((3, 6))
-    before = plants[1].data.qpos.copy()
-    physics_rows(np.array([0, 2]), models, datas, 5, np.zeros(3, dtype=bool), False,
-                 int(plants[0]._ee_site), xmats, quats, vel6s)
-    assert np.array_equal(plants[1].data.qpos, before) and not vel6s[1].any()  # row 1 stood still
-    for i in (0, 2):
-        v = np.zeros(6)
-        physics_stage(alone[i].model._address, alone[i].data._address, 5, False, False,
-                      int(alone[i]._ee_site), alone[i].data.site_xmat, np.zeros(4), v)
-        assert np.array_equal(plants[i].data.qpos, alone[i].data.qpos)
-        assert np.array_equal(vel6s[i], v)
 
 
 @pytest.mark.parametrize("env_id", ["mm_phri_env/PlanarMM-v0", "mm_phri_env/MobileUR10e-v0"])

@@ -49,7 +49,7 @@ from mm_phri_env.redundancy import _kernels as K
 from mm_phri_env.redundancy.base import UNFIT_MESSAGE
 from mm_phri_env.rewards import HUGE_SPEED
 from mm_phri_env.sim import _mujoco_calls
-from mm_phri_env.sim._mujoco_calls import physics_rows, physics_stage
+from mm_phri_env.sim._mujoco_calls import physics_stage
 from mm_phri_env.sim.base_models import IdealBase, LaggedBase
 from mm_phri_env.sim.mobile_ur10e_plant import MobileUR10ePlant, draw_wheels, ft_exchange, pose_wheels
 from mm_phri_env.sim.mujoco_plant import MujocoPlant, PlanarPlant
@@ -537,25 +537,6 @@ def finish_stage(
 
 
 @njit(cache=True, nogil=True)
-def drive_rows(
-    idx, qdot, n_p, base_kind, lag_alpha, slip_std, lag_vs, slips, sw_rows, sw_params, steers,
-    wheels, headings, ctrl_lower, ctrl_upper, ctrls, act_ids, wheels_drawn, module_bodies,
-    wheel_bodies, visuals, body_quats, wheel_radius, control_dt, cmd,
-):  # pragma: no cover - compiled
-    """drive_stage for the sub-envs ``idx`` of a vector env.
-
-    Row k of ``qdot``, ``slips`` and ``cmd`` is sub-env idx[k]; the typed lists hold every
-    sub-env's state and controls.
-    """
-    for k in range(idx.shape[0]):
-        i = idx[k]
-        drive_stage(qdot[k], n_p, base_kind, lag_alpha, slip_std, lag_vs[i], slips[k], sw_rows,
-                    sw_params, steers[i], wheels[i], headings[i], ctrl_lower, ctrl_upper,
-                    ctrls[i], act_ids, wheels_drawn, module_bodies, wheel_bodies, visuals[i],
-                    body_quats[i], wheel_radius, control_dt, cmd[k])
-
-
-@njit(cache=True, nogil=True)
 def control_rows(
     idx, actions, noises, tares, filts, adm_xs, adm_vs, qs, ctl, fstat, istat, site_xposs, xiposs,
     site_xmats, sensordatas, xfrcs, ctrls, body_quats, dh, prismatic, base, tool, task_rows, m_rows,
@@ -582,54 +563,41 @@ def control_rows(
 
 
 @njit(cache=True, nogil=True)
-def observe_rows(
-    idx, reached, steps, prev, ctl, obs32, block, qposs, qvels, qpos_adr, dof_adr, site_xposs,
-    site_xmats, ee_site, planar, quats, vel6s, vel_rows, t_poss, t_corners, t_poses, tol2, settle,
-    lost_distance, look_ahead, weights, n_p, m_scale, dt, q_lower, q_upper, overlay, obs64, packed,
-):  # pragma: no cover - compiled
-    """observe_step for the sub-envs ``idx`` of a vector env.
-
-    Row k of ``reached``, ``steps``, ``prev`` (the progress so far), ``ctl``, ``obs32``,
-    ``block``, ``obs64`` and ``packed`` is sub-env idx[k]; ``quats`` and ``vel6s`` have a row per
-    sub-env.
-    """
-    for k in range(idx.shape[0]):
-        i = idx[k]
-        packed[k] = observe_step(reached[k], steps[k], prev[k], ctl[k], obs32[k], block[k],
-                                 qposs[i], qvels[i], qpos_adr, dof_adr, site_xposs[i],
-                                 site_xmats[i], ee_site, planar, quats[i], vel6s[i], vel_rows,
-                                 t_poss[i], t_corners[i], t_poses[i], tol2, settle, lost_distance,
-                                 look_ahead, weights, n_p, m_scale, dt, q_lower, q_upper, overlay,
-                                 obs64[k])
-
-
-@njit(cache=True, nogil=True)
 def advance_rows(
-    idx, qdot, cmd, cmd_start, n_p, base_kind, lag_alpha, slip_std, lag_vs, slips, sw_rows,
-    sw_params, steers, wheels, headings, ctrl_lower, ctrl_upper, ctrls, act_ids, wheels_drawn,
-    module_bodies, wheel_bodies, visuals, body_quats, wheel_radius, control_dt, models, datas,
-    n_substeps, acc_stages, site, reached, steps, prev, ctl, obs32, block, qposs, qvels, qpos_adr,
-    dof_adr, site_xposs, site_xmats, ee_site, planar, quats, vel6s, vel_rows, t_poss, t_corners,
-    t_poses, tol2, settle, lost_distance, look_ahead, weights, m_scale, q_lower, q_upper, overlay,
-    obs64, packed,
+    drive, physics, observe, idx, qdot, cmd, cmd_start, n_p, base_kind, lag_alpha, slip_std,
+    lag_vs, slips, sw_rows, sw_params, steers, wheels, headings, ctrl_lower, ctrl_upper, ctrls,
+    act_ids, wheels_drawn, module_bodies, wheel_bodies, visuals, body_quats, wheel_radius,
+    control_dt, models, datas, n_substeps, acc_stages, site, reached, steps, prev, ctl, obs32,
+    block, qposs, qvels, qpos_adr, dof_adr, site_xposs, site_xmats, ee_site, planar, quats, vel6s,
+    vel_rows, t_poss, t_corners, t_poses, tol2, settle, lost_distance, look_ahead, weights,
+    m_scale, q_lower, q_upper, overlay, obs64, packed,
 ):  # pragma: no cover - compiled
-    """drive_rows, physics_rows and observe_rows in one pass: each sub-env of ``idx`` in turn.
+    """The drive, the physics and the observation of the sub-envs ``idx``, each sub-env in turn.
 
-    The same three stages per sub-env, in the same order, as the three loops (the sub-envs share
-    no state), so the results are theirs; a sub-env's MuJoCo data is fetched into the cache once
-    per step instead of three times, which is what a vector env of some hundred robots pays for.
-    The drive's command goes into ``ctl`` (from column ``cmd_start``) before the observation.
+    ``drive``, ``physics`` and ``observe`` say which of the three stages run (drive_stage with
+    the command into ``ctl`` from column ``cmd_start``; physics_stage; observe_step into
+    ``block``, ``obs32``, ``obs64`` and ``packed``); a stage that runs in Python (a base model, a
+    task of the user's own, MuJoCo through the bindings) is left out and run between calls. The
+    sub-envs share no state, so one call of all three stages gives what three calls of one stage
+    each give; it fetches a sub-env's MuJoCo data into the cache once per step instead of three
+    times, which is what a vector env of some hundred robots pays for. Row k of ``qdot``,
+    ``slips``, ``cmd``, ``reached``, ``steps``, ``prev``, ``ctl`` and the outputs is sub-env
+    idx[k]; the typed lists and ``quats``/``vel6s`` have an entry per sub-env.
     """
     for k in range(idx.shape[0]):
         i = idx[k]
-        drive_stage(qdot[k], n_p, base_kind, lag_alpha, slip_std, lag_vs[i], slips[k], sw_rows,
-                    sw_params, steers[i], wheels[i], headings[i], ctrl_lower, ctrl_upper,
-                    ctrls[i], act_ids, wheels_drawn, module_bodies, wheel_bodies, visuals[i],
-                    body_quats[i], wheel_radius, control_dt, cmd[k])
-        for j in range(cmd.shape[1]):
-            ctl[k, cmd_start + j] = cmd[k, j]
-        physics_stage(models[i], datas[i], n_substeps, acc_stages[i], not planar, site,
-                      site_xmats[i], quats[i], vel6s[i])
+        if drive:
+            drive_stage(qdot[k], n_p, base_kind, lag_alpha, slip_std, lag_vs[i], slips[k],
+                        sw_rows, sw_params, steers[i], wheels[i], headings[i], ctrl_lower,
+                        ctrl_upper, ctrls[i], act_ids, wheels_drawn, module_bodies, wheel_bodies,
+                        visuals[i], body_quats[i], wheel_radius, control_dt, cmd[k])
+            for j in range(cmd.shape[1]):
+                ctl[k, cmd_start + j] = cmd[k, j]
+        if physics:
+            physics_stage(models[i], datas[i], n_substeps, acc_stages[i], not planar, site,
+                          site_xmats[i], quats[i], vel6s[i])
+        if not observe:
+            continue
         packed[k] = observe_step(reached[k], steps[k], prev[k], ctl[k], obs32[k], block[k],
                                  qposs[i], qvels[i], qpos_adr, dof_adr, site_xposs[i],
                                  site_xmats[i], ee_site, planar, quats[i], vel6s[i], vel_rows,
@@ -1097,10 +1065,11 @@ class FastRows:
     The same kernels as one env's :class:`FastPath`, row by row: :meth:`control` runs
     control_step up to the solve for the stepped sub-envs (control_rows: the action, the
     transducer, the F/T model and the admittance, on the vector env's (N, ·) states), the vector
-    env makes one batched resolver call, and :meth:`advance` drives the plants (drive_rows, or each
-    plant's own drive with a base model of the user's own), makes MuJoCo's calls in a Python loop
-    and runs observe_step for every stepped sub-env (observe_rows: the state, the task, the reward
-    terms, termination and the observation). So a sub-env's step is its single env's step
+    env makes one batched resolver call, and :meth:`advance` drives the plants, makes MuJoCo's
+    calls and runs observe_step (the state, the task, the reward terms, termination and the
+    observation) for every stepped sub-env, in one pass (advance_rows), or with a stage of the
+    user's own (a base model's drive, a task) or MuJoCo through the bindings run in Python
+    between passes. So a sub-env's step is its single env's step
     formula by formula. Call :meth:`rebind` after a sub-env's reset (its task has a new path).
     """
 
@@ -1176,7 +1145,7 @@ class FastRows:
         self._data_addrs = np.array([f._b_data._address for f in fasts], dtype=np.intp)
         self._acc_stages = np.array([p._acc_stage for p in self._plants], dtype=np.bool_)
         #: Drive, step and observe each sub-env in one pass (advance_rows) where its stages are
-        #: all compiled; False runs them as three loops over the rows (the same results).
+        #: all compiled; False runs them as one pass per stage (the same results).
         self.fused = True
 
     def rebind(self, i: int) -> None:
@@ -1243,51 +1212,42 @@ class FastRows:
         obs64 = np.empty((K, self._obs_len))
         (qpos_adr, dof_adr), (ee_site, planar) = self._post_static
         prev = np.ascontiguousarray(prev, dtype=np.float64)
-        fused = (self.fused and self._kind != PYTHON_BASE and self._compiled_physics
-                 and not self._py_task)
-        if fused:  # the drive, the physics and the observation, sub-env by sub-env
-            advance_rows(idx, qdot, cmd, self.in_cmd.start, n_p, self._kind, *self._lag,
-                         self._lag_vs, slips, *self._sw, self._steers, self._wheels,
-                         self._headings, *limits, self._ctrls, *acts, self._visuals,
-                         self._body_quats, self._wheel_radius, self._dt, self._model_addrs,
-                         self._data_addrs, self._skip, self._acc_stages, self._site, reached,
-                         steps, prev, ctl, obs32, block, self._qposs, self._qvels, qpos_adr,
-                         dof_adr, self._xposs, self._xmats, ee_site, planar, self._quats,
-                         self._vel6s, self._vel_rows, self._t_poss, self._t_corners,
-                         self._t_poses, *self._task_static, self._reward_static[0],
-                         self._reward_static[2], *self._reward_static[4:], obs64, packed)
+        drive, physics = self._kind != PYTHON_BASE, self._compiled_physics
+        observe = not self._py_task
+        args = (idx, qdot, cmd, self.in_cmd.start, n_p, self._kind, *self._lag, self._lag_vs,
+                slips, *self._sw, self._steers, self._wheels, self._headings, *limits, self._ctrls,
+                *acts, self._visuals, self._body_quats, self._wheel_radius, self._dt,
+                self._model_addrs, self._data_addrs, self._skip, self._acc_stages, self._site,
+                reached, steps, prev, ctl, obs32, block, self._qposs, self._qvels, qpos_adr,
+                dof_adr, self._xposs, self._xmats, ee_site, planar, self._quats, self._vel6s,
+                self._vel_rows, self._t_poss, self._t_corners, self._t_poses, *self._task_static,
+                self._reward_static[0], self._reward_static[2], *self._reward_static[4:], obs64,
+                packed)
+        if self.fused and drive and physics and observe:  # sub-env by sub-env, in one pass
+            advance_rows(True, True, True, *args)
             return self._finish_tasks(idx, rows, steps_l, block, packed, obs32)
-        if self._kind == PYTHON_BASE:  # each plant's own drive, with the user's base model
+        if drive:
+            advance_rows(True, False, False, *args)
+        else:  # each plant's own drive, with the user's base model
             plants, dt = self._plants, self._dt
-            for k, i in enumerate(idx.tolist()):
+            for k, i in enumerate(rows):
                 cmd[k] = plants[i].drive_unchecked(qdot[k], dt)
-        else:
-            drive_rows(idx, qdot, n_p, self._kind, *self._lag, self._lag_vs, slips, *self._sw,
-                       self._steers, self._wheels, self._headings, *limits, self._ctrls, *acts,
-                       self._visuals, self._body_quats, self._wheel_radius, self._dt, cmd)
-        ctl[:, self.in_cmd] = cmd
-        skip, site = self._skip, self._site
-        spatial = not self._planar
-        if self._compiled_physics:
-            physics_rows(idx, self._model_addrs, self._data_addrs, skip, self._acc_stages, spatial,
-                         site, self._xmats, self._quats, self._vel6s)
+            ctl[:, self.in_cmd] = cmd
+        if physics:
+            advance_rows(False, True, False, *args)
         else:  # through the bindings, row by row: the same calls
-            calls = self._calls
+            skip, site, spatial = self._skip, self._site, not self._planar
             objvel, SITE, mat2quat = _object_velocity, _SITE, mujoco.mju_mat2Quat
             for i in rows:
-                physics, model, data, vel6, quat, xmat = calls[i]
-                physics(skip)
+                step, model, data, vel6, quat, xmat = self._calls[i]
+                step(skip)
                 if spatial:
                     mat2quat(quat, xmat)
                 objvel(model, data, SITE, site, vel6, 0)
-        if self._py_task:
+        if not observe:
             self._observe_python_tasks(idx, prev, ctl, obs32, block, obs64, packed)
             return block, packed, obs32
-        observe_rows(idx, reached, steps, prev, ctl,
-                     obs32, block, self._qposs, self._qvels, qpos_adr, dof_adr, self._xposs,
-                     self._xmats, ee_site, planar, self._quats, self._vel6s, self._vel_rows,
-                     self._t_poss, self._t_corners, self._t_poses, *self._task_static,
-                     *self._reward_static, obs64, packed)
+        advance_rows(False, False, True, *args)
         return self._finish_tasks(idx, rows, steps_l, block, packed, obs32)
 
     def _finish_tasks(self, idx: np.ndarray, rows: list[int], steps_l: list[int],

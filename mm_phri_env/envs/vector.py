@@ -10,8 +10,8 @@ admittance setting, a step is the single env's kernels over the stepped rows
 (:class:`~mm_phri_env.envs.fast_path.FastRows`):
 
     control_rows (action, transducer, F/T model, admittance: control_step per row) →
-    one batched resolver call → drive_rows → a loop of MuJoCo's calls →
-    observe_rows (state, task, rewards, termination, observation: observe_step per row)
+    one batched resolver call → advance_rows (drive_stage, MuJoCo's calls and observe_step:
+    state, task, rewards, termination, observation; per row, in one pass)
 
 so each formula is written once for both, and a sub-env's trajectory is bit-identical to a single
 env's with the same seed and actions, through resets (tested). Otherwise (a task, sensor,

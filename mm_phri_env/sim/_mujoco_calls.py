@@ -4,7 +4,7 @@ The fast path's physics step is four calls into MuJoCo's C library (the second h
 step, the remaining whole steps, the first half of the next, and the end effector's velocity),
 and a vector env made them in a Python loop, row by row, each through the Python bindings. Here
 the same C functions are declared to numba by name (:class:`numba.types.ExternalFunction`) and the
-JIT links them against the very library the bindings load, so :func:`physics_rows` makes the same
+JIT links them against the very library the bindings load, so :func:`physics_stage` makes the same
 calls, in the same order, on the same ``mjModel``/``mjData`` (by address) without the Python
 round trips: the results are bit for bit the bindings' (tested), and the kernels are cached like
 the others.
@@ -83,18 +83,4 @@ def physics_stage(model, data, n_substeps, acc_stage, spatial, site, site_xmat, 
     _mj_objectVelocity(model, data, _OBJ_SITE, site, vel6.ctypes.data, 0)
 
 
-@njit(cache=True)
-def physics_rows(idx, models, datas, n_substeps, acc_stages, spatial, site, site_xmats, quats,
-                 vel6s):  # pragma: no cover - compiled
-    """:func:`physics_stage` for the sub-envs ``idx`` of a vector env, in order.
-
-    ``models``, ``datas`` and ``acc_stages`` have an entry per sub-env; ``site_xmats`` is a typed
-    list of every sub-env's ``site_xmat``; ``quats`` (N, 4) and ``vel6s`` (N, 6) a row per sub-env.
-    """
-    for k in range(idx.shape[0]):
-        i = idx[k]
-        physics_stage(models[i], datas[i], n_substeps, acc_stages[i], spatial, site, site_xmats[i],
-                      quats[i], vel6s[i])
-
-
-__all__ = ["AVAILABLE", "physics_rows", "physics_stage"]
+__all__ = ["AVAILABLE", "physics_stage"]
