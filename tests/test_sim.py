@@ -356,3 +356,38 @@ def test_load_model_gives_fresh_copies_of_the_parsed_scene_and_follows_the_file(
     scene.write_text('<mujoco><worldbody><body><joint/><geom size="0.1" mass="5.5"/></body>'
                      '</worldbody></mujoco>')
     assert load_model(scene).body_mass[1] == pytest.approx(5.5)  # the file changed: parsed afresh
+
+
+def test_planar_plants_share_a_model_and_go_on_bit_for_bit():
+    from mm_phri_env.sim import MobileUR10ePlant
+
+    a, b, twin = PlanarPlant(), PlanarPlant(), PlanarPlant()
+    q0 = np.array([0.3, -0.2, 0.4, -1.1, 0.7])
+    for p in (b, twin):
+        p.reset(q0)
+        p.drive(np.array([0.1, 0.0, 0.2, -0.3, 0.1]), 0.01)
+        p.step(5)
+    before = (b.q, b.qdot, b.ee_pose, b.ee_velocity, b.data)
+    assert b.share_model(a) and b.model is a.model and b.data is not before[4]
+    for x, y in zip((b.q, b.qdot, b.ee_pose, b.ee_velocity), before[:4], strict=True):
+        np.testing.assert_array_equal(x, y)  # the state moved to the new data as it was
+    rng = np.random.default_rng(0)
+    for _ in range(30):  # and it steps as its unshared twin does
+        cmd = rng.uniform(-0.5, 0.5, 5)
+        for p in (b, twin):
+            p.drive(cmd, 0.01)
+            p.step(5)
+        np.testing.assert_array_equal(b.q, twin.q)
+        np.testing.assert_array_equal(b.ee_velocity, twin.ee_velocity)
+    a.reset(np.zeros(5))  # sharing the model shares no state
+    np.testing.assert_array_equal(b.q, twin.q)
+
+    class OwnPlanar(PlanarPlant):  # a subclass may write its model: it does not inherit the right
+        pass
+
+    refused = [(PlanarPlant(sim_dt=0.005), a), (OwnPlanar(), OwnPlanar()),
+               (PlanarPlant(scene_path=ASSETS_DIR / "planar_2p3r.xml"), a),
+               (MobileUR10ePlant(), MobileUR10ePlant())]
+    for p, other in refused:
+        model = p.model
+        assert p.share_model(other) is False and p.model is model

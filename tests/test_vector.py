@@ -294,3 +294,28 @@ def test_one_pass_over_the_rows_is_the_three_loops(env_id):
     for one, three in zip(run(True), run(False), strict=True):
         for x, y in zip(one, three, strict=True):
             np.testing.assert_array_equal(x, y)
+
+
+def test_planar_sub_envs_share_one_mujoco_model_where_nothing_writes_it():
+    from mm_phri_env.envs import PlanarMMEnv
+
+    vec = _vec("mm_phri_env/PlanarMM-v0", 3).unwrapped
+    plants = [e.plant for e in vec.envs]
+    assert vec.shares_model and len({id(p.model) for p in plants}) == 1
+    assert len({id(p.data) for p in plants}) == 3
+    assert vec.envs[2]._scene_renderer.model is plants[0].model  # it draws what it steps
+    assert vec.envs[2]._scene_renderer.data is plants[2].data
+    for env_id, kw in (("mm_phri_env/PlanarMM-v0", {"share_model": False}),
+                       ("mm_phri_env/PlanarMM-v0", {"plant": "kinematic"}),
+                       ("mm_phri_env/MobileUR10e-v0", {})):  # the UR10e poses its wheels in its model
+        other = _vec(env_id, 3, **kw).unwrapped
+        assert not other.shares_model
+        if kw.get("plant") != "kinematic":
+            assert len({id(e.plant.model) for e in other.envs}) == 3
+
+    class OwnEnv(PlanarMMEnv):  # an env class of one's own may write its model
+        pass
+
+    assert not MMPhriVectorEnv(OwnEnv, 2).shares_model
+    with pytest.raises(MMPhriError, match="share_model must be True or False, got 'yes'"):
+        _vec("mm_phri_env/PlanarMM-v0", 2, share_model="yes")

@@ -496,6 +496,25 @@ class MMPhriEnv(gym.Env):
                 info[key] = last[key]
         return info
 
+    # -- a shared MuJoCo model ------------------------------------------------------------------
+    def _share_model(self, other: MMPhriEnv) -> bool:
+        """Step this env's plant on ``other``'s plant's MjModel (``MujocoPlant.share_model``).
+
+        For the vector env, before the first reset; True if the model is now shared. Refused
+        for an env class of one's own (its code may write the model), once this env has been
+        reset or drawn, and where the plant refuses.
+        """
+        share = getattr(self.plant, "share_model", None)
+        renderer = self._scene_renderer
+        if (not type(self).__module__.startswith("mm_phri_env.") or self._ready or share is None
+                or (renderer is not None and renderer._renderer is not None)
+                or not share(other.plant)):
+            return False
+        scene = self.plant.mujoco_scene()
+        if renderer is not None and scene is not None:
+            renderer.model, renderer.data = scene
+        return True
+
     # -- copies -----------------------------------------------------------------------------------
     def __getstate__(self) -> dict[str, Any]:
         """The whole state, so that a copy or an unpickled env continues the same episode.

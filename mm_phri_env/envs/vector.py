@@ -66,6 +66,10 @@ class MMPhriVectorEnv(VectorEnv):
         max_episode_steps: Steps after which a sub-env's episode is truncated, if its task's own
             time limit has not ended it first (None: the task's limit alone), as ``gym.make``'s
             ``max_episode_steps`` does for a single env.
+        share_model: Let the sub-envs' plants step on one MjModel where they can (the planar
+            robot's plant; see ``MujocoPlant.share_model``): the same results, less memory and
+            a cheaper physics step. :attr:`shares_model` says whether they do. With False each
+            sub-env keeps its own copy, to edit it alone (e.g. to vary a mass per sub-env).
         **kwargs: Keyword arguments of the single env, shared by every sub-env (instances are
             copied per sub-env by the single env's constructor).
 
@@ -77,13 +81,18 @@ class MMPhriVectorEnv(VectorEnv):
     metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP}  # noqa: RUF012
 
     def __init__(self, env_class: type[MMPhriEnv], num_envs: int, max_episode_steps: int | None = None,
-                 **kwargs: Any) -> None:
+                 share_model: bool = True, **kwargs: Any) -> None:
         self.num_envs = check_int("num_envs", num_envs, 1, MAX_NUM_ENVS)
         if max_episode_steps is not None:
             check_int("max_episode_steps", max_episode_steps, 1)
         self.max_episode_steps = max_episode_steps
+        if not isinstance(share_model, bool | np.bool_):
+            raise InvalidParameterError(f"share_model must be True or False, got {share_model!r}")
         self.envs: list[MMPhriEnv] = [env_class(**kwargs) for _ in range(self.num_envs)]
         e0 = self.envs[0]
+        #: Whether every sub-env's plant steps on sub-env 0's MjModel (see ``share_model``).
+        self.shares_model = bool(share_model) and self.num_envs > 1 and all(
+            [e._share_model(e0) for e in self.envs[1:]])
         self.render_mode = e0.render_mode
         self.metadata = {**e0.metadata, "autoreset_mode": AutoresetMode.NEXT_STEP}
         self.single_action_space = e0.action_space
@@ -510,17 +519,17 @@ class MMPhriVectorEnv(VectorEnv):
 
 
 def make_planar_vector(num_envs: int, max_episode_steps: int | None = None,
-                       **kwargs: Any) -> MMPhriVectorEnv:
+                       share_model: bool = True, **kwargs: Any) -> MMPhriVectorEnv:
     """The vector entry point of ``mm_phri_env/PlanarMM-v0``."""
     from mm_phri_env.envs.planar import PlanarMMEnv
 
-    return MMPhriVectorEnv(PlanarMMEnv, num_envs, max_episode_steps, **kwargs)
+    return MMPhriVectorEnv(PlanarMMEnv, num_envs, max_episode_steps, share_model, **kwargs)
 
 
 def make_mobile_ur10e_vector(num_envs: int, max_episode_steps: int | None = None,
-                             **kwargs: Any) -> MMPhriVectorEnv:
+                             share_model: bool = True, **kwargs: Any) -> MMPhriVectorEnv:
     """The vector entry point of ``mm_phri_env/MobileUR10e-v0``."""
     from mm_phri_env.envs.mobile_ur10e import MobileUR10eEnv
 
-    return MMPhriVectorEnv(MobileUR10eEnv, num_envs, max_episode_steps, **kwargs)
+    return MMPhriVectorEnv(MobileUR10eEnv, num_envs, max_episode_steps, share_model, **kwargs)
 

@@ -51,6 +51,13 @@ def as_slice(idx: np.ndarray) -> slice | np.ndarray:
 _SCENES: dict[tuple, mujoco.MjModel] = {}
 
 
+def _scene_key(path: Path) -> tuple:
+    """The scene cache's key of the resolved scene file ``path`` (see :func:`load_model`)."""
+    stamp = tuple((f.name, f.stat().st_mtime_ns, f.stat().st_size)
+                  for f in sorted(path.parent.glob("*.xml")))
+    return (str(path), stamp)
+
+
 def load_model(path: str | Path) -> mujoco.MjModel:
     """A fresh ``MjModel`` of the scene file ``path``: a copy of the one parsed at the first call.
 
@@ -60,14 +67,16 @@ def load_model(path: str | Path) -> mujoco.MjModel:
     one that changed on disk is parsed afresh. A mesh, a texture or an included file elsewhere is
     not watched; a scene of one's own that uses them is re-read in a new process.
     """
-    path = Path(path).resolve()
-    stamp = tuple((f.name, f.stat().st_mtime_ns, f.stat().st_size)
-                  for f in sorted(path.parent.glob("*.xml")))
-    key = (str(path), stamp)
+    return _load_scene(path)[0]
+
+
+def _load_scene(path: str | Path) -> tuple[mujoco.MjModel, tuple]:
+    """:func:`load_model`'s model and the cache's key of the scene it copies."""
+    key = _scene_key(Path(path).resolve())
     model = _SCENES.get(key)
     if model is None:
-        model = _SCENES[key] = mujoco.MjModel.from_xml_path(str(path))
-    return copy.copy(model)
+        model = _SCENES[key] = mujoco.MjModel.from_xml_path(key[0])
+    return copy.copy(model), key
 
 
 class MujocoPlant(Plant):
@@ -99,6 +108,11 @@ class MujocoPlant(Plant):
         UnknownNameError: if a joint, actuator or site the plant needs is missing from the model.
     """
 
+    #: Whether the plant writes its MjModel as it runs (the UR10e poses its drawn wheels there).
+    #: Only a class that says False in its own body can share a model (:meth:`share_model`): a
+    #: subclass of one's own may write it, so it does not inherit the permission.
+    WRITES_MODEL: bool = True
+
     ACTUATOR_PREFIX: str = "act_"
     EE_SITE: str = "ee_site"
     BASE_SITE: str = "base_site"
@@ -116,7 +130,7 @@ class MujocoPlant(Plant):
         path = Path(scene_path)
         if not path.is_file():
             raise InvalidParameterError(f"scene file {str(path)!r} does not exist")
-        self._model = load_model(path)
+        self._model, self._scene = _load_scene(path)
         if sim_dt is not None:
             sim_dt = check_positive("sim_dt", sim_dt)
             if not 1e-5 <= sim_dt <= 0.05:
@@ -156,6 +170,36 @@ class MujocoPlant(Plant):
         # how a step ends: the acceleration stage too only where a sensor needs it
         self._acc_stage = bool(np.any(m.sensor_needstage == mujoco.mjtStage.mjSTAGE_ACC))
         mujoco.mj_forward(m, self._data)
+
+    def share_model(self, other: MujocoPlant) -> bool:
+        """Step on ``other``'s MjModel from now on, in place of this plant's own copy of it.
+
+        MuJoCo's physics only reads the model, so plants of one scene and timestep can share one,
+        and a vector env of some hundred robots then keeps one model in the cache instead of a
+        copy per robot (about 2 µs of a planar robot's 15 µs of physics per control step, and
+        0.8 MB a robot). The plant gets a new MjData of the shared model holding its state
+        (``mjSTATE_INTEGRATION``, then ``mj_forward``), so it goes on bit for bit as before.
+
+        Refused (False, nothing changed) unless both plants are of one class that declares
+        ``WRITES_MODEL = False`` in its own body, loaded the same scene file (the same file
+        stamps) and run the same timestep. Whoever edits one of the shared models edits it for
+        every plant that shares it.
+        """
+        cls = type(self)
+        if (type(other) is not cls or cls.__dict__.get("WRITES_MODEL", True)
+                or other._scene != self._scene
+                or other._model.opt.timestep != self._model.opt.timestep):
+            return False
+        if other._model is self._model:
+            return True
+        m, old = other._model, self._data
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        state = np.empty(mujoco.mj_stateSize(self._model, spec))
+        mujoco.mj_getState(self._model, old, state, spec)
+        self._model, self._data = m, mujoco.MjData(m)
+        mujoco.mj_setState(m, self._data, state, spec)
+        mujoco.mj_forward(m, self._data)
+        return True
 
     @staticmethod
     def _robot_or_default(robot: Robot | None, factory: Any, plant: str) -> Robot:
@@ -316,6 +360,7 @@ class PlanarPlant(MujocoPlant):
     """
 
     DEFAULT_SCENE: Path = ASSETS_DIR / "planar_scene.xml"
+    WRITES_MODEL = False
 
     def __init__(
         self,

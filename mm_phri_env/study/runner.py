@@ -283,12 +283,18 @@ def units(tasks: list[tuple[dict[str, Any], str | None]], batch: int = BATCH, wo
         else:
             groups.setdefault(key, []).append(task)
     n_groups = len(groups)
-    out = []
+    split = []
     for members in groups.values():
         # as many pieces as it takes for groups to fill the workers, each at most batch long
         pieces = max(-(-len(members) // batch), min(max(workers // max(n_groups, 1), 1), len(members)))
         size = -(-len(members) // pieces)
-        out += [members[i:i + size] for i in range(0, len(members), size)]
+        split.append([members[i:i + size] for i in range(0, len(members), size)])
+    # the groups' pieces dealt in turn (piece 0 of every group, then piece 1, ...): the pieces of
+    # one place in their groups hold like people (the jobs run profile by profile), so the units
+    # the workers take side by side take about as long, and no worker idles at the end waiting
+    # on a group's slowest profile (the population study: one worker idled for about a sixth)
+    out = [piece[j] for j in range(max(map(len, split), default=0)) for piece in split
+           if j < len(piece)]
     return alone + out  # the short units first: the progress bar moves from the start
 
 
