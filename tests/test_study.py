@@ -402,3 +402,27 @@ def test_every_group_hands_its_freed_memory_back(tmp_path, monkeypatch):
     assert len(calls) == len(groups) == 2
     monkeypatch.undo()
     runner.give_back_memory()  # and the real one runs here
+
+
+def test_units_deal_every_groups_pieces_in_turn_and_keep_every_job_once():
+    from mm_phri_env.study.runner import units
+
+    def job(resolver, profile, i):
+        return ({"operator": "scripted", "resolver": resolver, "task": "paper-rectangle",
+                 "env": "mm_phri_env/PlanarMM-v0", "env_kwargs": {}, "max_seconds": None,
+                 "profile": profile, "user": i}, None)
+
+    ideal = ({"operator": "trajectory", "resolver": "mpp", "profile": "ideal"}, None)
+    tasks = [ideal] + [job(r, p, i) for r in ("mpp", "pg-exp1") for p in ("expert", "impaired")
+                       for i in range(6)]
+    work = units(tasks, batch=6, workers=2)
+    assert work[0] == [ideal]  # a job that runs alone first
+    order = [(u[0][0]["resolver"], u[0][0]["profile"], len(u)) for u in work[1:]]
+    assert order == [("mpp", "expert", 6), ("pg-exp1", "expert", 6),
+                     ("mpp", "impaired", 6), ("pg-exp1", "impaired", 6)]
+    assert sorted(map(id, (t for u in work for t in u))) == sorted(map(id, tasks))
+    # one group: its pieces in their order; groups of unequal pieces: the longer one's last
+    assert [len(u) for u in units(tasks[1:13], batch=4, workers=2)] == [4, 4, 4]
+    mixed = units(tasks[1:13] + tasks[13:17], batch=4, workers=2)
+    assert [(u[0][0]["resolver"], len(u)) for u in mixed] == [
+        ("mpp", 4), ("pg-exp1", 4), ("mpp", 4), ("mpp", 4)]
