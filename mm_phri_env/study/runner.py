@@ -291,10 +291,11 @@ def units(tasks: list[tuple[dict[str, Any], str | None]], batch: int = BATCH, wo
         split.append([members[i:i + size] for i in range(0, len(members), size)])
     # the groups' pieces dealt in turn (piece 0 of every group, then piece 1, ...): the pieces of
     # one place in their groups hold like people (the jobs run profile by profile), so the units
-    # the workers take side by side take about as long, and no worker idles at the end waiting
-    # on a group's slowest profile (the population study: one worker idled for about a sixth)
-    out = [piece[j] for j in range(max(map(len, split), default=0)) for piece in split
-           if j < len(piece)]
+    # the workers take side by side take about as long. Queued group after group, the
+    # population study had one worker run both resolvers' impaired people (the longest episodes)
+    # while the other ran out of work.
+    out = [in_group[j] for j in range(max(map(len, split), default=0)) for in_group in split
+           if j < len(in_group)]
     return alone + out  # the short units first: the progress bar moves from the start
 
 
