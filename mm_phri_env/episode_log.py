@@ -273,9 +273,11 @@ def iter_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str,
     log is bit for bit the one :func:`record_episode` writes for a single env of the same
     configuration, seed and person (tested). A row whose episode ends stands still (the vector
     env's ``active`` mask) while the others go on. The steps are kept in blocks of
-    :data:`BLOCK` steps of every row (float64: about 400 bytes per robot-step on the planar
-    robot), and each log is cut out of them when it is yielded, so a caller that turns each log
-    into a row and drops it holds one log at a time besides the blocks.
+    :data:`BLOCK` steps, each holding the rows still running when it began (float64: about 400
+    bytes per robot-step on the planar robot), so the store grows with the steps the episodes
+    take, not with the longest episode times N. Each log is cut out of the blocks when it is
+    yielded, so a caller that turns each log into a row and drops it holds one log at a time
+    besides the blocks.
 
     Args:
         vec_env: A :class:`~mm_phri_env.envs.vector.MMPhriVectorEnv` of N rows.
@@ -321,17 +323,21 @@ def iter_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str,
     operator.reset(info, [np.random.default_rng(s) for s in seeds])
     dt = float(base.envs[0].control_dt)
     segments = [np.asarray(info["reference"][i]["segment"]) for i in range(N)]
-    store: dict[str, list[np.ndarray]] = {}  # name → blocks of (BLOCK, N, ...)
+    store: dict[str, list[np.ndarray]] = {}  # name → blocks of (BLOCK, rows running, ...)
     comps: dict[str, list[np.ndarray]] = {}
+    # block b holds the rows running at its first step, in order: slots[b][i] is row i's place
+    # in it (−1: ended before the block began); rows ended since then keep their place
+    slots: list[np.ndarray] = []
+    where: Any = ALL  # the places of the rows stepped at this step, in the current block
 
-    def keep(target: dict[str, list[np.ndarray]], name: str, k: int, rows: Any, value: Any) -> None:
+    def keep(target: dict[str, list[np.ndarray]], name: str, k: int, value: Any) -> None:
         v = np.asarray(value)  # the rows stepped at step k, in order
         blocks = target.get(name)
         if blocks is None:
             blocks = target[name] = []
         if k // BLOCK == len(blocks):
-            blocks.append(np.zeros((BLOCK, N, *v.shape[1:])))
-        blocks[k // BLOCK][k % BLOCK, rows] = v
+            blocks.append(np.zeros((BLOCK, width, *v.shape[1:])))
+        blocks[k // BLOCK][k % BLOCK, where] = v
 
     # the vector env's own lean step where nothing wraps it (the same step, without Gymnasium's
     # info: tested equal), else the public one
@@ -342,12 +348,22 @@ def iter_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str,
     outcome = [{"is_success": False, "unrecoverable": False, "truncated": False, "steps": 0}
                for _ in range(N)]
     k = 0
+    width = N
     while not done.all() and (max_steps is None or k < max_steps):
         live = ~done
         rows: Any = ALL if not done.any() else np.flatnonzero(live)
+        if k % BLOCK == 0:  # a new block, for the rows running now
+            slot = np.full(N, -1, dtype=np.int64)
+            width = N if rows is ALL else rows.size
+            slot[rows] = np.arange(width)
+            slots.append(slot)
+        if rows is ALL or rows.size == width:  # every row of the block steps
+            where = ALL
+        else:
+            where = slots[-1][rows]
         actions = np.asarray(operator.act(obs, seen), dtype=np.float64)
         for name, key in _START_FIELDS.items():  # the state at the step's start: the last info's
-            keep(store, name, k, rows, seen[key] if rows is ALL else seen[key][rows])
+            keep(store, name, k, seen[key] if rows is ALL else seen[key][rows])
         active = None if rows is ALL else live
         if lean:
             obs, reward, terminated, truncated, _, values, terms = base.step_rows(actions, active)
@@ -360,10 +376,10 @@ def iter_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str,
                      for name, value in step_info["reward_components"].items()
                      if not name.startswith("_")}
         for name, key in _STEP_FIELDS.items():
-            keep(store, name, k, rows, values[key])
-        keep(store, "reward", k, rows, reward if rows is ALL else reward[rows])
+            keep(store, name, k, values[key])
+        keep(store, "reward", k, reward if rows is ALL else reward[rows])
         for name, value in terms.items():
-            keep(comps, name, k, rows, value)
+            keep(comps, name, k, value)
         if k == 0:  # from now on the operator reads each row's latest step info, kept in place
             seen = {key: np.array(value) for key, value in values.items()}
         elif rows is ALL and lean:  # the lean step's arrays are fresh every step: kept as they are
@@ -385,7 +401,8 @@ def iter_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str,
         k += 1
 
     def row(blocks: list[np.ndarray], i: int, T: int) -> np.ndarray:
-        return np.concatenate([b[:, i] for b in blocks[: -(-T // BLOCK)]])[:T]
+        # row i ran in every block up to step T's, each holding it at its own place
+        return np.concatenate([b[:, slots[j][i]] for j, b in enumerate(blocks[: -(-T // BLOCK)])])[:T]
 
     def cut() -> Iterator[EpisodeLog]:  # every episode has run: the logs, one at a time
         for i in range(N):

@@ -79,3 +79,35 @@ def test_the_lean_step_logs_what_the_public_step_logs():
             np.testing.assert_array_equal(a.arrays[name], b.arrays[name], err_msg=name)
         for name in a.reward_components:
             np.testing.assert_array_equal(a.reward_components[name], b.reward_components[name])
+
+
+def test_blocks_that_hold_only_the_running_rows_cut_every_log_whole(monkeypatch):
+    import mm_phri_env.episode_log as episode_log
+
+    monkeypatch.setattr(episode_log, "BLOCK", 7)  # rows end in many blocks, some mid-block
+    people = sample_population(2, 3, "expert") + sample_population(2, 3, "impaired")
+    seeds = [4, 0, 4, 9]
+    widths = []
+    zeros = np.zeros
+
+    def spy(shape, *args, **kwargs):  # the store's blocks: (BLOCK, rows running, ...)
+        if isinstance(shape, tuple) and len(shape) >= 2 and shape[0] == 7:
+            widths.append(shape[1])
+        return zeros(shape, *args, **kwargs)
+
+    vec = gym.make_vec("mm_phri_env/PlanarMM-v0", num_envs=4, vectorization_mode="vector_entry_point",
+                       task="random-reach", resolver="pg-exp1", max_episode_steps=1500)
+    monkeypatch.setattr(episode_log.np, "zeros", spy)
+    logs = record_episodes(vec, ScriptedOperator(people), seeds)
+    monkeypatch.setattr(episode_log.np, "zeros", zeros)
+    steps = sorted(lg.n_steps for lg in logs)
+    assert len(set(steps)) == 4  # four rows that end apart
+    assert widths[0] == 4 and widths[-1] == 1 and sorted(widths, reverse=True) == widths
+    for person, seed, log in zip(people, seeds, logs, strict=True):
+        env = gym.make("mm_phri_env/PlanarMM-v0", task="random-reach", resolver="pg-exp1",
+                       max_episode_steps=1500)
+        ref = record_episode(env, ScriptedOperator(person), seed)
+        for name in ref.arrays:
+            np.testing.assert_array_equal(log.arrays[name], ref.arrays[name], err_msg=name)
+        for name in ref.reward_components:
+            np.testing.assert_array_equal(log.reward_components[name], ref.reward_components[name])
