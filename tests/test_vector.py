@@ -319,3 +319,32 @@ def test_planar_sub_envs_share_one_mujoco_model_where_nothing_writes_it():
     assert not MMPhriVectorEnv(OwnEnv, 2).shares_model
     with pytest.raises(MMPhriError, match="share_model must be True or False, got 'yes'"):
         _vec("mm_phri_env/PlanarMM-v0", 2, share_model="yes")
+
+
+def test_the_sub_envs_task_counters_follow_the_vector_steps_and_stay_their_own_in_a_copy():
+    import copy
+
+    n = 3
+    vec = _vec("mm_phri_env/PlanarMM-v0", n, task="random-reach")
+    singles = [gym.make("mm_phri_env/PlanarMM-v0", task="random-reach") for _ in range(n)]
+    vec.reset(seed=[3, 4, 5])
+    for i, env in enumerate(singles):
+        env.reset(seed=3 + i)
+    rng = np.random.default_rng(1)
+    for _ in range(60):
+        a = rng.uniform(-0.6, 0.6, (n, 3))
+        vec.step(a)
+        for i, env in enumerate(singles):
+            env.step(a[i])
+    for i, (sub, env) in enumerate(zip(vec.unwrapped.envs, singles, strict=True)):
+        mine, theirs = sub.task, env.unwrapped.task
+        assert (mine._step, mine._reached) == (theirs._step, theirs._reached) and mine._step == 60
+        assert mine._speed == theirs._speed > 0.0
+        a, b = mine.status(vec.unwrapped._ee[i]), theirs.status(env.unwrapped._ee)
+        np.testing.assert_array_equal(a.target, b.target)
+        assert (a.progress, a.success, a.lost, a.error, a.path_error) == (
+            b.progress, b.success, b.lost, b.error, b.path_error)
+    twin = copy.deepcopy(vec)
+    twin.step(np.zeros((n, 3)))
+    assert [e.task._step for e in twin.unwrapped.envs] == [61] * n
+    assert [e.task._step for e in vec.unwrapped.envs] == [60] * n  # the copy's counters are its own

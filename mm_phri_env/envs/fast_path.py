@@ -1011,8 +1011,12 @@ class FastPath:
         env._qd = out[s_qd]
         env._ee = out[s_ee]
         env._ee_vel = out[s_eev]
-        if status is None:
-            task._speed = math.hypot(*env._ee_vel[: task._dim].tolist())  # for task.status()
+        if status is None:  # for task.status(): the sum of squares, as FastRows takes it
+            v = env._ee_vel[: task._dim].tolist()
+            s2 = v[0] * v[0]
+            for x in v[1:]:
+                s2 += x * x
+            task._speed = math.sqrt(s2)
         target = out[s_target] if status is None else status.target
         env._trace.append(out[s_point])
         error, path_error, c0, c1, c2, c3, c4, reward, progress, task_progress = \
@@ -1086,6 +1090,17 @@ class FastRows:
         N = len(fasts)
         self._np, self._n, self._t, self._kind = f0._np, f0._n, f0._t, f0._base_kind
         self._ur10e, self._planar, self._L = f0._ur10e, f0._planar, f0._L
+        self._dim = 2 if self._planar else 3  # the task's position axes
+        # every sub-env's task counters (steps, furthest sample reached; the last speed) as rows
+        # of two arrays, each task holding views of its rows, so a step updates them all at once
+        self._task_counts = np.zeros((N, 2), dtype=np.int64)
+        self._task_speeds = np.zeros(N)
+        for i, task in enumerate(self._tasks):
+            if isinstance(task, Task):
+                self._task_counts[i] = task._counts
+                self._task_speeds[i] = task._speed_cell[0]
+                task._counts = self._task_counts[i]
+                task._speed_cell = self._task_speeds[i:i + 1]
         self._ctrl_size = f0._ctrl_size
         self._width = f0._obs_size
         self._obs_len = f0._obs_len
@@ -1182,7 +1197,7 @@ class FastRows:
         its codes (K,: ``8 · reached + 4 · success + 2 · lost + inside``) and the observations.
         """
         K = idx.shape[0]
-        bms, tasks = self._bms, self._tasks
+        bms = self._bms
         n_p, n = self._np, self._n
         qdot = np.ascontiguousarray(ctl[:, self.in_control[4]])
         if self._kind == 1:
@@ -1203,9 +1218,8 @@ class FastRows:
         cmd = np.empty((K, n))
         limits, acts = self._ctrl
         rows = idx.tolist()
-        steps_l = [tasks[i]._step + 1 for i in rows]
-        reached = np.array([tasks[i]._reached for i in rows], dtype=np.int64)
-        steps = np.array(steps_l, dtype=np.int64)
+        steps = self._task_counts[idx, 0] + 1
+        reached = self._task_counts[idx, 1]
         block = np.empty((K, self._width))
         packed = np.empty(K, dtype=np.int64)
         obs32 = np.empty((K, self._obs_len), dtype=np.float32)
@@ -1225,7 +1239,7 @@ class FastRows:
                 packed)
         if self.fused and drive and physics and observe:  # sub-env by sub-env, in one pass
             advance_rows(True, True, True, *args)
-            return self._finish_tasks(idx, rows, steps_l, block, packed, obs32)
+            return self._finish_tasks(idx, steps, block, packed, obs32)
         if drive:
             advance_rows(True, False, False, *args)
         else:  # each plant's own drive, with the user's base model
@@ -1248,21 +1262,20 @@ class FastRows:
             self._observe_python_tasks(idx, prev, ctl, obs32, block, obs64, packed)
             return block, packed, obs32
         advance_rows(False, False, True, *args)
-        return self._finish_tasks(idx, rows, steps_l, block, packed, obs32)
+        return self._finish_tasks(idx, steps, block, packed, obs32)
 
-    def _finish_tasks(self, idx: np.ndarray, rows: list[int], steps_l: list[int],
-                      block: np.ndarray, packed: np.ndarray, obs32: np.ndarray
+    def _finish_tasks(self, idx: np.ndarray, steps: np.ndarray, block: np.ndarray,
+                      packed: np.ndarray, obs32: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The tasks' counters back to the tasks after observe_step; advance's return value."""
-        tasks = self._tasks
+        """The tasks' counters after observe_step (rows of the tasks' own); advance's return value."""
+        self._task_counts[idx, 0] = steps
+        self._task_counts[idx, 1] = packed >> 3
         v0 = 2 * self._n + self._L  # the end-effector velocity's columns, for task.status()
-        velocities = block[:, v0:v0 + self._t].tolist()
-        hypot = math.hypot
-        for i, r, st, v in zip(rows, (packed >> 3).tolist(), steps_l, velocities, strict=True):
-            task = tasks[i]
-            task._reached = r
-            task._step = st
-            task._speed = hypot(*v[:task._dim])
+        v = block[:, v0:v0 + self._dim]
+        s = v[:, 0] * v[:, 0]  # the sum of squares Task.step takes, axis by axis
+        for j in range(1, self._dim):
+            s = s + v[:, j] * v[:, j]
+        self._task_speeds[idx] = np.sqrt(s)
         return block, packed, obs32
 
     def _observe_python_tasks(self, idx: np.ndarray, prev: np.ndarray, ctl: np.ndarray,

@@ -96,6 +96,12 @@ class Task(ABC):
     def __init__(self, tolerance: float = 0.05, lost_distance: float = 1.5,
                  speed: float = PAPER_SPEED, accel: float = PAPER_ACCEL,
                  settle_speed: float = SETTLE_SPEED) -> None:
+        # the progress counters (steps taken, furthest sample reached) and the end effector's
+        # speed at the last step live in two small arrays, read and written through the
+        # properties below, so a native vector env can make them rows of its own arrays and
+        # update every sub-env's at once
+        self._counts = np.zeros(2, dtype=np.int64)
+        self._speed_cell = np.zeros(1)
         self.tolerance = check_positive("tolerance", tolerance)
         self.settle_speed = check_positive("settle_speed", settle_speed)
         self._speed = 0.0
@@ -109,6 +115,33 @@ class Task(ABC):
         self.start_q: np.ndarray | None = None
         self._reached = 0
         self._step = 0
+
+    @property
+    def _step(self) -> int:
+        """Control steps taken this episode."""
+        return int(self._counts[0])
+
+    @_step.setter
+    def _step(self, value: int) -> None:
+        self._counts[0] = value
+
+    @property
+    def _reached(self) -> int:
+        """The furthest reference sample reached so far."""
+        return int(self._counts[1])
+
+    @_reached.setter
+    def _reached(self, value: int) -> None:
+        self._counts[1] = value
+
+    @property
+    def _speed(self) -> float:
+        """The end effector's speed at the last step [m/s] (for :meth:`status`)."""
+        return float(self._speed_cell[0])
+
+    @_speed.setter
+    def _speed(self, value: float) -> None:
+        self._speed_cell[0] = value
 
     @abstractmethod
     def _draw(self, robot: Robot, control_dt: float,
