@@ -128,3 +128,18 @@ def test_a_copied_vector_env_continues_bitwise_on_its_own_robots(fast_path, how)
     for _ in range(20):
         a = rng.uniform(-1, 1, (3, 3)).astype(np.float32)
         np.testing.assert_array_equal(clone.step(a)[0], vec.step(a)[0])
+
+
+def test_a_task_pickled_before_its_counters_were_arrays_loads_with_them():
+    from mm_phri_env.tasks import RandomReachTask
+
+    task = RandomReachTask()
+    state = {k: v for k, v in task.__dict__.items() if k not in ("_counts", "_speed_cell")}
+    state.update(_step=12, _reached=7, _speed=0.25)  # the attributes an older version pickled
+    old = RandomReachTask.__new__(RandomReachTask)
+    old.__setstate__(state)
+    assert (old._step, old._reached, old._speed) == (12, 7, 0.25)
+    assert "_step" not in old.__dict__
+    twin = pickle.loads(pickle.dumps(old))
+    twin._step += 1
+    assert (twin._step, old._step) == (13, 12)

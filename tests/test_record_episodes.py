@@ -95,11 +95,15 @@ def test_blocks_that_hold_only_the_running_rows_cut_every_log_whole(monkeypatch)
             widths.append(shape[1])
         return zeros(shape, *args, **kwargs)
 
+    class Numpy:  # the recorder's own numpy, with the spy for its zeros (numpy stays as it is)
+        def __getattr__(self, name):
+            return spy if name == "zeros" else getattr(np, name)
+
     vec = gym.make_vec("mm_phri_env/PlanarMM-v0", num_envs=4, vectorization_mode="vector_entry_point",
                        task="random-reach", resolver="pg-exp1", max_episode_steps=1500)
-    monkeypatch.setattr(episode_log.np, "zeros", spy)
+    monkeypatch.setattr(episode_log, "np", Numpy())
     logs = record_episodes(vec, ScriptedOperator(people), seeds)
-    monkeypatch.setattr(episode_log.np, "zeros", zeros)
+    monkeypatch.setattr(episode_log, "np", np)
     steps = sorted(lg.n_steps for lg in logs)
     assert len(set(steps)) == 4  # four rows that end apart
     assert widths[0] == 4 and widths[-1] == 1 and sorted(widths, reverse=True) == widths

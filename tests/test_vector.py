@@ -348,3 +348,39 @@ def test_the_sub_envs_task_counters_follow_the_vector_steps_and_stay_their_own_i
     twin.step(np.zeros((n, 3)))
     assert [e.task._step for e in twin.unwrapped.envs] == [61] * n
     assert [e.task._step for e in vec.unwrapped.envs] == [60] * n  # the copy's counters are its own
+
+
+@pytest.mark.parametrize("swap", ["task", "base_model"])
+def test_a_component_swapped_for_one_of_its_class_between_episodes_is_the_one_stepped(swap):
+    from mm_phri_env.sim.base_models import LaggedBase
+
+    def fresh():
+        return RandomReachTask() if swap == "task" else LaggedBase(time_constant=0.3)
+
+    kw = {"task": "random-reach", "base_model": {"kind": "lagged", "time_constant": 0.1}}
+    n, horizon = 2, 25
+    vec = _vec("mm_phri_env/PlanarMM-v0", n, max_episode_steps=horizon, **kw)
+    singles = [gym.make("mm_phri_env/PlanarMM-v0", max_episode_steps=horizon, **kw) for _ in range(n)]
+    vec.reset(seed=[1, 2])
+    for i, env in enumerate(singles):
+        env.reset(seed=1 + i)
+    rng = np.random.default_rng(2)
+    ended = np.zeros(n, dtype=bool)
+    swapped = 0
+    for k in range(3 * horizon):
+        if ended[0] and swapped < 2:  # between episodes: before sub-env 0's autoreset
+            swapped += 1
+            for sub in (vec.unwrapped.envs[0], singles[0].unwrapped):
+                if swap == "task":
+                    sub.task = fresh()
+                else:
+                    sub.plant.base_model = fresh()
+        a = rng.uniform(-0.6, 0.6, (n, 3))
+        obs, rew, term, trunc, _ = vec.step(a)
+        for i, env in enumerate(singles):
+            o = env.reset()[0] if ended[i] else env.step(a[i])[0]
+            np.testing.assert_array_equal(obs[i], o, err_msg=f"step {k}, sub-env {i}")
+        ended = term | trunc
+    assert swapped == 2
+    mine, theirs = vec.unwrapped.envs[0].task, singles[0].unwrapped.task
+    assert (mine._step, mine._reached) == (theirs._step, theirs._reached)

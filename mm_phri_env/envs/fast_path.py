@@ -763,6 +763,19 @@ class FastPath:
         """Whether this step was built for ``env``'s components as they are now (else rebuild)."""
         return env is self.env and self._components(env) == self._layout
 
+    def row_settings(self) -> tuple[Any, ...]:
+        """The bound settings :class:`FastRows` takes from its first sub-env for every row.
+
+        The base model's lag, slip and swerve settings, the servo limits, the drawn wheels, the
+        task's tolerances, the reward weights and joint limits, and the F/T, admittance and
+        kinematic settings: sub-envs step as rows of one vector env only where these are equal
+        (:func:`same_settings`). Valid after :meth:`bind`.
+        """
+        b = self._b_control
+        return (self._b_lag, self._b_sw, self._b_ctrl[:2], self._b_ctrl[3:],
+                self._b_wheel_radius, self._b_task[3:], self._b_weights, self._b_limits,
+                b[0], b[1], b[9:19])
+
     # -- copies: the cached MuJoCo views belong to one MjData; a copy fetches its own ---------------
     def __getstate__(self) -> dict[str, Any]:
         state = {k: v for k, v in self.__dict__.items() if not k.startswith("_b_")}
@@ -1063,6 +1076,17 @@ class FastPath:
             f"xdot={ctl[4 * self._t:5 * self._t]!r})")
 
 
+def same_settings(a: Any, b: Any) -> bool:
+    """Whether two :meth:`FastPath.row_settings` (nested tuples of arrays and numbers) are equal."""
+    if isinstance(a, tuple | list):
+        return (isinstance(b, tuple | list) and len(a) == len(b)
+                and all(same_settings(x, y) for x, y in zip(a, b, strict=True)))
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return (isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and a.shape == b.shape
+                and bool(np.array_equal(a, b, equal_nan=a.dtype.kind == "f")))
+    return bool(a == b)
+
+
 class FastRows:
     """The compiled step of a vector env's sub-envs (all on the fast path), over rows.
 
@@ -1162,6 +1186,17 @@ class FastRows:
         #: Drive, step and observe each sub-env in one pass (advance_rows) where its stages are
         #: all compiled; False runs them as one pass per stage (the same results).
         self.fused = True
+
+    def holds(self, i: int) -> bool:
+        """Whether sub-env ``i``'s task, plant and base model are the objects these rows hold.
+
+        A component swapped for another of its class keeps the sub-env's fast path (which reads
+        them afresh at each reset), but these rows hold the old objects: build them anew.
+        """
+        env = self._envs[i]
+        plant = env.plant
+        return (env.task is self._tasks[i] and plant is self._plants[i]
+                and plant.base_model is self._bms[i])
 
     def rebind(self, i: int) -> None:
         """Fetch sub-env ``i``'s new path after its reset (its fast path is bound by the reset)."""

@@ -38,6 +38,7 @@ from mm_phri_env.envs.fast_path import (
     FastRows,
     _compiled_resolver,
     put_solution,
+    same_settings,
 )
 from mm_phri_env.exceptions import (
     InvalidParameterError,
@@ -183,7 +184,10 @@ class MMPhriVectorEnv(VectorEnv):
                        or not self._same_settings(i)):
             self._choose_path()  # a component swapped at this reset
         elif self._fast_rows is not None:
-            self._fast_rows.rebind(i)  # the task's new path
+            if self._fast_rows.holds(i):
+                self._fast_rows.rebind(i)  # the task's new path
+            else:  # a component swapped for one of its class: the rows are built anew
+                self._fast_rows = None
         self._obs[i] = obs
         if self._fasts is not None:
             self._adopt(i)
@@ -210,12 +214,18 @@ class MMPhriVectorEnv(VectorEnv):
         return self.envs[0].python_stages
 
     def _same_settings(self, i: int) -> bool:
-        """Whether sub-env i's F/T and admittance settings are sub-env 0's.
+        """Whether sub-env i's F/T, admittance, base-model, task and reward settings are sub-env 0's.
 
-        The compiled rows step one setting for all.
+        The compiled rows step one setting for all (a task drawn per episode with its own
+        tolerances, or a base model swapped for one with another lag, sends the sub-envs to
+        their own steps until the settings agree again).
         """
         env, e0 = self.envs[i], self.envs[0]
         s, s0 = env.sensor, e0.sensor
+        f, f0 = env._fast, e0._fast
+        if (f is not None and f0 is not None and f._bound and f0._bound
+                and not same_settings(f.row_settings(), f0.row_settings())):
+            return False
         return bool(type(env.resolver) is type(e0.resolver)  # one batched solve for all rows
                     and env.python_stages == e0.python_stages
                     and np.array_equal(s.bias, s0.bias) and s.alpha == s0.alpha

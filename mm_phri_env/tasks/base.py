@@ -116,6 +116,15 @@ class Task(ABC):
         self._reached = 0
         self._step = 0
 
+    def __setstate__(self, state: dict[str, object]) -> None:
+        """Restore a pickled task; one pickled before the counters were arrays gets them."""
+        if "_counts" not in state:
+            state = dict(state)
+            state["_counts"] = np.array([state.pop("_step", 0), state.pop("_reached", 0)],
+                                        dtype=np.int64)
+            state["_speed_cell"] = np.array([state.pop("_speed", 0.0)], dtype=np.float64)
+        self.__dict__.update(state)
+
     @property
     def _step(self) -> int:
         """Control steps taken this episode."""
@@ -270,7 +279,8 @@ class Task(ABC):
         else:
             s = 0.0
             for i in range(self._dim):
-                s += float(ee_velocity[i]) ** 2
+                v = float(ee_velocity[i])
+                s += v * v  # (not v ** 2, which is libm's pow: a last bit apart at times)
             self._speed = math.sqrt(s)
         a = self._reached
         b = min(a + _LOOK_AHEAD, int(self._corner[a])) + 1
