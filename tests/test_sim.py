@@ -382,8 +382,8 @@ def test_planar_plants_share_a_model_and_go_on_bit_for_bit():
     a.reset(np.zeros(5))  # sharing the model shares no state
     np.testing.assert_array_equal(b.q, twin.q)
 
-    class OwnPlanar(PlanarPlant):  # a subclass may write its model: it does not inherit the right
-        pass
+    class OwnPlanar(PlanarPlant):
+        """A subclass may write its model: it does not inherit the right to share one."""
 
     refused = [(PlanarPlant(sim_dt=0.005), a), (OwnPlanar(), OwnPlanar()),
                (PlanarPlant(scene_path=ASSETS_DIR / "planar_2p3r.xml"), a),

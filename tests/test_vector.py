@@ -313,8 +313,8 @@ def test_planar_sub_envs_share_one_mujoco_model_where_nothing_writes_it():
         if kw.get("plant") != "kinematic":
             assert len({id(e.plant.model) for e in other.envs}) == 3
 
-    class OwnEnv(PlanarMMEnv):  # an env class of one's own may write its model
-        pass
+    class OwnEnv(PlanarMMEnv):
+        """An env class of one's own may write its model."""
 
     assert not MMPhriVectorEnv(OwnEnv, 2).shares_model
     with pytest.raises(MMPhriError, match="share_model must be True or False, got 'yes'"):

@@ -1024,12 +1024,8 @@ class FastPath:
         env._qd = out[s_qd]
         env._ee = out[s_ee]
         env._ee_vel = out[s_eev]
-        if status is None:  # for task.status(): the sum of squares, as FastRows takes it
-            v = env._ee_vel[: task._dim].tolist()
-            s2 = v[0] * v[0]
-            for x in v[1:]:
-                s2 += x * x
-            task._speed = math.sqrt(s2)
+        if status is None:  # for task.status()
+            task._speed = task_base.speed_of(env._ee_vel, task._dim)
         target = out[s_target] if status is None else status.target
         env._trace.append(out[s_point])
         error, path_error, c0, c1, c2, c3, c4, reward, progress, task_progress = \
@@ -1307,7 +1303,7 @@ class FastRows:
         self._task_counts[idx, 1] = packed >> 3
         v0 = 2 * self._n + self._L  # the end-effector velocity's columns, for task.status()
         v = block[:, v0:v0 + self._dim]
-        s = v[:, 0] * v[:, 0]  # the sum of squares Task.step takes, axis by axis
+        s = v[:, 0] * v[:, 0]  # tasks.base.speed_of over the rows
         for j in range(1, self._dim):
             s = s + v[:, j] * v[:, j]
         self._task_speeds[idx] = np.sqrt(s)

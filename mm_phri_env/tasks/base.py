@@ -277,17 +277,26 @@ class Task(ABC):
         if ee_velocity is None:
             self._speed = 0.0
         else:
-            s = 0.0
-            for i in range(self._dim):
-                v = float(ee_velocity[i])
-                s += v * v  # (not v ** 2, which is libm's pow: a last bit apart at times)
-            self._speed = math.sqrt(s)
+            self._speed = speed_of(ee_velocity, self._dim)
         a = self._reached
         b = min(a + _LOOK_AHEAD, int(self._corner[a])) + 1
         k = last_within(self._pos, a, b, ee_pose, self._tol2)
         if k >= 0:
             self._reached = int(k)
         return self.status(ee_pose)
+
+
+def speed_of(velocity: np.ndarray, dim: int) -> float:
+    """The speed in the first ``dim`` task-velocity rows (the vector env's rows take it alike).
+
+    Summed axis by axis with ``v * v``, not ``v ** 2``, which is libm's pow: a last bit apart at
+    times.
+    """
+    s = 0.0
+    for i in range(dim):
+        v = float(velocity[i])
+        s += v * v
+    return math.sqrt(s)
 
 
 def _distance(a: np.ndarray, b: np.ndarray) -> float:
