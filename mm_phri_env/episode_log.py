@@ -165,9 +165,13 @@ _STEP_FIELDS = {"qdot": "qdot", "secondary": "secondary", "wrench": "wrench",
                 "gamma": "gamma", "path_error": "path_error", "tracking_error": "tracking_error"}
 
 def _log(arrays: dict[str, np.ndarray], comps: dict[str, np.ndarray], robot: Any, dt: float,
-         seed: int, outcome: dict[str, Any], segments: np.ndarray, meta: dict[str, Any] | None
-         ) -> EpisodeLog:
-    """One episode's log from its per-step arrays (both recorders end here)."""
+         seed: int, outcome: dict[str, Any], segments: np.ndarray, meta: dict[str, Any] | None,
+         reference: Any = None) -> EpisodeLog:
+    """One episode's log from its per-step arrays (both recorders end here).
+
+    ``reference`` is the episode's intended path (the reset info's); its last pose is kept in
+    the metadata as ``target`` (the reach measures of :mod:`mm_phri_env.metrics` read it).
+    """
     T = int(outcome["steps"])
     arrays = {**arrays, "t": np.arange(T) * dt,
               "segment": segments[np.minimum(np.arange(T), segments.shape[0] - 1)]}
@@ -175,6 +179,8 @@ def _log(arrays: dict[str, np.ndarray], comps: dict[str, np.ndarray], robot: Any
             "n_platform": robot.n_platform, "manipulability_scale": robot.manipulability_scale,
             "seed": int(seed), "outcome": outcome,
             "n_segments": int(max(int(segments.max()) + 1, 1)), **(meta or {})}
+    if reference is not None:
+        full.setdefault("target", [float(v) for v in np.asarray(reference["pose"])[-1]])
     return EpisodeLog({name: arrays[name] for name in FIELDS}, comps, full)
 
 
@@ -221,6 +227,7 @@ def record_episode(env: Any, operator: Any, seed: int, meta: dict[str, Any] | No
     comps: dict[str, list] = {}
     dt = float(info["control_dt"])
     segments = np.asarray(info["reference"]["segment"])
+    info_reference = info["reference"]
     outcome = {"is_success": False, "unrecoverable": False, "truncated": False, "steps": 0}
     k = 0
     wanted = set(frames) if frames is not None else set()
@@ -249,7 +256,7 @@ def record_episode(env: Any, operator: Any, seed: int, meta: dict[str, Any] | No
             break
     return _log({name: np.asarray(v) for name, v in rows.items()},
                 {name: np.asarray(v) for name, v in comps.items()}, base.robot, dt, seed, outcome,
-                segments, meta)
+                segments, meta, info_reference)
 
 
 def record_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str, Any]] | None = None,
@@ -323,6 +330,7 @@ def iter_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str,
     operator.reset(info, [np.random.default_rng(s) for s in seeds])
     dt = float(base.envs[0].control_dt)
     segments = [np.asarray(info["reference"][i]["segment"]) for i in range(N)]
+    references = [info["reference"][i] for i in range(N)]
     store: dict[str, list[np.ndarray]] = {}  # name → blocks of (BLOCK, rows running, ...)
     comps: dict[str, list[np.ndarray]] = {}
     # block b holds the rows running at its first step, in order: slots[b][i] is row i's place
@@ -409,6 +417,6 @@ def iter_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str,
             T = int(steps[i])
             yield _log({name: row(blocks, i, T) for name, blocks in store.items()},
                        {name: row(blocks, i, T) for name, blocks in comps.items()},
-                       base.robot, dt, seeds[i], outcome[i], segments[i], metas[i])
+                       base.robot, dt, seeds[i], outcome[i], segments[i], metas[i], references[i])
 
     return cut()

@@ -161,14 +161,24 @@ def rms_jerk(log: EpisodeLog) -> float:
     return float(np.sqrt(np.mean(np.sum(jerk**2, axis=1))))
 
 
+def _speed_profile(speed: np.ndarray) -> np.ndarray:
+    s = as_real_array("speed", speed)
+    if s.ndim != 1 or not np.isfinite(s).all():
+        raise InvalidParameterError(f"speed must be a finite 1-D profile, got shape {s.shape}")
+    return s
+
+
 def spectral_arc_length(speed: np.ndarray, control_dt: float, cutoff_hz: float = 10.0,
                         amplitude_threshold: float = 0.05, padding: int = 4) -> float:
     """SPARC, the spectral arc length of a speed profile (Balasubramanian et al. 2015) [-].
 
-    The arc length of the normalised magnitude spectrum |V(f)| / |V(0)| from 0 up to the
-    frequency where it last exceeds ``amplitude_threshold`` (at most ``cutoff_hz``), with the
-    frequency axis normalised by that bound: −Σ sqrt((Δf/f_c)² + (Δ|V|)²). Smoother movements
-    score closer to 0 (a single minimum-jerk reach ≈ −1.6); zero speed gives 0.
+    The speed's magnitude spectrum (zero-padded to 2^(⌈log2 T⌉ + ``padding``) points) divided by
+    its largest value, cut to the frequencies up to ``cutoff_hz`` and then to the band from the
+    first to the last frequency where it reaches ``amplitude_threshold``; SPARC is minus the arc
+    length of that curve with the frequency axis scaled to the band's width,
+    −Σ sqrt((Δf / (f_last − f_first))² + (Δ|V|)²). Smoother movements score closer to 0: a
+    Gaussian speed profile exp(−5t²) on t ∈ [−1, 1) at 100 Hz scores −1.414 (tested), a
+    minimum-jerk reach −1.40; no movement gives 0.
 
     Raises:
         InvalidParameterError: on a bad period, cut-off or threshold.
@@ -179,24 +189,132 @@ def spectral_arc_length(speed: np.ndarray, control_dt: float, cutoff_hz: float =
     if isinstance(padding, bool) or not isinstance(padding, int | np.integer) or not 0 <= padding <= 8:
         raise InvalidParameterError(
             f"padding must be an integer in [0, 8] (doublings of the FFT length), got {padding!r}")
-    s = as_real_array("speed", speed)
-    if s.ndim != 1 or not np.isfinite(s).all():
-        raise InvalidParameterError(f"speed must be a finite 1-D profile, got shape {s.shape}")
-    if s.size < 2 or not np.any(s > 0):
+    s = _speed_profile(speed)
+    if s.size < 2 or not np.any(s != 0):
         return 0.0
     n = int(2 ** (np.ceil(np.log2(s.size)) + padding))
     spec = np.abs(np.fft.rfft(s, n))
+    spec = spec / spec.max()
     f = np.fft.rfftfreq(n, control_dt)
-    spec = spec / spec[0] if spec[0] > 0 else spec / spec.max()
     keep = f <= cutoff_hz
     f, spec = f[keep], spec[keep]
     above = np.flatnonzero(spec >= amplitude_threshold)
-    last = int(above[-1]) + 1 if above.size else 1
-    f, spec = f[:last + 1], spec[:last + 1]
-    if f.size < 2:
+    if above.size < 2:
         return 0.0
+    f, spec = f[above[0]: above[-1] + 1], spec[above[0]: above[-1] + 1]
     df = np.diff(f) / (f[-1] - f[0])
     return float(-np.sum(np.sqrt(df**2 + np.diff(spec) ** 2)))
+
+
+def log_dimensionless_jerk(speed: np.ndarray, control_dt: float) -> float | None:
+    """LDLJ, the log dimensionless jerk of a speed profile (Balasubramanian et al. 2015) [-].
+
+    −ln(D³ / v_peak² · ∫ (d²v/dt²)² dt), D the profile's duration (T·Δt), the jerk by second
+    differences of the speed: a Gaussian exp(−5t²) on t ∈ [−1, 1) at 100 Hz scores −5.816
+    (tested). Closer to 0 is smoother. None when it does not exist: no movement, or a profile
+    without jerk (a constant speed), whose logarithm would be infinite.
+
+    Raises:
+        InvalidParameterError: on a bad period or profile.
+    """
+    check_positive("control_dt", control_dt)
+    s = _speed_profile(speed)
+    peak = float(np.abs(s).max()) if s.size else 0.0
+    if s.size < 3 or peak == 0.0:
+        return None
+    jerk = np.diff(s, 2) / control_dt**2
+    integral = float(np.sum(jerk**2) * control_dt)
+    if integral == 0.0:
+        return None
+    duration = s.size * control_dt
+    return float(-np.log(duration**3 / peak**2 * integral))
+
+
+#: The instability index's crossover [Hz], window [s] and threshold [N] (see :func:`force_oscillation`).
+INSTABILITY_CROSSOVER_HZ = 0.5
+INSTABILITY_WINDOW = 2.0
+INSTABILITY_THRESHOLD = 5.0
+
+
+def force_oscillation(force: np.ndarray, control_dt: float,
+                      crossover_hz: float = INSTABILITY_CROSSOVER_HZ,
+                      window: float = INSTABILITY_WINDOW) -> np.ndarray:
+    """The instability index of an interaction force, per step [N]: how strongly it oscillates.
+
+    The force (T, d) is high-passed above ``crossover_hz`` (a fourth-order Butterworth filter run
+    forwards and backwards, so without phase lag), and the index at step k is the RMS of the
+    norm of that part over a centred ``window``. A sine of amplitude A at a frequency well above
+    the crossover reads A/√2 (A/√2 · |H(f)|² exactly, tested); a constant force or a ramp reads 0.
+
+    Why this shape: Dimeas and Aspragathos (2016) detect the chatter of a stiff admittance as
+    spectral energy above a crossover of 5–20 Hz, above what a person moves at. The instability a
+    person drives through a light admittance with a delayed hand is slow (≈ 0.8 Hz here), inside
+    the band of voluntary movement, so no crossover separates it by frequency alone. A single
+    reach's force is one smooth bell lasting seconds, whose content above 0.5 Hz is small; an
+    oscillation, slow or fast, puts its whole amplitude there. The window (2 s) holds more than
+    one period of the slowest oscillation it is meant to catch, and the threshold
+    (:data:`INSTABILITY_THRESHOLD`, 5 N RMS) lies above the strongest tremor of the profiles
+    (a pathological tremor of 2–4 N amplitude reads 1.4–2.8 N) and below any oscillation a
+    person would call unstable.
+
+    Raises:
+        InvalidParameterError: on a bad period, crossover or window.
+    """
+    from scipy.signal import butter, sosfiltfilt
+
+    check_positive("control_dt", control_dt)
+    check_positive("crossover_hz", crossover_hz)
+    check_positive("window", window)
+    if crossover_hz >= 0.5 / control_dt:
+        raise InvalidParameterError(
+            f"crossover_hz must lie below the Nyquist frequency {0.5 / control_dt:g} Hz, got {crossover_hz}")
+    F = as_real_array("force", force)
+    if F.ndim == 1:
+        F = F[:, None]
+    if F.ndim != 2 or not np.isfinite(F).all():
+        raise InvalidParameterError(f"force must be a finite (T, d) array, got shape {F.shape}")
+    T = F.shape[0]
+    if T < 16:
+        return np.zeros(T)
+    sos = butter(4, crossover_hz, btype="highpass", fs=1.0 / control_dt, output="sos")
+    high = sosfiltfilt(sos, F, axis=0, padlen=min(T - 1, 3 * (2 * sos.shape[0] + 1)))
+    power = np.sum(high**2, axis=1)
+    w = max(1, round(window / control_dt))
+    kernel = np.ones(w) / w
+    # the mean over the window around each step (shorter at the ends, where the window is cut)
+    total = np.convolve(power, kernel, mode="same")
+    count = np.convolve(np.ones(T), kernel, mode="same")
+    return np.sqrt(np.maximum(total / count, 0.0))
+
+
+def submovement_count(speed: np.ndarray, control_dt: float, smoothing_hz: float = 2.0,
+                      prominence: float = 0.1, min_speed: float = 0.01) -> int:
+    """How many sub-movements a speed profile holds: its peaks, after smoothing [count].
+
+    The speed is low-passed at ``smoothing_hz`` (fourth-order Butterworth, forwards and
+    backwards: a tremor of 4 Hz or more is damped below a 250th of its power), and each peak
+    that rises at least ``prominence`` × the largest speed above the troughs beside it and
+    reaches ``min_speed`` [m/s] counts as one sub-movement (the speed-peak criterion of the
+    sub-movement literature, e.g. Novak, Miller and Houk 2002). One minimum-jerk reach counts
+    1; two reaches with a pause between them 2 (tested).
+
+    Raises:
+        InvalidParameterError: on a bad period or setting.
+    """
+    from scipy.signal import butter, find_peaks, sosfiltfilt
+
+    check_positive("control_dt", control_dt)
+    check_positive("smoothing_hz", smoothing_hz)
+    check_open_unit("prominence", prominence)
+    check_positive("min_speed", min_speed)
+    s = _speed_profile(speed)
+    if s.size < 16 or s.max() < min_speed:
+        return 0
+    sos = butter(4, min(smoothing_hz, 0.45 / control_dt), fs=1.0 / control_dt, output="sos")
+    smooth = sosfiltfilt(sos, s, padlen=min(s.size - 1, 3 * (2 * sos.shape[0] + 1)))
+    padded = np.r_[0.0, smooth, 0.0]  # a profile that starts or ends moving has its peak counted
+    peaks, _ = find_peaks(padded, height=min_speed, prominence=prominence * float(smooth.max()))
+    return int(peaks.size)
 
 
 @_takes_log
@@ -206,10 +324,107 @@ def smoothness(log: EpisodeLog) -> float:
     return spectral_arc_length(np.linalg.norm(log.ee_velocity[:, :d], axis=1), log.control_dt)
 
 
+@_takes_log
+def jerk_smoothness(log: EpisodeLog) -> float | None:
+    """LDLJ of the end effector's executed speed ‖v_k‖ [-] (see :func:`log_dimensionless_jerk`)."""
+    d = _n_pos(log)
+    return log_dimensionless_jerk(np.linalg.norm(log.ee_velocity[:, :d], axis=1), log.control_dt)
+
+
+#: A step counts as moving when the end effector is faster than this [m/s].
+MOVING_SPEED = 0.02
+
+
+@_takes_log
+def interaction_force(log: EpisodeLog, high_force: float = 60.0) -> dict[str, float]:
+    """The interaction force ‖F_k‖ (linear part): RMS, mean while moving [N], share above ``high_force``.
+
+    "While moving": steps where ‖v_k‖ > :data:`MOVING_SPEED` (the whole episode when it never
+    moves). ``share_high`` is the fraction of steps with ‖F_k‖ > ``high_force`` [N].
+    """
+    check_positive("high_force", high_force)
+    d = _n_pos(log)
+    norm = np.linalg.norm(log.wrench[:, :d], axis=1)
+    moving = np.linalg.norm(log.ee_velocity[:, :d], axis=1) > MOVING_SPEED
+    return {"rms": float(np.sqrt(np.mean(norm**2))),
+            "moving_mean": float(norm[moving].mean() if moving.any() else norm.mean()),
+            "share_high": float(np.mean(norm > high_force))}
+
+
+@_takes_log
+def instability(log: EpisodeLog, threshold: float = INSTABILITY_THRESHOLD) -> dict[str, float]:
+    """The instability index of the interaction force (:func:`force_oscillation`) over the episode.
+
+    Returns:
+        ``peak``: its largest value [N]; ``time_above``: the time it spends above ``threshold``
+        [s]; ``share_above``: that time over the episode's.
+    """
+    check_positive("threshold", threshold)
+    d = _n_pos(log)
+    index = force_oscillation(log.wrench[:, :d], log.control_dt)
+    above = index > threshold
+    return {"peak": float(index.max()), "time_above": float(above.sum() * log.control_dt),
+            "share_above": float(above.mean())}
+
+
+@_takes_log
+def effort_per_metre(log: EpisodeLog) -> float | None:
+    """∫‖F‖dt over the end effector's path length [N·s/m]: the effort a metre of guiding costs.
+
+    Against a pure damping C at any speed profile it is C (tested); None when the end effector
+    did not move.
+    """
+    path = end_effector_path_length(log)
+    return effort(log)["impulse"] / path if path > 0 else None
+
+
+@_takes_log
+def submovements(log: EpisodeLog) -> int:
+    """Sub-movements of the end effector's executed speed (see :func:`submovement_count`)."""
+    d = _n_pos(log)
+    return submovement_count(np.linalg.norm(log.ee_velocity[:, :d], axis=1), log.control_dt)
+
+
+@_takes_log
+def final_reach(log: EpisodeLog, tolerance: float = 0.05) -> dict[str, float | None]:
+    """How the last reach ended: its overshoot past the target [m] and its settling time [s].
+
+    The target is the intended path's last point (``log.meta["target"]``). The reach's direction
+    is from where the end effector was at its last speed peak before first coming within
+    ``tolerance`` of the target, to the target; ``overshoot`` is the farthest the end effector
+    then went past the target along it (0 when it never passed it). ``settling_time`` is the
+    time from first coming within the tolerance to the episode's end when it succeeded, which
+    is when the hand stopped there. Both are None for a log without a target or a reach that
+    never came within the tolerance (settling time: also for a failed episode).
+    """
+    check_positive("tolerance", tolerance)
+    target = log.meta.get("target")
+    if target is None:
+        return {"overshoot": None, "settling_time": None}
+    d = _n_pos(log)
+    goal = np.asarray(target, dtype=np.float64)[:d]
+    p = log.ee_pose[:, :d]
+    dist = np.linalg.norm(p - goal, axis=1)
+    inside = np.flatnonzero(dist <= tolerance)
+    if inside.size == 0:
+        return {"overshoot": None, "settling_time": None}
+    first = int(inside[0])
+    speed = np.linalg.norm(log.ee_velocity[:, :d], axis=1)
+    peak = int(np.argmax(speed[: first + 1]))
+    u = goal - p[peak]
+    norm = float(np.linalg.norm(u))
+    past = float(max(((p[first:] - goal) @ (u / norm)).max(), 0.0)) if norm > 0 else 0.0
+    settle = (log.n_steps - first) * log.control_dt if log.success else None
+    return {"overshoot": past, "settling_time": settle}
+
+
 #: The columns :func:`episode_metrics` gives before the per-joint peak speeds, in order.
 METRIC_NAMES = ("success", "completion_time", "steps", "tracking_rms", "tracking_max", "timing_rms",
                 "platform_path", "platform_share", "platform_onsets", "time_low_m", "min_m",
-                "mean_m", "effort_impulse", "work", "peak_force", "rms_jerk", "sparc")
+                "mean_m", "effort_impulse", "work", "peak_force", "rms_jerk", "sparc",
+                "rms_force", "moving_force", "share_high_force", "effort_per_metre", "ldlj",
+                "instability_peak", "instability_time", "instability_share", "submovements",
+                "overshoot", "settling_time")
 
 
 def metric_columns(joint_names: list[str] | tuple[str, ...]) -> list[str]:
@@ -240,6 +455,17 @@ def episode_metrics(log: EpisodeLog, low_m_fraction: float = 0.25) -> dict[str, 
         "work": e["work"], "peak_force": e["peak"], "rms_jerk": rms_jerk(log),
         "sparc": smoothness(log),
     }
+    force = interaction_force(log)
+    unstable = instability(log)
+    reach = final_reach(log)
+    row.update({
+        "rms_force": force["rms"], "moving_force": force["moving_mean"],
+        "share_high_force": force["share_high"], "effort_per_metre": effort_per_metre(log),
+        "ldlj": jerk_smoothness(log), "instability_peak": unstable["peak"],
+        "instability_time": unstable["time_above"], "instability_share": unstable["share_above"],
+        "submovements": submovements(log), "overshoot": reach["overshoot"],
+        "settling_time": reach["settling_time"],
+    })
     for name, v in zip(log.meta["joint_names"], peaks, strict=True):
         row[f"peak_speed_{name}"] = float(v)
     return row

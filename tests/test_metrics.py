@@ -128,3 +128,101 @@ def test_the_paper_run_log_is_a_view_on_the_episode_log():
     np.testing.assert_array_equal(run.reference, log.intended)
     assert run.joint_names == tuple(log.meta["joint_names"])
     assert run.platform_path() == pytest.approx(M.platform_path_length(log))
+
+
+def test_sparc_and_ldlj_give_the_authors_numbers_for_a_gaussian():
+    # Balasubramanian et al. (2015)'s own implementation gives these for exp(-5 t²) at 100 Hz
+    t = np.arange(-1, 1, 0.01)
+    v = np.exp(-5 * t**2)
+    assert M.spectral_arc_length(v, 0.01) == pytest.approx(-1.414, abs=5e-4)
+    assert M.log_dimensionless_jerk(v, 0.01) == pytest.approx(-5.816, abs=5e-4)
+    assert M.log_dimensionless_jerk(np.zeros(20), 0.01) is None
+    assert M.log_dimensionless_jerk(np.full(20, 0.3), 0.01) is None  # no jerk: no finite LDLJ
+    shaky = v * (1 + 0.2 * np.sin(2 * np.pi * 6 * t))
+    assert M.log_dimensionless_jerk(shaky, 0.01) < M.log_dimensionless_jerk(v, 0.01)
+
+
+@pytest.mark.parametrize("freq", [0.8, 3.0, 15.0])
+def test_the_instability_index_reads_a_sine_in_closed_form(freq):
+    from scipy.signal import butter, sosfreqz
+
+    T = 3000
+    t = np.arange(T) * DT
+    A = 12.0
+    force = np.column_stack([A * np.sin(2 * np.pi * freq * t), np.zeros(T)])
+    index = M.force_oscillation(force, DT)
+    sos = butter(4, M.INSTABILITY_CROSSOVER_HZ, btype="highpass", fs=1 / DT, output="sos")
+    _, h = sosfreqz(sos, worN=[freq], fs=1 / DT)
+    expected = A / np.sqrt(2) * abs(h[0]) ** 2  # forwards and backwards: the gain squared
+    # a window of W seconds holds a non-integer number of periods: the mean of sin² over it
+    # departs from 1/2 by at most 1 / (4π f W), a share 1 / (2π f W) of it, the RMS by half that
+    rtol = 0.5 / (2 * np.pi * freq * M.INSTABILITY_WINDOW) + 0.002
+    np.testing.assert_allclose(index[500:-500], expected, rtol=rtol)
+    # a constant push and a slow ramp are no oscillation
+    calm = np.column_stack([np.linspace(0, 30, T), np.full(T, 8.0)])
+    assert M.force_oscillation(calm, DT).max() < 0.1
+
+
+def test_a_smooth_reach_stays_below_the_instability_threshold_and_an_oscillation_does_not():
+    n = 150
+    tau = np.linspace(0, 1, n)
+    v = 0.5 / 1.5 * 30 * tau**2 * (1 - tau) ** 2
+    force = 12.5 * v + 2.0 * np.gradient(v, DT)  # a 0.5 m reach against a light admittance
+    reach = np.r_[np.zeros(100), force, np.zeros(100)]
+    assert M.force_oscillation(reach, DT).max() < M.INSTABILITY_THRESHOLD
+    t = np.arange(1000) * DT
+    wobble = 40 + 30 * np.sin(2 * np.pi * 0.8 * t)
+    assert M.force_oscillation(wobble, DT)[200:800].min() > M.INSTABILITY_THRESHOLD
+
+
+def test_submovements_count_speed_peaks_not_tremor():
+    tau = np.linspace(0, 1, 200)
+    bell = 30 * tau**2 * (1 - tau) ** 2
+    assert M.submovement_count(bell, DT) == 1
+    assert M.submovement_count(np.r_[bell, np.zeros(50), 0.5 * bell], DT) == 2
+    t = np.arange(200) * DT
+    assert M.submovement_count(bell * (1 + 0.1 * np.sin(2 * np.pi * 5 * t)), DT) == 1
+    assert M.submovement_count(np.zeros(100), DT) == 0
+
+
+def test_pHRI_measures_of_an_episode_in_closed_form():
+    # against a pure damping C the force is C·v at any speed: effort per metre is C
+    T = 300
+    tau = np.linspace(0, 1, T)
+    speed = 0.4 * 30 * tau**2 * (1 - tau) ** 2 / (T * DT)  # 0.4 m in 3 s, along +x
+    x = np.cumsum(speed) * DT
+    C = 40.0
+    ee = np.column_stack([x, np.zeros(T), np.zeros(T)])
+    log = synthetic(T, ee_pose=ee, ee_velocity=np.column_stack([speed, np.zeros(T), np.zeros(T)]),
+                    wrench=np.column_stack([C * speed, np.zeros(T), np.zeros(T)]))
+    assert M.effort_per_metre(log) == pytest.approx(C, rel=0.02)
+    f = M.interaction_force(log, high_force=20.0)
+    assert f["rms"] == pytest.approx(C * np.sqrt(np.mean(speed**2)))
+    assert f["share_high"] == pytest.approx(np.mean(C * speed > 20.0))
+    assert M.instability(log)["time_above"] == 0.0 and M.submovements(log) == 1
+    row = M.episode_metrics(log)
+    assert set(M.METRIC_NAMES) <= set(row)
+    # the last reach: 2 cm past a target at 0.38 m, then back, settled at the end
+    log.meta["target"] = [x[-1] - 0.02, 0.0, 0.0]
+    reach = M.final_reach(log, tolerance=0.05)
+    assert reach["overshoot"] == pytest.approx(0.02, abs=1e-9)
+    first = int(np.flatnonzero(np.abs(x - (x[-1] - 0.02)) <= 0.05)[0])
+    assert reach["settling_time"] == pytest.approx((T - first) * DT)
+    log.meta["target"] = [5.0, 0.0, 0.0]  # never reached
+    assert M.final_reach(log) == {"overshoot": None, "settling_time": None}
+
+
+def test_equivalence_test_in_closed_form():
+    from scipy import stats
+
+    from mm_phri_env.study.summary import equivalence_p
+
+    d = np.array([0.1, -0.2, 0.05, 0.15, -0.05, 0.0, 0.1, -0.1])
+    m, se = d.mean(), d.std(ddof=1) / np.sqrt(d.size)
+    margin = 0.5
+    expected = max(stats.t.sf((m + margin) / se, d.size - 1), stats.t.cdf((m - margin) / se, d.size - 1))
+    assert equivalence_p(d, margin) == pytest.approx(expected)
+    assert equivalence_p(d, margin) < 0.05 < equivalence_p(d + 0.6, margin)
+    assert np.isnan(equivalence_p(d[:1], margin))
+    with pytest.raises(InvalidParameterError, match="margin"):
+        equivalence_p(d, -1.0)

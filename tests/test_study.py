@@ -144,7 +144,7 @@ def test_undefined_statistics_are_nan_and_print_as_a_dash_with_a_reason():
     rows.append({**rows[-1], "resolver": "pg-exp1", "profile": "novice", "user": "9", "error": "boom"})
     text = summary_markdown(rows)
     ideal = next(ln for ln in text.splitlines() if ln.startswith("| pg-exp1 | ideal | platform path"))
-    assert "| 1 / 1 | 0 [–" in ideal and ideal.count("–") == 4  # no interval, p, Holm p or d_z
+    assert "| 1 / 1 | 0 [–" in ideal and ideal.count("–") == 5  # no interval, p, Holm p, d_z or TOST
     assert "¹ " in text or "² " in text  # the reasons are written out
     # the pooled row covers the simulated people only, and failures count in completion time
     pooled = next(ln for ln in text.splitlines() if ln.startswith("| pg-exp1 | all simulated people |")
@@ -219,12 +219,12 @@ def test_the_transfer_table_counts_training_runs_as_units():
     rows = [row("a", True, 0.01), row("a", True, 0.03), row("b", False, 0.05), row("b", True, 0.07)]
     line = next(x for x in transfer_table(rows) if x.startswith("| random-reach"))
     # across runs: a = 1, b = 0.5 -> mean 0.75 with a t-interval on one degree of freedom
-    # (sem 0.25); tracking: a = 0.02, b = 0.06 m -> 0.04 (sem 0.02)
+    # (sem 0.25); tracking, shown in mm: a = 20, b = 60 mm -> 40 (sem 20)
     t = stats.t.ppf(0.975, 1)
     lo, hi = wilson(3, 4)[1:]
     assert line == (f"| random-reach | mpp | pg-exp1 | 2 | 4 | 0.75 [{0.75 - t * 0.25:.3g}, "
-                    f"{0.75 + t * 0.25:.3g}] | 0.75 [{lo:.3g}, {hi:.3g}] | 0.04 [{0.04 - t * 0.02:.3g}, "
-                    f"{0.04 + t * 0.02:.3g}] |")
+                    f"{0.75 + t * 0.25:.3g}] | 0.75 [{lo:.3g}, {hi:.3g}] | 40 [{40 - t * 20:.3g}, "
+                    f"{40 + t * 20:.3g}] |")
     # Wilson at the edges: never beyond [0, 1], and not degenerate at 0 of n
     rate, lo, hi = wilson(0, 8)
     assert rate == 0 and lo == 0 and hi == pytest.approx(0.3244, abs=1e-4)

@@ -26,11 +26,11 @@ def _profile(name: str, x: object) -> np.ndarray:
         raise InvalidShapeError(f"{name} must be a 1-D array of values, got shape {a.shape}")
     return a
 
-#: The metrics the summary reports: column → (label, unit).
+#: The metrics the summary reports: column → (label, unit as shown).
 KEY_METRICS = {
     "success": ("success", "fraction"),
     "completion_time": ("completion time", "s"),
-    "tracking_rms": ("tracking error RMS", "m"),
+    "tracking_rms": ("tracking error RMS", "mm"),
     "platform_path": ("platform path", "m"),
     "platform_share": ("platform share of EE motion", "-"),
     "platform_onsets": ("platform onsets", "count"),
@@ -38,12 +38,88 @@ KEY_METRICS = {
     "peak_force": ("peak force", "N"),
     "min_m": ("minimum manipulability", "-"),
 }
+#: The measures of what the person feels and how the end effector moves (pHRI studies' measures).
+PHRI_METRICS = {
+    "rms_force": ("interaction force RMS", "N"),
+    "moving_force": ("mean force while moving", "N"),
+    "effort_per_metre": ("effort per metre", "N·s/m"),
+    "sparc": ("smoothness SPARC", "-"),
+    "ldlj": ("smoothness LDLJ", "-"),
+    "instability_time": ("time above the instability threshold", "s"),
+    "submovements": ("sub-movements", "count"),
+    "overshoot": ("overshoot of the last reach", "mm"),
+    "settling_time": ("settling time of the last reach", "s"),
+}
+#: Every metric a table or figure may show.
+LABELS = {**KEY_METRICS, **PHRI_METRICS}
+#: Columns stored in SI units but shown in the unit a reader uses (column → factor).
+DISPLAY_SCALE = {"tracking_rms": 1000.0, "overshoot": 1000.0}
+#: The metrics paired against the baseline, in order.
+PAIRED_METRICS = ("platform_path", "tracking_rms", "effort_impulse", "peak_force", "rms_force",
+                  "moving_force", "effort_per_metre", "sparc", "ldlj", "instability_time",
+                  "submovements", "overshoot", "settling_time")
+#: The smallest difference that matters per paired metric, for the equivalence test: (kind,
+#: value, reason). "relative": a share of the baseline's mean; "absolute": in the shown unit.
+SMALLEST_EFFECTS: dict[str, tuple[str, float, str]] = {
+    "completion_time": ("relative", 0.10, "people judge durations to about 10 % (Weber fraction "
+                        "of interval timing, Grondin 2001)"),
+    "platform_path": ("relative", 0.10, "assumed: a tenth of the platform's travel"),
+    "tracking_rms": ("absolute", 4.0, "where a person's own reaches end scatters by about 4 mm "
+                     "(van Beers, Haggard and Wolpert 2004)"),
+    "effort_impulse": ("relative", 0.10, "the force a person tells apart: 7–10 % (Jones 1989; Pang, "
+                       "Tan and Durlach 1991)"),
+    "peak_force": ("relative", 0.10, "force discrimination, 7–10 % (Jones 1989)"),
+    "rms_force": ("relative", 0.10, "force discrimination, 7–10 % (Jones 1989)"),
+    "moving_force": ("relative", 0.10, "force discrimination, 7–10 % (Jones 1989)"),
+    "effort_per_metre": ("relative", 0.10, "force discrimination, 7–10 % (Jones 1989)"),
+    "sparc": ("absolute", 0.05, "assumed: a twentieth of the gap between one minimum-jerk reach "
+              "(−1.4) and a reach broken in two (about −2.4)"),
+    "ldlj": ("absolute", 0.5, "assumed: a jerk integral 1.6 times larger"),
+    "instability_time": ("absolute", 1.0, "assumed: one second of felt oscillation"),
+    "submovements": ("absolute", 0.5, "half a sub-movement per episode"),
+    "overshoot": ("absolute", 4.0, "the scatter of a reach's end, about 4 mm (van Beers et al. 2004)"),
+    "settling_time": ("relative", 0.10, "people judge durations to about 10 % (Grondin 2001)"),
+}
+#: Profiles in the order a reader expects (then anything else, e.g. learned operators, by name).
+PROFILE_ORDER = ("expert", "novice", "elderly", "impaired", "ideal")
+
+
+def ordered_profiles(names: set[str] | list[str]) -> list[str]:
+    """``names`` in :data:`PROFILE_ORDER`, then the others alphabetically."""
+    known = [p for p in PROFILE_ORDER if p in names]
+    return known + sorted(set(names) - set(PROFILE_ORDER))
 
 
 def _values(rows: list[dict[str, str]], column: str) -> np.ndarray:
+    """A column's values in the unit the summary shows (:data:`DISPLAY_SCALE`); NaN where empty."""
     if column == "success":
         return np.array([1.0 if r["success"] in ("True", "true", "1") else 0.0 for r in rows])
-    return numeric(rows, column)
+    if rows and column not in rows[0]:  # rows written before the column existed
+        return np.full(len(rows), np.nan)
+    return numeric(rows, column) * DISPLAY_SCALE.get(column, 1.0)
+
+
+def equivalence_p(d: np.ndarray, margin: float) -> float:
+    """Two one-sided t-tests (TOST) that the mean of paired differences ``d`` lies within ±``margin``.
+
+    The larger of the two one-sided p-values of H0: mean ≤ −margin and H0: mean ≥ +margin; below
+    0.05 the 90 % interval of the mean lies inside the margin and the difference is smaller than
+    one that matters. NaN with fewer than two differences; with every difference equal, 0 when
+    that value lies strictly inside the margin and 1 otherwise.
+    """
+    d = _profile("d", d)
+    d = d[np.isfinite(d)]
+    if not np.isfinite(margin) or margin < 0:
+        raise InvalidParameterError(f"margin must be a finite number >= 0, got {margin!r}")
+    if d.size < 2:
+        return float("nan")
+    m, sd = float(d.mean()), float(d.std(ddof=1))
+    if sd == 0.0:
+        return 0.0 if abs(m) < margin else 1.0
+    se = sd / np.sqrt(d.size)
+    lower = float(stats.t.sf((m + margin) / se, d.size - 1))   # H0: mean <= -margin
+    upper = float(stats.t.cdf((m - margin) / se, d.size - 1))  # H0: mean >= +margin
+    return max(lower, upper)
 
 
 def mean_ci(x: np.ndarray) -> tuple[float, float, float] | None:
@@ -197,7 +273,7 @@ def transfer_table(rows: list[dict[str, str]]) -> list[str]:
              "95 % t-interval are across runs (– where there is one run). Pooled: every episode, "
              "with the Wilson score interval.", "",
              "| task | trained under | evaluated under | runs | episodes | success across runs "
-             "[95 % CI] | success pooled [95 % Wilson] | tracking error RMS [m] across runs [95 % CI] |",
+             "[95 % CI] | success pooled [95 % Wilson] | tracking error RMS [mm] across runs [95 % CI] |",
              "|---|---|---|---|---|---|---|---|"]
     cells: dict[tuple[str, str, str], dict[str, list[dict[str, str]]]] = defaultdict(
         lambda: defaultdict(list))
@@ -252,7 +328,7 @@ def summary_markdown(rows: list[dict[str, str]], baseline: str = "mpp",
     for r in rows:
         by[(r["resolver"], r["profile"])].append(r)
     resolvers = sorted({r["resolver"] for r in rows})
-    profiles = sorted({r["profile"] for r in rows})
+    profiles = ordered_profiles({r["profile"] for r in rows})
     notes = _Notes()
     lines += ["## Estimates per resolver and user profile", "",
               "Success: the rate with its 95 % Wilson score interval. Other metrics: the mean with "
@@ -311,12 +387,25 @@ def summary_markdown(rows: list[dict[str, str]], baseline: str = "mpp",
             ta, tb = _values(mine_rows, "completion_time"), _values(base_rows, "completion_time")
             ct = censored_rank_test(np.nan_to_num(ta), sa == 1, np.nan_to_num(tb), sb == 1)
             both = paired(np.where(sa * sb == 1, ta, np.nan), np.where(sa * sb == 1, tb, np.nan))
-            families["completion_time"].append((res, prof, "", {**ct, **(
-                {"mean": both["mean"], "lo": both["lo"], "hi": both["hi"]} if both else {})}))
-            for c in ("platform_path", "tracking_rms", "effort_impulse"):
-                pr = paired(_values(mine_rows, c), _values(base_rows, c))
+            extra: dict[str, float] = {}
+            if both:
+                ok = (sa * sb == 1) & np.isfinite(ta) & np.isfinite(tb)
+                base_mean = float(tb[ok].mean())
+                margin = SMALLEST_EFFECTS["completion_time"][1] * base_mean
+                extra = {"mean": both["mean"], "lo": both["lo"], "hi": both["hi"], "base": base_mean,
+                         "margin": margin, "p_eq": equivalence_p(ta[ok] - tb[ok], margin)}
+            families["completion_time"].append((res, prof, "", {**ct, **extra}))
+            for c in PAIRED_METRICS:
+                va, vb = _values(mine_rows, c), _values(base_rows, c)
+                pr = paired(va, vb)
                 if pr is not None:
-                    families["metrics"].append((res, prof, c, {**pr, "total": float(len(pairs))}))
+                    ok = np.isfinite(va) & np.isfinite(vb)
+                    base_mean = float(vb[ok].mean())
+                    kind, value, _ = SMALLEST_EFFECTS[c]
+                    margin = value * abs(base_mean) if kind == "relative" else value
+                    families["metrics"].append((res, prof, c, {
+                        **pr, "total": float(len(pairs)), "base": base_mean, "margin": margin,
+                        "p_eq": equivalence_p(va[ok] - vb[ok], margin)}))
     if any(families.values()):
         lines += _paired_tables(families, baseline)
     learned = [r for r in rows if r.get("trained_under")]
@@ -351,13 +440,17 @@ def _paired_tables(families: dict[str, list[tuple[str, str, str, dict[str, float
     lines += ["", "### Completion time [s]", "",
               "Failures are counted, not dropped: a Wilcoxon signed-rank test over every pair with a "
               "failed episode ranked after every success (censored at the limit). Mean Δ over the "
-              "pairs where both succeeded (n used / n total).", "",
-              "| resolver | profile | n used / n total | mean Δ [95 % CI] (both succeeded) | only "
-              "resolver failed | only " + baseline + " failed | p | p (Holm) |",
-              "|---|---|---|---|---|---|---|---|"]
+              "pairs where both succeeded (n used / n total), Δ % of the baseline's mean there, "
+              "and the equivalence test (TOST, Holm-adjusted) against "
+              f"{100 * SMALLEST_EFFECTS['completion_time'][1]:g} % of it "
+              f"({SMALLEST_EFFECTS['completion_time'][2]}).", "",
+              "| resolver | profile | n used / n total | mean Δ [95 % CI] (both succeeded) | Δ % | only "
+              "resolver failed | only " + baseline + " failed | p | p (Holm) | p (TOST, Holm) |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
     fam = families["completion_time"]
     adj = holm([v["p"] for *_, v in fam])
-    for (res, prof, _, v), pa in zip(fam, adj, strict=True):
+    adj_eq = holm([v.get("p_eq", np.nan) for *_, v in fam])
+    for (res, prof, _, v), pa, pe in zip(fam, adj, adj_eq, strict=True):
         ties = "one pair: nothing to test" if v["n"] < 2 else "every pair ties: nothing to test"
         if "mean" not in v:
             delta = notes.dash("no pair where both succeeded")
@@ -365,28 +458,60 @@ def _paired_tables(families: dict[str, list[tuple[str, str, str, dict[str, float
             delta = f"{_fmt(v['mean'])} [{notes.dash('one value: no interval')}]"
         else:
             delta = f"{_fmt(v['mean'])} [{_fmt(v['lo'])}, {_fmt(v['hi'])}]"
-        lines.append(f"| {res} | {prof} | {int(v['both'])} / {int(v['n'])} | {delta} | "
+        rel = (f"{100.0 * v['mean'] / v['base']:+.1f} %" if "mean" in v and v["base"] > 0
+               else notes.dash("no pair where both succeeded"))
+        lines.append(f"| {res} | {prof} | {int(v['both'])} / {int(v['n'])} | {delta} | {rel} | "
                      f"{int(v['a_only_failed'])} | {int(v['b_only_failed'])} | "
-                     f"{_p(v['p'], notes, ties)} | {_p(pa, notes, ties)} |")
+                     f"{_p(v['p'], notes, ties)} | {_p(pa, notes, ties)} | "
+                     f"{_p(pe, notes, 'fewer than two pairs where both succeeded: nothing to test')} |")
     lines += ["", "### Other metrics", "",
-              "Δ = resolver − baseline; CI: 95 % t-interval of the mean difference; p: Wilcoxon "
-              "signed-rank test; d_z: mean(Δ) / sd(Δ).", "",
-              "| resolver | profile | metric | n used / n total | mean Δ [95 % CI] | p | p (Holm) | d_z |",
-              "|---|---|---|---|---|---|---|---|"]
+              "Δ = resolver − baseline; CI: 95 % t-interval of the mean difference; Δ %: the mean "
+              "Δ over the baseline's mean; p: Wilcoxon signed-rank test; d_z: mean(Δ) / sd(Δ); "
+              "smallest effect: the difference that matters (reasons below); p (TOST): two "
+              "one-sided tests that |Δ| is smaller than it, Holm-adjusted across the table. "
+              "Verdict: *equivalent* when p (TOST, Holm) < 0.05, *differs* when p (Holm) < 0.05 "
+              "and not equivalent, *differs, below what matters* when both tests pass, else "
+              "*inconclusive*.", "",
+              "| resolver | profile | metric | n used / n total | mean Δ [95 % CI] | Δ % | p | p (Holm) "
+              "| d_z | smallest effect | p (TOST, Holm) | verdict |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     fam = families["metrics"]
     adj = holm([v["p"] for *_, v in fam])
+    adj_eq = holm([v["p_eq"] for *_, v in fam])
     zero = "every difference is zero: nothing to test"
-    for (res, prof, c, v), pa in zip(fam, adj, strict=True):
+    for (res, prof, c, v), pa, pe in zip(fam, adj, adj_eq, strict=True):
         n = int(v["n"])
         ci = (f"[{_fmt(v['lo'])}, {_fmt(v['hi'])}]" if np.isfinite(v["lo"]) and n > 1
               else f"[{notes.dash('one value: no interval')}]")
         reason = "one pair: nothing to test" if n < 2 else zero
         dz = (notes.dash("one pair: no effect size") if n < 2 else
               notes.dash("sd(Δ) = 0: no effect size") if not np.isfinite(v["dz"]) else _fmt(v["dz"]))
-        lines.append(f"| {res} | {prof} | {KEY_METRICS[c][0]} [{KEY_METRICS[c][1]}] | {n} / "
-                     f"{int(v['total'])} | {_fmt(v['mean'])} {ci} | {_p(v['p'], notes, reason)} | "
-                     f"{_p(pa, notes, reason)} | {dz} |")
+        rel = (f"{100.0 * v['mean'] / abs(v['base']):+.1f} %" if v["base"] != 0
+               else notes.dash("the baseline's mean is 0: no relative size"))
+        verdict = _verdict(v, pa, pe)
+        lines.append(f"| {res} | {prof} | {LABELS[c][0]} [{LABELS[c][1]}] | {n} / "
+                     f"{int(v['total'])} | {_fmt(v['mean'])} {ci} | {rel} | {_p(v['p'], notes, reason)} | "
+                     f"{_p(pa, notes, reason)} | {dz} | {_fmt(v['margin'])} | "
+                     f"{_p(pe, notes, 'fewer than two pairs: nothing to test')} | {verdict} |")
+    used = [c for c in PAIRED_METRICS if any(m == c for _, _, m, _ in fam)]
+    lines += ["", "Smallest effects that matter:", ""]
+    lines += [f"- {LABELS[c][0]}: " + (f"{100 * SMALLEST_EFFECTS[c][1]:g} % of the baseline's mean"
+              if SMALLEST_EFFECTS[c][0] == "relative" else f"{SMALLEST_EFFECTS[c][1]:g} {LABELS[c][1]}")
+              + f" ({SMALLEST_EFFECTS[c][2]})" for c in used]
     return lines + notes.lines()
+
+
+def _verdict(v: dict[str, float], p_holm: float, p_eq_holm: float) -> str:
+    """What a paired difference amounts to, from its test, its interval and its equivalence test."""
+    differs = np.isfinite(p_holm) and p_holm < 0.05
+    equivalent = np.isfinite(p_eq_holm) and p_eq_holm < 0.05
+    if differs and equivalent:
+        return "differs, below what matters"
+    if equivalent:
+        return "equivalent"
+    if differs:
+        return "differs"
+    return "inconclusive"
 
 
 def box_plots(rows: list[dict[str, str]], path: str | PathLike[str],
@@ -404,7 +529,7 @@ def box_plots(rows: list[dict[str, str]], path: str | PathLike[str],
     path = check_path("path", path)
 
     resolvers = sorted({r["resolver"] for r in rows})
-    profiles = sorted({r["profile"] for r in rows})
+    profiles = ordered_profiles({r["profile"] for r in rows})
     fig = Figure(figsize=(4.2 * len(metrics), 4.0), layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(1, len(metrics), squeeze=False)[0]
@@ -433,7 +558,7 @@ def box_plots(rows: list[dict[str, str]], path: str | PathLike[str],
                   for res in resolvers]
             labels.append(f"{prof}\nn = {ns[0] if len(set(ns)) == 1 else ' / '.join(map(str, ns))}")
         ax.set_xticks(range(len(profiles)), labels, rotation=30, fontsize=8)
-        ax.set_title(f"{KEY_METRICS[metric][0]} [{KEY_METRICS[metric][1]}]", fontsize=10)
+        ax.set_title(f"{LABELS[metric][0]} [{LABELS[metric][1]}]", fontsize=10)
         ax.grid(alpha=0.3)
     axes[0].legend()
     p = Path(path)
