@@ -255,7 +255,9 @@ def force_oscillation(force: np.ndarray, control_dt: float,
     one period of the slowest oscillation it is meant to catch, and the threshold
     (:data:`INSTABILITY_THRESHOLD`, 5 N RMS) lies above the strongest tremor of the profiles
     (a pathological tremor of 2–4 N amplitude reads 1.4–2.8 N) and below any oscillation a
-    person would call unstable.
+    person would call unstable. What it cannot tell from an oscillation is a force that steps:
+    the ideal follower, which inverts the admittance at each step, pushes M·a in steps at every
+    corner of a trapezoidal path and reads above the threshold for much of the paper's path.
 
     Raises:
         InvalidParameterError: on a bad period, crossover or window.
@@ -389,13 +391,16 @@ def submovements(log: EpisodeLog) -> int:
 def final_reach(log: EpisodeLog, tolerance: float = 0.05) -> dict[str, float | None]:
     """How the last reach ended: its overshoot past the target [m] and its settling time [s].
 
-    The target is the intended path's last point (``log.meta["target"]``). The reach's direction
-    is from where the end effector was at its last speed peak before first coming within
-    ``tolerance`` of the target, to the target; ``overshoot`` is the farthest the end effector
-    then went past the target along it (0 when it never passed it). ``settling_time`` is the
-    time from first coming within the tolerance to the episode's end when it succeeded, which
-    is when the hand stopped there. Both are None for a log without a target or a reach that
-    never came within the tolerance (settling time: also for a failed episode).
+    The target is the intended path's last point (``log.meta["target"]``); a path may pass it
+    before (the paper's path does), so the last reach is taken to begin after the end effector
+    was last farther than three tolerances from it, and to arrive when it then first comes
+    within ``tolerance``. Its direction is from where the end effector was at its speed peak
+    in between to the target; ``overshoot`` is the farthest the end effector then went past the
+    target along it (0 when it never passed it; an overshoot beyond three tolerances would be
+    read as a new approach). ``settling_time`` is the time from the arrival to the episode's
+    end when it succeeded, which is when the hand stopped there. Both are None for a log
+    without a target or a reach that never came within the tolerance (settling time: also for
+    a failed episode).
     """
     check_positive("tolerance", tolerance)
     target = log.meta.get("target")
@@ -405,12 +410,14 @@ def final_reach(log: EpisodeLog, tolerance: float = 0.05) -> dict[str, float | N
     goal = np.asarray(target, dtype=np.float64)[:d]
     p = log.ee_pose[:, :d]
     dist = np.linalg.norm(p - goal, axis=1)
-    inside = np.flatnonzero(dist <= tolerance)
+    away = np.flatnonzero(dist > 3.0 * tolerance)
+    begin = int(away[-1]) if away.size else 0
+    inside = np.flatnonzero(dist[begin:] <= tolerance)
     if inside.size == 0:
         return {"overshoot": None, "settling_time": None}
-    first = int(inside[0])
+    first = begin + int(inside[0])
     speed = np.linalg.norm(log.ee_velocity[:, :d], axis=1)
-    peak = int(np.argmax(speed[: first + 1]))
+    peak = begin + int(np.argmax(speed[begin: first + 1]))
     u = goal - p[peak]
     norm = float(np.linalg.norm(u))
     past = float(max(((p[first:] - goal) @ (u / norm)).max(), 0.0)) if norm > 0 else 0.0

@@ -469,9 +469,11 @@ def _paired_tables(families: dict[str, list[tuple[str, str, str, dict[str, float
               "Δ over the baseline's mean; p: Wilcoxon signed-rank test; d_z: mean(Δ) / sd(Δ); "
               "smallest effect: the difference that matters (reasons below); p (TOST): two "
               "one-sided tests that |Δ| is smaller than it, Holm-adjusted across the table. "
-              "Verdict: *equivalent* when p (TOST, Holm) < 0.05, *differs* when p (Holm) < 0.05 "
-              "and not equivalent, *differs, below what matters* when both tests pass, else "
-              "*inconclusive*.", "",
+              "Verdict, from the 95 % interval and the equivalence test: *differs by more than "
+              "matters* when the interval lies wholly beyond the smallest effect; *differs, below "
+              "what matters* when it excludes 0 and the equivalence test passes; *equivalent* when "
+              "the test passes and it holds 0; *differs, size unclear* when it excludes 0 and "
+              "reaches past the smallest effect; else *inconclusive*.", "",
               "| resolver | profile | metric | n used / n total | mean Δ [95 % CI] | Δ % | p | p (Holm) "
               "| d_z | smallest effect | p (TOST, Holm) | verdict |",
               "|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -488,7 +490,7 @@ def _paired_tables(families: dict[str, list[tuple[str, str, str, dict[str, float
               notes.dash("sd(Δ) = 0: no effect size") if not np.isfinite(v["dz"]) else _fmt(v["dz"]))
         rel = (f"{100.0 * v['mean'] / abs(v['base']):+.1f} %" if v["base"] != 0
                else notes.dash("the baseline's mean is 0: no relative size"))
-        verdict = _verdict(v, pa, pe)
+        verdict = _verdict(v, pe)
         lines.append(f"| {res} | {prof} | {LABELS[c][0]} [{LABELS[c][1]}] | {n} / "
                      f"{int(v['total'])} | {_fmt(v['mean'])} {ci} | {rel} | {_p(v['p'], notes, reason)} | "
                      f"{_p(pa, notes, reason)} | {dz} | {_fmt(v['margin'])} | "
@@ -501,17 +503,24 @@ def _paired_tables(families: dict[str, list[tuple[str, str, str, dict[str, float
     return lines + notes.lines()
 
 
-def _verdict(v: dict[str, float], p_holm: float, p_eq_holm: float) -> str:
-    """What a paired difference amounts to, from its test, its interval and its equivalence test."""
-    differs = np.isfinite(p_holm) and p_holm < 0.05
-    equivalent = np.isfinite(p_eq_holm) and p_eq_holm < 0.05
-    if differs and equivalent:
-        return "differs, below what matters"
+def _verdict(v: dict[str, float], p_eq_holm: float) -> str:
+    """What a paired difference amounts to, from its 95 % interval and its equivalence test.
+
+    *differs by more than matters*: the interval lies wholly beyond the smallest effect;
+    *differs, below what matters*: the interval excludes 0 and the equivalence test passes;
+    *equivalent*: the equivalence test passes; *differs, size unclear*: the interval excludes 0
+    and reaches past the smallest effect; *inconclusive* otherwise.
+    """
+    lo, hi, margin = v["lo"], v["hi"], v["margin"]
+    equivalent = bool(np.isfinite(p_eq_holm) and p_eq_holm < 0.05)
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        return "equivalent" if equivalent else "inconclusive"
+    if lo > margin or hi < -margin:
+        return "differs by more than matters"
+    nonzero = lo > 0 or hi < 0
     if equivalent:
-        return "equivalent"
-    if differs:
-        return "differs"
-    return "inconclusive"
+        return "differs, below what matters" if nonzero else "equivalent"
+    return "differs, size unclear" if nonzero else "inconclusive"
 
 
 def box_plots(rows: list[dict[str, str]], path: str | PathLike[str],
