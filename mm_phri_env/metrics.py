@@ -230,6 +230,14 @@ def log_dimensionless_jerk(speed: np.ndarray, control_dt: float) -> float | None
     return float(-np.log(duration**3 / peak**2 * integral))
 
 
+def _zero_phase(x: np.ndarray, cutoff_hz: float, control_dt: float, btype: str) -> np.ndarray:
+    """``x`` (T, ...) through a fourth-order Butterworth filter forwards and backwards (no phase lag)."""
+    from scipy.signal import butter, sosfiltfilt
+
+    sos = butter(4, cutoff_hz, btype=btype, fs=1.0 / control_dt, output="sos")
+    return sosfiltfilt(sos, x, axis=0, padlen=min(x.shape[0] - 1, 3 * (2 * sos.shape[0] + 1)))
+
+
 #: The instability index's crossover [Hz], window [s] and threshold [N] (see :func:`force_oscillation`).
 INSTABILITY_CROSSOVER_HZ = 0.5
 INSTABILITY_WINDOW = 2.0
@@ -262,8 +270,6 @@ def force_oscillation(force: np.ndarray, control_dt: float,
     Raises:
         InvalidParameterError: on a bad period, crossover or window.
     """
-    from scipy.signal import butter, sosfiltfilt
-
     check_positive("control_dt", control_dt)
     check_positive("crossover_hz", crossover_hz)
     check_positive("window", window)
@@ -278,8 +284,7 @@ def force_oscillation(force: np.ndarray, control_dt: float,
     T = F.shape[0]
     if T < 16:
         return np.zeros(T)
-    sos = butter(4, crossover_hz, btype="highpass", fs=1.0 / control_dt, output="sos")
-    high = sosfiltfilt(sos, F, axis=0, padlen=min(T - 1, 3 * (2 * sos.shape[0] + 1)))
+    high = _zero_phase(F, crossover_hz, control_dt, "highpass")
     power = np.sum(high**2, axis=1)
     w = max(1, round(window / control_dt))
     kernel = np.ones(w) / w
@@ -303,7 +308,7 @@ def submovement_count(speed: np.ndarray, control_dt: float, smoothing_hz: float 
     Raises:
         InvalidParameterError: on a bad period or setting.
     """
-    from scipy.signal import butter, find_peaks, sosfiltfilt
+    from scipy.signal import find_peaks
 
     check_positive("control_dt", control_dt)
     check_positive("smoothing_hz", smoothing_hz)
@@ -312,8 +317,7 @@ def submovement_count(speed: np.ndarray, control_dt: float, smoothing_hz: float 
     s = _speed_profile(speed)
     if s.size < 16 or s.max() < min_speed:
         return 0
-    sos = butter(4, min(smoothing_hz, 0.45 / control_dt), fs=1.0 / control_dt, output="sos")
-    smooth = sosfiltfilt(sos, s, padlen=min(s.size - 1, 3 * (2 * sos.shape[0] + 1)))
+    smooth = _zero_phase(s, min(smoothing_hz, 0.45 / control_dt), control_dt, "lowpass")
     padded = np.r_[0.0, smooth, 0.0]  # a profile that starts or ends moving has its peak counted
     peaks, _ = find_peaks(padded, height=min_speed, prominence=prominence * float(smooth.max()))
     return int(peaks.size)

@@ -84,6 +84,12 @@ SMALLEST_EFFECTS: dict[str, tuple[str, float, str]] = {
 PROFILE_ORDER = ("expert", "novice", "elderly", "impaired", "ideal")
 
 
+def smallest_effect(column: str, base_mean: float) -> float:
+    """The smallest difference that matters for ``column`` (:data:`SMALLEST_EFFECTS`), in its shown unit."""
+    kind, value, _ = SMALLEST_EFFECTS[column]
+    return value * abs(base_mean) if kind == "relative" else value
+
+
 def ordered_profiles(names: set[str] | list[str]) -> list[str]:
     """``names`` in :data:`PROFILE_ORDER`, then the others alphabetically."""
     known = [p for p in PROFILE_ORDER if p in names]
@@ -391,7 +397,7 @@ def summary_markdown(rows: list[dict[str, str]], baseline: str = "mpp",
             if both:
                 ok = (sa * sb == 1) & np.isfinite(ta) & np.isfinite(tb)
                 base_mean = float(tb[ok].mean())
-                margin = SMALLEST_EFFECTS["completion_time"][1] * base_mean
+                margin = smallest_effect("completion_time", base_mean)
                 extra = {"mean": both["mean"], "lo": both["lo"], "hi": both["hi"], "base": base_mean,
                          "margin": margin, "p_eq": equivalence_p(ta[ok] - tb[ok], margin)}
             families["completion_time"].append((res, prof, "", {**ct, **extra}))
@@ -401,8 +407,7 @@ def summary_markdown(rows: list[dict[str, str]], baseline: str = "mpp",
                 if pr is not None:
                     ok = np.isfinite(va) & np.isfinite(vb)
                     base_mean = float(vb[ok].mean())
-                    kind, value, _ = SMALLEST_EFFECTS[c]
-                    margin = value * abs(base_mean) if kind == "relative" else value
+                    margin = smallest_effect(c, base_mean)
                     families["metrics"].append((res, prof, c, {
                         **pr, "total": float(len(pairs)), "base": base_mean, "margin": margin,
                         "p_eq": equivalence_p(va[ok] - vb[ok], margin)}))
