@@ -410,3 +410,28 @@ def push_rows(
                  rest_load, fatigue_on, dt, block, ptr, noise_on, state, alpha, floor, slope,
                  dfreq, amod, phase, rf, ra, bandwidth, amplitude_sd, f0, tremor_amplitude,
                  twitch, twitch_b, twitch_gain)
+
+
+#: The activations :func:`dense_rows` applies after a layer's affine map.
+IDENTITY, TANH, RELU = 0, 1, 2
+
+
+@njit(cache=True)
+def dense_rows(x: np.ndarray, weight: np.ndarray, bias: np.ndarray, activation: int,
+               out: np.ndarray) -> None:
+    """One dense layer of a policy, row by row: ``out[n] = act(weight @ x[n] + bias)`` in float64.
+
+    Each output is the bias plus the products summed in input order, one row at a time, so a row
+    gets the same bits whatever the batch around it (a BLAS matrix product blocks its sums by
+    the batch's shape). Strict IEEE arithmetic (no fastmath) keeps that order.
+    """
+    for n in range(x.shape[0]):
+        for i in range(weight.shape[0]):
+            acc = bias[i]
+            for j in range(weight.shape[1]):
+                acc += weight[i, j] * x[n, j]
+            if activation == TANH:
+                acc = math.tanh(acc)
+            elif activation == RELU:
+                acc = acc if acc > 0.0 else 0.0
+            out[n, i] = acc

@@ -456,7 +456,9 @@ class ScriptedOperator:
         """Start an episode for every row from the env's reset ``info``.
 
         Args:
-            info: A single env's reset info (one person), or a vector env's batched reset info.
+            info: A single env's reset info joined with its episode's
+                (``envs.episode_info(env, info)``; one person), or a vector env's batched
+                reset info (next-step mode).
             rng: A generator (one person), a sequence of N generators, or None. Each person's
                 stream is seeded by its ``seed`` and an episode key drawn from its generator;
                 without one the key is the person's episode count, so an operator reset without

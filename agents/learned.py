@@ -115,6 +115,17 @@ def sees_resolver_state(config: dict[str, Any]) -> bool:
     return bool(config.get("observe_resolver_state", True))
 
 
+def observation_version_of(config: dict[str, Any]) -> int:
+    """The observation version a run's policy was trained on (runs that predate the key: 1).
+
+    Raises:
+        InvalidParameterError: if the config names an unknown version.
+    """
+    from mm_phri_env.envs.base import check_observation_version
+
+    return check_observation_version(config.get("observation_version", 1))
+
+
 def policy_spaces(config: dict[str, Any]) -> tuple[Any, Any]:
     """The observation and action spaces of the policy a run's config describes (env + limb)."""
     import gymnasium as gym
@@ -125,7 +136,8 @@ def policy_spaces(config: dict[str, Any]) -> tuple[Any, Any]:
     env = gym.make(config["env_id"], resolver=config["resolver"], task=config["task"],
                    **config.get("env_kwargs", {}))
     limb = HumanLimb(env, HumanModel.from_dict(config["human"]),
-                     observe_resolver_state=sees_resolver_state(config))
+                     observe_resolver_state=sees_resolver_state(config),
+                     observation_version=observation_version_of(config))
     spaces = (limb.observation_space, limb.action_space)
     env.close()
     return spaces
@@ -174,6 +186,89 @@ def load_model(path: str | PathLike[str], config: dict[str, Any], env: Any = Non
             f"{str(path)!r} could not be loaded as the run's {algo} model: {err}") from err
 
 
+class RowwisePolicy:
+    """A trained policy's deterministic action in float64, evaluated row by row.
+
+    The weights of the policy's multilayer perceptron (SB3's PPO ``MlpPolicy``: its policy
+    network then the action net, the action clipped to the action space; SAC's actor: its
+    latent network, the mean, then tanh) are copied out as float64 arrays and applied one row at
+    a time (:func:`agents._kernels.dense_rows`). A row's action is then the same bits whether it
+    is evaluated alone or among any number of others, which torch's batched float32 inference does
+    not give; so a study's learned people run as rows of one vector env and their episodes equal
+    one-at-a-time runs and resumes. The action differs from SB3's ``predict`` by the float32
+    rounding of the latter (tested to 1e-4).
+
+    Raises:
+        InvalidParameterError: on a policy of another shape (a non-MLP extractor or activation).
+    """
+
+    def __init__(self, model: Any) -> None:
+        import torch
+
+        from agents._kernels import IDENTITY, RELU, TANH
+
+        policy = model.policy
+        acts = {torch.nn.Tanh: TANH, torch.nn.ReLU: RELU}
+        layers: list[tuple[np.ndarray, np.ndarray, int]] = []
+
+        def add(modules: Any, what: str) -> None:
+            for module in modules:
+                if isinstance(module, torch.nn.Linear):
+                    w = module.weight.detach().cpu().double().numpy().copy()
+                    b = (module.bias.detach().cpu().double().numpy().copy() if module.bias is not None
+                         else np.zeros(w.shape[0]))
+                    layers.append((w, b, IDENTITY))
+                elif type(module) in acts and layers and layers[-1][2] == IDENTITY:
+                    w, b, _ = layers[-1]
+                    layers[-1] = (w, b, acts[type(module)])
+                elif not isinstance(module, torch.nn.Flatten | torch.nn.Identity):
+                    raise InvalidParameterError(
+                        f"the policy's {what} holds a {type(module).__name__}; a row-wise "
+                        f"evaluation takes Linear layers with Tanh or ReLU activations")
+
+        from stable_baselines3.common.torch_layers import FlattenExtractor
+
+        if hasattr(policy, "actor"):  # SAC: the mean through tanh
+            actor = policy.actor
+            extractor = actor.features_extractor
+            add(actor.latent_pi, "latent network")
+            add([actor.mu], "mean")
+            w, b, _ = layers[-1]
+            layers[-1] = (w, b, TANH)
+            self._squash = True
+        else:  # PPO's ActorCriticPolicy: the Gaussian's mean
+            extractor = policy.pi_features_extractor
+            add(policy.mlp_extractor.policy_net, "policy network")
+            add([policy.action_net], "action net")
+            self._squash = False
+        if not isinstance(extractor, FlattenExtractor):
+            raise InvalidParameterError(
+                f"the policy's features extractor is a {type(extractor).__name__}; a row-wise "
+                f"evaluation takes the flattened observation (FlattenExtractor)")
+        self._layers = layers
+        space = model.action_space
+        self._low = np.asarray(space.low, dtype=np.float64)
+        self._high = np.asarray(space.high, dtype=np.float64)
+        #: The observation width the policy takes.
+        self.input_size = layers[0][0].shape[1]
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """The actions (N, n) of observations (N, input_size) (normalised as in training)."""
+        from agents._kernels import dense_rows
+
+        x = np.ascontiguousarray(obs, dtype=np.float64)
+        if x.ndim != 2 or x.shape[1] != self.input_size:
+            raise InvalidParameterError(
+                f"observations must have shape (N, {self.input_size}), got {x.shape}")
+        for w, b, act in self._layers:
+            out = np.empty((x.shape[0], w.shape[0]))
+            dense_rows(x, w, b, act, out)
+            x = out
+        if self._squash:  # SAC: from tanh's [-1, 1] onto the action space's bounds
+            x = self._low + 0.5 * (x + 1.0) * (self._high - self._low)
+        return np.clip(x, self._low, self._high)
+
+
 class PolicyOperator:
     """A trained policy behind the ``Operator`` protocol, acting through a :class:`~agents.limb.LimbState`.
 
@@ -202,8 +297,27 @@ class PolicyOperator:
         self.action_hold = int(self.config.get("action_hold", 1))
         #: Whether the policy sees the resolver's m and γ.
         self.observe_resolver_state = sees_resolver_state(self.config)
+        #: The observation version the policy was trained on (it sees later envs' as that one).
+        self.observation_version = observation_version_of(self.config)
         self._steps = 0
         self._action = np.zeros(0)
+        self._forward: RowwisePolicy | None = None
+
+    @property
+    def forward(self) -> RowwisePolicy:
+        """The policy's deterministic action, row by row in float64 (:class:`RowwisePolicy`)."""
+        if self._forward is None:
+            self._forward = RowwisePolicy(self.policy)
+        return self._forward
+
+    def decide(self, seen: np.ndarray) -> np.ndarray:
+        """The actions (N, n) for the person's observations ``seen`` (N, ·).
+
+        Normalised, then the policy's; each row's bits are independent of the others'.
+        """
+        if self._normalizer is not None:
+            seen = self._normalizer.normalize(seen)
+        return self.forward(seen)
 
     @classmethod
     def load(cls, path: str | PathLike[str]) -> PolicyOperator:
@@ -256,7 +370,7 @@ class PolicyOperator:
     def reset(self, info: dict[str, Any], rng: np.random.Generator | None = None) -> None:
         """Start the limb for a new episode (``rng`` draws the motor noise)."""
         self._limb = LimbState(self.human, info, check_rng("rng", rng),
-                               self.observe_resolver_state)
+                               self.observe_resolver_state, self.observation_version)
         self._steps = 0
 
     def act(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
@@ -269,10 +383,7 @@ class PolicyOperator:
             raise InvalidParameterError("call reset(info) before act()")
         seen = self._limb.observe(obs, info)
         if self._steps % self.action_hold == 0:  # a decision; between them the action is held
-            if self._normalizer is not None:
-                seen = self._normalizer.normalize(seen)
-            action, _ = self.policy.predict(seen, deterministic=True)
-            self._action = np.asarray(action, dtype=np.float64)
+            self._action = self.decide(seen[None])[0]
         self._steps += 1
         env_action, self._last_force = self._limb.act(self._action)
         return env_action
@@ -288,6 +399,66 @@ class PolicyOperator:
         if self._limb is None:
             raise InvalidParameterError("call reset(info) first")
         return self._limb.linear
+
+
+class PolicyRows:
+    """N learned people of one trained policy, a row each of a native vector env.
+
+    The batched :class:`PolicyOperator`: ``reset(infos, rngs)`` with the vector env's batched
+    reset info and one generator per row, ``act(obs, infos)`` every step (a row whose episode has
+    ended is stepped on and its action ignored, as :func:`~mm_phri_env.episode_log.iter_episodes`
+    does). Row i's episode equals the single operator's on the same seed and generator, bit for
+    bit: the limb is :class:`~agents.limb.LimbRows`, of which the single limb is one row, and the
+    policy is evaluated row by row (:class:`RowwisePolicy`). Each row runs one episode per reset
+    (next-step autoresets are not followed).
+
+    Args:
+        operator: The trained person (:meth:`PolicyOperator.load`).
+        n: Number of rows.
+    """
+
+    def __init__(self, operator: PolicyOperator, n: int) -> None:
+        from mm_phri_env.exceptions import check_instance
+
+        check_instance("operator", operator, PolicyOperator, "a PolicyOperator (PolicyOperator.load)")
+        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+            raise InvalidParameterError(f"n must be an integer >= 1, got {n!r}")
+        self.operator = operator
+        self.n = int(n)
+        self._limb: Any = None
+        self._k = 0
+        self._action = np.zeros(0)
+
+    def reset(self, infos: dict[str, Any], rngs: list[np.random.Generator]) -> None:
+        """Start every row on its episode: the vector env's reset info and a generator per row."""
+        from agents.limb import LimbRows
+
+        op, n = self.operator, self.n
+        if not isinstance(rngs, list | tuple) or len(rngs) != n:
+            raise InvalidParameterError(f"rngs must be a list of {n} generators, got {rngs!r:.80}")
+        keys = ("reference", "wrench_scale", "control_dt", "observation_version")
+        rows = [{k: infos[k][i] for k in keys if k in infos} for i in range(n)]
+        n_task = np.asarray(rows[0]["wrench_scale"]).shape[0]
+        self._limb = LimbRows(op.human, n, n_task, float(rows[0]["control_dt"]),
+                              op.observe_resolver_state, op.observation_version)
+        self._limb.reset_rows(np.arange(n), rows, [check_rng("rng", g) for g in rngs])
+        self._k = 0
+        self._action = np.zeros((n, n_task))
+
+    def act(self, obs: np.ndarray, infos: dict[str, Any]) -> np.ndarray:
+        """The env actions (N, n_task) for this step.
+
+        Raises:
+            InvalidParameterError: if called before :meth:`reset`.
+        """
+        if self._limb is None:
+            raise InvalidParameterError("call reset(infos, rngs) before act()")
+        seen = self._limb.observe(obs, np.asarray(infos["ee_pose"]))
+        if self._k % self.operator.action_hold == 0:
+            self._action = self.operator.decide(seen)
+        self._k += 1
+        env_action, _ = self._limb.act(self._action)
+        return env_action
 
 
 def convert_legacy_normalizer(folder: str | PathLike[str]) -> Path:
@@ -314,9 +485,9 @@ def evaluate_rows(operator: PolicyOperator, env_id: str, seeds: list[int],
     Episode i runs sub-env seed ``seeds[i]`` with the limb's noise drawn as :class:`~agents.limb.HumanLimb`
     draws it (from the sub-env's generator), deciding every ``action_hold`` control steps on
     the normalised delayed observation, deterministically: each episode is the one the policy
-    has on that seed through ``HumanLimb`` (tested; up to the float32 rounding of torch's batched
-    inference, which differs from one row at a time in the last bits), at a fraction of one
-    env's cost per step. A row whose episode has ended stands still until its batch is done.
+    has on that seed through ``HumanLimb`` and :class:`PolicyOperator`, bit for bit (the policy is
+    evaluated row by row: :class:`RowwisePolicy`), at a fraction of one env's cost per step. A
+    row whose episode has ended stands still until its batch is done.
 
     Returns:
         Per episode: ``seed``, ``success``, ``steps``, ``time_s`` (steps × control period),
@@ -334,7 +505,8 @@ def evaluate_rows(operator: PolicyOperator, env_id: str, seeds: list[int],
                             max_episode_steps=max_episode_steps, **env_kwargs).unwrapped
     n_task = vec.single_action_space.shape[0]
     dt = vec.envs[0].control_dt
-    limb = LimbRows(operator.human, n, n_task, dt, operator.observe_resolver_state)
+    limb = LimbRows(operator.human, n, n_task, dt, operator.observe_resolver_state,
+                    operator.observation_version)
     hold = operator.action_hold
     results: list[dict[str, Any]] = []
     try:
@@ -343,7 +515,8 @@ def evaluate_rows(operator: PolicyOperator, env_id: str, seeds: list[int],
             used = len(batch)
             padded = batch + [batch[-1]] * (n - used)  # spare rows stand still from the start
             obs, infos = vec.reset(seed=padded)
-            keys = ("reference", "wrench_scale", "control_dt", "target", "ee_pose")
+            keys = ("reference", "wrench_scale", "control_dt", "observation_version", "target",
+                    "ee_pose")
             limb.reset_rows(np.arange(n), [{k: infos[k][i] for k in keys} for i in range(n)],
                             [np.random.default_rng(vec.envs[i].np_random.integers(2**63))
                              for i in range(n)])
@@ -357,9 +530,7 @@ def evaluate_rows(operator: PolicyOperator, env_id: str, seeds: list[int],
             k = 0
             while active.any():
                 if k % hold == 0:
-                    x = seen if operator._normalizer is None else operator._normalizer.normalize(seen)
-                    action = np.asarray(operator.policy.predict(x, deterministic=True)[0],
-                                        dtype=np.float64)
+                    action = operator.decide(seen)
                 env_action, force = limb.act(action)
                 obs, _, terminated, truncated, info = vec.step(env_action, active=active)
                 idx = np.flatnonzero(active)

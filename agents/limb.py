@@ -29,7 +29,13 @@ import numpy as np
 
 from agents.body import BODY_FEATURES, Body
 from mm_phri_env._validation import check_mapping
-from mm_phri_env.envs.base import RESOLVER_STATE_SIZE
+from mm_phri_env.envs import episode_info
+from mm_phri_env.envs.base import (
+    OBSERVATION_VERSION,
+    RESOLVER_STATE_SIZE,
+    check_observation_version,
+    goal_size,
+)
 from mm_phri_env.exceptions import InvalidParameterError, check_nonnegative, check_positive
 from mm_phri_env.kinematics import _pose_kernels
 from mm_phri_env.kinematics.poses import linear_axes
@@ -123,17 +129,43 @@ def check_limb_args(model: HumanModel | None, action_hold: int,
     return model, int(action_hold)
 
 
-def limb_observation_space(base: gym.spaces.Box, n_task: int,
-                           observe_resolver_state: bool = False) -> gym.spaces.Box:
-    """The person's observation space: the env's ``base``, then the limb's 4·n_task entries.
+def seen_columns(width: int, n_task: int, observe_resolver_state: bool = False,
+                 version: int = OBSERVATION_VERSION,
+                 env_version: int = OBSERVATION_VERSION) -> np.ndarray:
+    """Which of an env observation's ``width`` entries a person sees, in order.
 
-    ``base`` loses its last ``RESOLVER_STATE_SIZE`` entries (m and γ) unless
-    ``observe_resolver_state``.
+    All but the resolver's state (m and γ) unless ``observe_resolver_state``; the final target at
+    the end only if the person's ``version`` has it (a person trained on version 1 sees an env of
+    version 2 as version 1, so old runs act on the observation they were trained on).
+
+    Raises:
+        InvalidParameterError: on an unknown version, or a person's version the env's lacks.
+    """
+    version, env_version = check_observation_version(version), check_observation_version(env_version)
+    if version > env_version:
+        raise InvalidParameterError(
+            f"a person trained on observation version {version} needs an env of that version or "
+            f"later, got one of version {env_version} (make it with observation_version={version})")
+    goal = goal_size(n_task) if env_version >= 2 else 0
+    end = width - goal  # the resolver's state ends here
+    keep = list(range(end if observe_resolver_state else end - RESOLVER_STATE_SIZE))
+    if version >= 2:
+        keep += range(end, width)
+    return np.array(keep, dtype=np.int64)
+
+
+def limb_observation_space(base: gym.spaces.Box, n_task: int,
+                           observe_resolver_state: bool = False,
+                           version: int = OBSERVATION_VERSION,
+                           env_version: int = OBSERVATION_VERSION) -> gym.spaces.Box:
+    """The person's observation space: the env's ``base`` as seen, then the limb's 4·n_task entries.
+
+    What the person sees of ``base`` is :func:`seen_columns`'s.
     """
     extra = LimbRows.extra_size(n_task)
-    keep = base.shape[0] if observe_resolver_state else base.shape[0] - RESOLVER_STATE_SIZE
-    return gym.spaces.Box(np.concatenate([base.low[:keep], np.full(extra, -100.0)]).astype(np.float32),
-                          np.concatenate([base.high[:keep], np.full(extra, 100.0)]).astype(np.float32),
+    cols = seen_columns(base.shape[0], n_task, observe_resolver_state, version, env_version)
+    return gym.spaces.Box(np.concatenate([base.low[cols], np.full(extra, -100.0)]).astype(np.float32),
+                          np.concatenate([base.high[cols], np.full(extra, 100.0)]).astype(np.float32),
                           dtype=np.float32)
 
 
@@ -158,9 +190,16 @@ class LimbRows:
     """
 
     def __init__(self, model: HumanModel, n: int, n_task: int, control_dt: float,
-                 observe_resolver_state: bool = False) -> None:
+                 observe_resolver_state: bool = False,
+                 observation_version: int = OBSERVATION_VERSION) -> None:
         self.model = model
         self.observe_resolver_state = bool(observe_resolver_state)
+        #: The observation version the person sees (its policy's); the env's comes with each
+        #: reset info (``observation_version``, from ``envs.episode_info``).
+        self.observation_version = check_observation_version(observation_version)
+        self.env_observation_version = OBSERVATION_VERSION
+        self._cols: np.ndarray | None = None  # seen_columns for an observation of _cols_width
+        self._cols_width = 0
         self.n = int(n)
         self.control_dt = float(control_dt)
         self.linear = linear_axes(n_task)
@@ -195,6 +234,9 @@ class LimbRows:
             info = infos[j]
             check_mapping("info", info, ("reference", "wrench_scale", "control_dt"),
                           "pass the info returned by env.reset()")
+            version = check_observation_version(info.get("observation_version", OBSERVATION_VERSION))
+            if version != self.env_observation_version:
+                self.env_observation_version, self._cols = version, None
             self.scale[r] = np.asarray(info["wrench_scale"], dtype=np.float64)
             ref = info["reference"]
             pose = np.asarray(ref["pose"], dtype=np.float64)
@@ -228,7 +270,9 @@ class LimbRows:
     def observe(self, obs: np.ndarray, ee: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
         """The observations of ``rows`` (default: all): the delayed env observation, then the limb's.
 
-        The env observation loses its resolver state (m, γ) unless ``observe_resolver_state``.
+        The env observation as the person sees it (:func:`seen_columns`): without the resolver
+        state (m, γ) unless ``observe_resolver_state``, and without the final target for a
+        person of observation version 1.
         The limb's entries: ``pose_error(reference now, perceived end effector) / 0.5 m``,
         ``reference velocity now``,
         ``reference acceleration now`` and ``own force / max_force`` (each n_task long). ``obs``
@@ -236,8 +280,11 @@ class LimbRows:
         """
         rows = np.arange(self.n) if rows is None else np.asarray(rows, dtype=np.int64)
         obs = np.asarray(obs, dtype=np.float32)
-        if not self.observe_resolver_state:
-            obs = obs[:, : obs.shape[1] - RESOLVER_STATE_SIZE]
+        if self._cols is None or self._cols_width != obs.shape[1]:
+            self._cols_width = obs.shape[1]
+            self._cols = seen_columns(obs.shape[1], self.n_task, self.observe_resolver_state,
+                                      self.observation_version, self.env_observation_version)
+        obs = obs[:, self._cols]
         ee = np.asarray(ee, dtype=np.float64)
         L = self._length
         if self._obs_buf is None:
@@ -318,15 +365,18 @@ class LimbState:
         info: The env's reset ``info`` (reference path, wrench scale, control period).
         rng: Generator of the motor noise.
         observe_resolver_state: As in :class:`LimbRows`.
+        observation_version: The observation version the person sees, as in :class:`LimbRows`.
     """
 
     def __init__(self, model: HumanModel, info: dict[str, Any], rng: np.random.Generator,
-                 observe_resolver_state: bool = False) -> None:
+                 observe_resolver_state: bool = False,
+                 observation_version: int = OBSERVATION_VERSION) -> None:
         check_mapping("info", info, ("reference", "wrench_scale", "control_dt"),
                       "pass the info returned by env.reset()")
         self.model = model
         n = np.asarray(info["wrench_scale"]).shape[0]
-        self.rows = LimbRows(model, 1, n, float(info["control_dt"]), observe_resolver_state)
+        self.rows = LimbRows(model, 1, n, float(info["control_dt"]), observe_resolver_state,
+                             observation_version)
         self.rows.reset_rows(np.array([0]), [info], [rng])
         self.control_dt = self.rows.control_dt
         self.linear = self.rows.linear
@@ -360,7 +410,7 @@ class HumanLimb(gym.Wrapper, gym.utils.RecordConstructorArgs):
     training terms of :class:`LimbReward`).
 
     Args:
-        env: The environment (its reset info must carry the reference, wrench scale and period).
+        env: The environment (its ``episode_info`` gives the reference, wrench scale and period).
         model: The person (a :class:`~agents.human.HumanModel`): its body and delay act (see
             :func:`acting_features`), its intention, pacing and variability do not.
         action_hold: Control steps each action is held for, ≥ 1: the person decides every
@@ -370,19 +420,23 @@ class HumanLimb(gym.Wrapper, gym.utils.RecordConstructorArgs):
         observe_resolver_state: Whether the person sees the resolver's m and γ (the env
             observation's last two entries); by default not, as no person can (see
             :class:`LimbRows`).
+        observation_version: The observation version the person sees (:func:`seen_columns`);
+            None: the env's.
         **reward_terms: The :class:`LimbReward` terms (``effort_weight`` 0.1 by default; the
             others, training terms, 0).
 
     Raises:
         InvalidParameterError: on a bad or unknown reward term, a model that is not a
-            HumanModel, or a hold that is not a positive integer.
+            HumanModel, a hold that is not a positive integer, or an observation version the
+            env does not have.
     """
 
     def __init__(self, env: gym.Env, model: HumanModel | None = None, action_hold: int = 1,
-                 observe_resolver_state: bool = False, **reward_terms: float) -> None:
+                 observe_resolver_state: bool = False, observation_version: int | None = None,
+                 **reward_terms: float) -> None:
         recorded: dict[str, Any] = {"model": model, "action_hold": action_hold,
                                     "observe_resolver_state": observe_resolver_state,
-                                    **reward_terms}
+                                    "observation_version": observation_version, **reward_terms}
         gym.utils.RecordConstructorArgs.__init__(self, **recorded)
         gym.Wrapper.__init__(self, env)
         self.model, self.action_hold = check_limb_args(model, action_hold, observe_resolver_state)
@@ -392,7 +446,12 @@ class HumanLimb(gym.Wrapper, gym.utils.RecordConstructorArgs):
         base = env.observation_space
         assert isinstance(base, gym.spaces.Box)
         n = env.action_space.shape[0]  # type: ignore[index]
-        self.observation_space = limb_observation_space(base, n, self.observe_resolver_state)
+        env_version = int(getattr(env.unwrapped, "observation_version", OBSERVATION_VERSION))
+        #: The observation version the person sees.
+        self.observation_version = check_observation_version(
+            env_version if observation_version is None else observation_version)
+        self.observation_space = limb_observation_space(base, n, self.observe_resolver_state,
+                                                        self.observation_version, env_version)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
         self._limb: LimbState | None = None
 
@@ -400,7 +459,8 @@ class HumanLimb(gym.Wrapper, gym.utils.RecordConstructorArgs):
         """Reset the env and the limb (the motor noise is seeded from the env's generator)."""
         obs, info = self.env.reset(seed=seed, options=options)
         rng = np.random.default_rng(self.env.unwrapped.np_random.integers(2**63))
-        self._limb = LimbState(self.model, info, rng, self.observe_resolver_state)
+        self._limb = LimbState(self.model, episode_info(self.env, info), rng,
+                               self.observe_resolver_state, self.observation_version)
         return self._limb.observe(obs, info), info
 
     def step(self, action: Any):

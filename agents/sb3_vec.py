@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvObs, VecEnvStepReturn
 
+from mm_phri_env.envs.base import check_observation_version
 from mm_phri_env.envs.vector import MMPhriVectorEnv
 from mm_phri_env.exceptions import check_instance
 
@@ -128,7 +129,8 @@ class LimbVecEnv(_OverVectorEnv):
     """
 
     def __init__(self, vec: Any, model: Any = None, action_hold: int = 1,
-                 observe_resolver_state: bool = False, **reward_terms: float) -> None:
+                 observe_resolver_state: bool = False, observation_version: int | None = None,
+                 **reward_terms: float) -> None:
         from agents.limb import LimbReward, LimbRows, check_limb_args, limb_observation_space
 
         check_instance("vec", getattr(vec, "unwrapped", vec), MMPhriVectorEnv,
@@ -141,12 +143,17 @@ class LimbVecEnv(_OverVectorEnv):
         n_task = self.vec.single_action_space.shape[0]
         import gymnasium as gym
 
+        env_version = self.vec.envs[0].observation_version
+        #: The observation version the person sees (None at construction: the env's).
+        self.observation_version = check_observation_version(
+            env_version if observation_version is None else observation_version)
         super().__init__(self.vec.num_envs,
                          limb_observation_space(self.vec.single_observation_space, n_task,
-                                                self.observe_resolver_state),
+                                                self.observe_resolver_state,
+                                                self.observation_version, env_version),
                          gym.spaces.Box(-1.0, 1.0, shape=(n_task,), dtype=np.float32))
         self.limb = LimbRows(self.model, self.num_envs, n_task, self.vec.envs[0].control_dt,
-                             self.observe_resolver_state)
+                             self.observe_resolver_state, self.observation_version)
         self._actions: np.ndarray | None = None
         self._seeds: list[int | None] = [None] * self.num_envs
         self._seen = np.zeros((self.num_envs, self.observation_space.shape[0]), dtype=np.float32)  # type: ignore[index]

@@ -1,8 +1,8 @@
 """A trajectory-following operator: the paper's runs, pushed through ``env.step`` like any user.
 
-The operator knows the intended path (from ``info["reference"]`` at reset) and the admittance it
-pushes against. Each step it picks the constant wrench that brings its own copy of the admittance
-to the reference velocity plus a small position correction in one control period:
+The operator knows the intended path (``reference`` in ``envs.episode_info(env, info)``, at reset)
+and the admittance it pushes against. Each step it picks the constant wrench that brings its own
+copy of the admittance to the reference velocity plus a small position correction in one control period:
 
     v_des = v_ref[k+1] + k_p · pose_error(p_ref[k+1], p_ee)
     F     = admittance.wrench_for(v_des)         (feed-forward: exact inverse of the discrete model)

@@ -212,7 +212,7 @@ def record_episode(env: Any, operator: Any, seed: int, meta: dict[str, Any] | No
     """
     import gymnasium as gym
 
-    from mm_phri_env.envs.base import MMPhriEnv
+    from mm_phri_env.envs.base import MMPhriEnv, episode_info
 
     if not isinstance(env, gym.Env) or not isinstance(env.unwrapped, MMPhriEnv):
         raise InvalidTypeError(
@@ -229,6 +229,7 @@ def record_episode(env: Any, operator: Any, seed: int, meta: dict[str, Any] | No
         check_mapping("frames", frames)
     base = env.unwrapped
     obs, info = env.reset(seed=seed)
+    info = episode_info(env, info)
     operator.reset(info, np.random.default_rng(seed))
     rows: dict[str, list] = {name: [] for name in (*_START_FIELDS, *_STEP_FIELDS, "reward")}
     comps: dict[str, list] = {}

@@ -30,6 +30,7 @@ from tqdm import tqdm
 import mm_phri_env  # noqa: F401  (registers the environments)
 from agents import PROFILES, ScriptedOperator, sample_population
 from agents.measures import overshoot, peak_over_mean_speed, tremor_band
+from mm_phri_env.envs import episode_info
 
 RESOLVERS = {"mm_phri_env/PlanarMM-v0": ("mpp", "pg-exp1"),
              "mm_phri_env/MobileUR10e-v0": ("mpp", "pg-physical")}
@@ -40,6 +41,7 @@ def episode(user, env_id: str, task: str, resolver: str, seed: int,
     """One user on ``task``: the summary numbers and the per-step traces."""
     env = gym.make(env_id, resolver=resolver, task=task, task_kwargs=task_kwargs or {})
     obs, info = env.reset(seed=seed)
+    info = episode_info(env, info)
     dt = float(info["control_dt"])
     op = ScriptedOperator(user)
     op.reset(info, np.random.default_rng(seed))

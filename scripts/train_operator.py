@@ -65,10 +65,12 @@ from agents.learned import (
     NORMALIZE_NAME,
     evaluate_rows,
     load_model,
+    observation_version_of,
     restore_normalizer,
     save_normalizer,
     sees_resolver_state,
 )
+from mm_phri_env.envs.base import OBSERVATION_VERSION
 from mm_phri_env.exceptions import InvalidParameterError
 from mm_phri_env.kinematics.poses import linear_axes
 from mm_phri_env.redundancy import resolver_names
@@ -127,6 +129,7 @@ def make_env(config: dict[str, Any], rank: int):
         env = HumanLimb(env, HumanModel.from_dict(config["human"]),
                         action_hold=config.get("action_hold", 1),
                         observe_resolver_state=sees_resolver_state(config),
+                        observation_version=observation_version_of(config),
                         **reward_terms(config))
         env.reset(seed=config["seed"] + 1000 * rank)
         return Monitor(env)
@@ -147,6 +150,7 @@ def make_vector(config: dict[str, Any]) -> Any:
     limb = LimbVecEnv(vec, HumanModel.from_dict(config["human"]),
                       action_hold=config.get("action_hold", 1),
                       observe_resolver_state=sees_resolver_state(config),
+                      observation_version=observation_version_of(config),
                       **reward_terms(config))
     limb.seed(config["seed"])
     return VecMonitor(limb)
@@ -615,6 +619,7 @@ def main(argv: list[str] | None = None) -> None:
             "shaping_weight": args.shaping_weight,
             "action_hold": args.action_hold,
             "observe_resolver_state": bool(args.observe_resolver_state),
+            "observation_version": OBSERVATION_VERSION,
             "eval_freq": args.eval_freq, "eval_episodes": args.eval_episodes,
             "selection": args.select,
             "heldout_episodes": args.heldout_episodes, "heldout_max_steps": args.heldout_max_steps,

@@ -9,6 +9,7 @@ import pytest
 
 import mm_phri_env  # noqa: F401  (registers the ids)
 from agents import TrajectoryOperator
+from mm_phri_env.envs import episode_info
 from mm_phri_env.envs.mobile_ur10e import MobileUR10eEnv
 from mm_phri_env.exceptions import (
     InvalidParameterError,
@@ -35,7 +36,7 @@ def test_gymnasium_check_env_passes_without_warnings(sim_dt, task):
         check_env(env.unwrapped, skip_render_check=True)
     assert not [str(w.message) for w in caught]
     assert env.unwrapped.frame_skip == round(0.01 / sim_dt)
-    assert env.observation_space.shape == (37,) and env.action_space.shape == (6,)
+    assert env.observation_space.shape == (44,) and env.action_space.shape == (6,)
 
 
 def test_sb3_check_env_passes_without_warnings():
@@ -51,6 +52,7 @@ def test_sb3_check_env_passes_without_warnings():
 def _episode(seed, steps=150, **kw):
     env = gym.make(ENV_ID, task="random-reach-3d", sensor_noise=1.0, sensor_cutoff_hz=20.0, **kw)
     obs, info = env.reset(seed=seed)
+    info = episode_info(env, info)
     rng = np.random.default_rng(seed)
     out = [obs]
     for _ in range(steps):
@@ -70,6 +72,7 @@ def test_same_seed_same_episode():
 def test_reward_is_the_sum_of_components_and_info_keys():
     env = gym.make(ENV_ID)
     obs, info = env.reset(seed=0)
+    info = episode_info(env, info)
     assert INFO_KEYS <= info.keys()
     assert {"reference", "admittance", "wrench_scale", "control_dt"} <= info.keys()
     assert info["reference"]["pose"].shape[1] == 7 and info["reference"]["velocity"].shape[1] == 6
@@ -140,7 +143,7 @@ def test_pickle_and_subproc_vec_env():
     try:
         vec.seed(0)
         obs = vec.reset()
-        assert obs.shape == (2, 37)
+        assert obs.shape == (2, 44)
         for _ in range(5):
             obs, rew, done, infos = vec.step(np.zeros((2, 6), dtype=np.float32))
         assert np.isfinite(obs).all() and len(infos) == 2
@@ -163,6 +166,7 @@ def test_headless_rendering_returns_a_nonblank_frame(camera):
 def _track(resolver, base_model, **kw):
     env = gym.make(ENV_ID, resolver=resolver, base_model=base_model, **kw)
     obs, info = env.reset(seed=0)
+    info = episode_info(env, info)
     op = TrajectoryOperator()
     op.reset(info)
     errs, platform = [], []
@@ -219,6 +223,7 @@ def test_waypoints_task_and_home_start():
     pts = [[1.0, 0.2, 1.1], [1.0, -0.2, 1.0]]
     env = gym.make(ENV_ID, task="waypoints", task_kwargs={"points": pts}, base_model="ideal")
     obs, info = env.reset(seed=0)
+    info = episode_info(env, info)
     robot = mobile_ur10e()
     np.testing.assert_allclose(info["q"], robot.home_q, atol=1e-12)
     np.testing.assert_allclose(info["reference"]["pose"][-1, :3], pts[-1], atol=1e-12)
@@ -234,6 +239,7 @@ def test_waypoints_task_and_home_start():
 def test_kinematic_plant_runs_the_same_task():
     env = gym.make(ENV_ID, plant="kinematic", base_model="ideal")
     obs, info = env.reset(seed=0)
+    info = episode_info(env, info)
     op = TrajectoryOperator()
     op.reset(info)
     done = False
@@ -268,6 +274,7 @@ def test_edge_and_back_repeats_with_rests_and_its_limit_counts_them():
     for kw in ({}, {"repeats": 3}, {"repeats": 3, "rest": 10.0}):
         env = gym.make("mm_phri_env/MobileUR10e-v0", task="edge-and-back", task_kwargs=kw)
         _, info = env.reset(seed=0)
+        info = episode_info(env, info)
         ref = info["reference"]
         limits[len(kw)] = (info["time_limit"], float(ref["t"][-1]))
         env.close()

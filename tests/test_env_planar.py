@@ -9,6 +9,7 @@ import pytest
 
 import mm_phri_env  # noqa: F401  (registers the ids)
 from agents import TrajectoryOperator
+from mm_phri_env.envs import episode_info
 from mm_phri_env.envs.planar import PlanarMMEnv
 from mm_phri_env.exceptions import (
     InvalidParameterError,
@@ -50,6 +51,7 @@ def _episode(seed, steps=200, task="random-reach", **kw):
     env = gym.make(ENV_ID, task=task, sensor_noise=1.0,
                    base_model={"kind": "lagged", "slip_std": 0.05}, **kw)
     obs, info = env.reset(seed=seed)
+    info = episode_info(env, info)
     rng = np.random.default_rng(seed)
     out = [obs]
     for _ in range(steps):
@@ -88,6 +90,7 @@ def test_reward_terms_are_what_they_say():
 def test_completion_is_paid_once_on_success():
     env = gym.make(ENV_ID, base_model="ideal")
     obs, info = env.reset(seed=0)
+    info = episode_info(env, info)
     op = TrajectoryOperator()
     op.reset(info)
     total_progress = 0.0
@@ -104,6 +107,7 @@ def test_completion_is_paid_once_on_success():
 def test_reward_is_the_sum_of_components_and_info_keys():
     env = gym.make(ENV_ID)
     obs, info = env.reset(seed=0)
+    info = episode_info(env, info)
     assert INFO_KEYS <= info.keys()
     assert {"reference", "admittance", "wrench_scale", "control_dt"} <= info.keys()
     op = TrajectoryOperator()
@@ -114,7 +118,7 @@ def test_reward_is_the_sum_of_components_and_info_keys():
         comps = components(info)
         assert set(comps) == {"progress", "completion", "platform", "manipulability", "effort"}
         assert r == pytest.approx(sum(comps.values()), abs=1e-12)
-        assert obs.shape == (22,) and obs.dtype == np.float32
+        assert obs.shape == (26,) and obs.dtype == np.float32
     assert info["progress"] > 0
 
 
@@ -162,6 +166,7 @@ def test_ten_thousand_random_steps_are_finite_and_warning_free():
 def test_start_at_the_singular_zero_configuration(task):
     env = gym.make(ENV_ID, start="zero", task=task)
     obs, info = env.reset(seed=0)
+    info = episode_info(env, info)
     assert info["manipulability"] < 1e-9
     np.testing.assert_allclose(info["q"], 0, atol=1e-12)
     ref = info["reference"]
@@ -194,7 +199,7 @@ def test_pickle_and_subproc_vec_env():
     try:
         vec.seed(0)
         obs = vec.reset()
-        assert obs.shape == (2, 22)
+        assert obs.shape == (2, 26)
         for _ in range(5):
             obs, rew, done, infos = vec.step(np.zeros((2, 3), dtype=np.float32))
         assert np.isfinite(obs).all() and len(infos) == 2
@@ -216,6 +221,7 @@ def test_headless_rendering_returns_a_nonblank_frame():
 def test_trajectory_operator_follows_the_paper_path():
     env = gym.make(ENV_ID, base_model="ideal")
     obs, info = env.reset(seed=0)
+    info = episode_info(env, info)
     op = TrajectoryOperator()
     op.reset(info)
     errs = []
@@ -242,6 +248,7 @@ def test_the_env_truncates_at_its_task_time_limit_in_seconds():
     for dt in (0.01, 0.004):
         env = gym.make(ENV_ID, task="random-reach", control_dt=dt, sim_dt=0.002)
         _, info = env.reset(seed=0)
+        info = episode_info(env, info)
         limit = info["time_limit"]
         assert 30.0 < limit < 1000.0
         assert env.unwrapped.time_limit_steps == pytest.approx(limit / dt, abs=1)

@@ -7,6 +7,7 @@ import pytest
 import mm_phri_env  # noqa: F401
 from agents.trajectory import TrajectoryOperator
 from mm_phri_env.control import AdmittanceController, ForceTorqueSensor
+from mm_phri_env.envs import episode_info
 from mm_phri_env.exceptions import InvalidParameterError, NonFiniteInputError
 from mm_phri_env.redundancy import make_resolver
 from mm_phri_env.redundancy.base import Resolver
@@ -48,6 +49,7 @@ def _episodes(env_id, fast, kwargs, steps, actions=None, operator=False, horizon
     rng = np.random.default_rng(11)
     record = []
     obs, info = env.reset(seed=5)
+    info = episode_info(env, info)
     op = TrajectoryOperator() if operator else None
     if op is not None:
         op.reset(info)
@@ -66,6 +68,7 @@ def _episodes(env_id, fast, kwargs, steps, actions=None, operator=False, horizon
         if term or trunc:
             ends += 1
             obs, info = env.reset()
+            info = episode_info(env, info)
             if op is not None:
                 op.reset(info)
             record.append(obs)

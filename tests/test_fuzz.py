@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 import mm_phri_env  # noqa: F401
 from agents import HumanModel, sample_population
 from mm_phri_env.control import AdmittanceController, AdmittanceParams, ForceTorqueSensor
+from mm_phri_env.envs import episode_info
 from mm_phri_env.exceptions import MMPhriError
 from mm_phri_env.kinematics import mobile_ur10e, planar_2p3r
 from mm_phri_env.kinematics.poses import pose_error
@@ -201,6 +202,7 @@ def test_operators_refuse_junk_info_and_rng(value):
 
     env = gym.make("mm_phri_env/PlanarMM-v0")
     obs, info = env.reset(seed=0)
+    info = episode_info(env, info)
     for op in (ScriptedOperator(), TrajectoryOperator()):
         _call(op.reset, value)
         _call(op.reset, info, value)

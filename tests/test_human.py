@@ -18,6 +18,7 @@ from agents import (
 )
 from agents.human import PARAMETERS
 from agents.intention import PEAK_OVER_MEAN, corner_rests, path_corners
+from mm_phri_env.envs import episode_info
 from mm_phri_env.exceptions import InvalidParameterError
 
 DT = 0.01
@@ -381,7 +382,7 @@ def test_n_people_in_rows_act_bit_for_bit_as_n_single_people_through_resets():
     states = []
     for i in range(N):
         o, info = singles[i].reset(seed=10 + i)
-        ops[i].reset(info)
+        ops[i].reset(episode_info(singles[i], info))
         states.append([o, info, False])
     resets = 0
     for _ in range(700):  # two and a half episodes each: the autoreset rows start anew
@@ -390,7 +391,7 @@ def test_n_people_in_rows_act_bit_for_bit_as_n_single_people_through_resets():
             o, info, done = states[i]
             if done:  # the vector env resets this row in this step (its action is ignored)
                 o, info = singles[i].reset()
-                ops[i].reset(info)
+                ops[i].reset(episode_info(singles[i], info))
                 states[i] = [o, info, False]
                 resets += 1
                 continue
@@ -475,6 +476,7 @@ def test_every_person_has_its_own_stream():
     out = []
     for person in (a, same_params, a):
         obs, info = env.reset(seed=3)
+        info = episode_info(env, info)
         op = ScriptedOperator(person)
         op.reset(info, np.random.default_rng(3))
         out.append(np.array([op.act(obs, info) for _ in range(50)]))
@@ -487,6 +489,7 @@ def test_every_person_has_its_own_stream():
         eps = []
         for _ in range(2):
             obs, info = env.reset(seed=3)
+            info = episode_info(env, info)
             op.reset(info)
             eps.append(np.array([op.act(obs, info) for _ in range(50)]))
         runs.append(eps)
@@ -519,6 +522,7 @@ def test_populations_keep_their_seeds_and_old_files_load(tmp_path):
 def _episode(model, seed, resolver="pg-exp1", task="paper-rectangle", env_id="mm_phri_env/PlanarMM-v0"):
     env = gym.make(env_id, resolver=resolver, task=task)  # the env's own time limit
     obs, info = env.reset(seed=seed)
+    info = episode_info(env, info)
     op = ScriptedOperator(model)
     op.reset(info, np.random.default_rng(seed))
     forces, errs, speeds, poses, reach = [], [], [], [], []
@@ -600,6 +604,7 @@ def test_a_repeated_push_tires_the_person_who_recovers_in_the_rests():
         env = gym.make("mm_phri_env/MobileUR10e-v0", resolver="pg-physical", task="edge-and-back",
                        task_kwargs=kw)
         obs, info = env.reset(seed=0)
+        info = episode_info(env, info)
         op = ScriptedOperator(model)
         op.reset(info)
         caps, speeds, done = [], [], False

@@ -4,6 +4,7 @@ import pytest
 
 import mm_phri_env  # noqa: F401
 from agents import TrajectoryOperator
+from mm_phri_env.envs import episode_info
 from mm_phri_env.exceptions import InvalidParameterError, InvalidShapeError, NonFiniteInputError
 from mm_phri_env.kinematics import mobile_ur10e, planar_2p3r
 from mm_phri_env.sim import KinematicPlant, LaggedBase, Plant
@@ -55,6 +56,7 @@ def test_bad_input_raises():
 def test_kinematic_env_runs_the_paper_path_through_the_one_data_path():
     env = gym.make("mm_phri_env/PlanarMM-v0", plant="kinematic", base_model="ideal", resolver="mpp")
     obs, info = env.reset(seed=0)
+    info = episode_info(env, info)
     op = TrajectoryOperator()
     op.reset(info)
     errs = []

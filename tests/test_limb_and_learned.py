@@ -8,6 +8,7 @@ import pytest
 import mm_phri_env  # noqa: F401
 from agents import HumanLimb, HumanModel, PolicyOperator
 from agents.limb import LimbState
+from mm_phri_env.envs import episode_info
 from mm_phri_env.exceptions import InvalidParameterError
 from mm_phri_env.rewards import components
 
@@ -26,19 +27,19 @@ def test_the_wrapped_env_passes_gymnasiums_checker():
         warnings.simplefilter("always")
         check_env(env, skip_render_check=True)
     assert not [str(w.message) for w in caught if "wrapper" not in str(w.message).lower()]
-    # the env's 22 entries less the resolver's m and γ, which no person perceives, then the limb's
-    assert env.observation_space.shape == (20 + 12,)
+    # the env's 26 entries less the resolver's m and γ, which no person perceives, then the limb's
+    assert env.observation_space.shape == (24 + 12,)
 
 
 def test_the_person_sees_the_resolver_state_only_when_asked():
     hidden, shown = _wrapped(), _wrapped(observe_resolver_state=True)
-    assert shown.observation_space.shape == (22 + 12,)
+    assert shown.observation_space.shape == (26 + 12,)
     oh, _ = hidden.reset(seed=3)
     os_, _ = shown.reset(seed=3)
     raw = hidden.unwrapped._get_obs()
-    np.testing.assert_array_equal(os_[:22], raw)  # m and γ are the env observation's last two
-    np.testing.assert_array_equal(oh[:20], raw[:20])
-    np.testing.assert_array_equal(oh[20:], os_[22:])  # the limb's own entries are the same
+    np.testing.assert_array_equal(os_[:26], raw)  # m and γ are entries 20, 21, before the target
+    np.testing.assert_array_equal(oh[:24], np.r_[raw[:20], raw[22:]])
+    np.testing.assert_array_equal(oh[24:], os_[26:])  # the limb's own entries are the same
     a = np.array([0.4, -0.2, 0.1], dtype=np.float32)
     for _ in range(30):
         oh, *_ = hidden.step(a)
@@ -53,6 +54,7 @@ def test_the_limb_limits_delays_filters_and_charges_effort():
     m = HumanModel(max_force=50.0, reaction_delay=0.05).without("noise", "tremor", "fatigue")
     env = _wrapped(model=m, effort_weight=1.0)
     obs, info = env.reset(seed=0)
+    info = episode_info(env, info)
     first_obs = obs[:20].copy()
     forces, costs, rewards, env_rewards = [], [], [], []
     for _ in range(40):
@@ -90,8 +92,8 @@ def test_the_limb_is_the_scripted_persons_body():
     m = HumanModel(max_force=40.0, max_voluntary_force=60.0, tremor_amplitude=2e-3,
                    tremor_frequency=5.0)
     assert acting_features(m) == ["delay", "activation", "noise", "tremor", "fatigue", "force_limit"]
-    _, info = gym.make(ENV_ID, task="random-reach").reset(seed=0)
-    limb = LimbState(m, info, np.random.default_rng(0))
+    env = gym.make(ENV_ID, task="random-reach")
+    limb = LimbState(m, episode_info(env, env.reset(seed=0)[1]), np.random.default_rng(0))
     # 90 s pushing at the ceiling (less its margin for tremor and noise), over half the maximum
     f = np.array([limb.act(np.array([1.0, 1.0, 0.0]))[1] for _ in range(9000)])
     norm = np.linalg.norm(f[:, :2], axis=1)
@@ -201,6 +203,7 @@ def test_the_spring_damper_demonstrator_completes_reaches_through_the_limb():
     wins, errors = 0, []
     for seed in range(5):
         obs, info = env.reset(seed=seed)
+        info = episode_info(env, info)
         done, err2, n = False, 0.0, 0
         while not done:
             a = mod.spring_damper_action(obs, 3, np.array([20.0, 20.0, 1.176]),
@@ -223,6 +226,7 @@ def test_policy_operator_acts_as_in_training(tiny_run):
     assert op.config["observe_resolver_state"] is False and not op.observe_resolver_state
     env = gym.make(ENV_ID, task="random-reach", resolver="pg-exp1")
     obs, info = env.reset(seed=3)
+    info = episode_info(env, info)
     op.reset(info, np.random.default_rng(3))
     # the same steps through the wrapper with the same noise generator
     limb = LimbState(op.human, info, np.random.default_rng(3))
@@ -230,8 +234,10 @@ def test_policy_operator_acts_as_in_training(tiny_run):
     for k in range(20):
         a = op.act(obs, info)
         seen = op._normalizer.normalize(limb.observe(obs, info))
-        if k % 5 == 0:
-            decision = op.policy.predict(seen, deterministic=True)[0]
+        if k % 5 == 0:  # the policy's weights in float64, row by row: torch's float32 answer
+            decision = op.forward(seen[None])[0]  # up to its rounding
+            np.testing.assert_allclose(decision, op.policy.predict(seen, deterministic=True)[0],
+                                       atol=1e-5)
         expect, _ = limb.act(decision)
         np.testing.assert_array_equal(a, expect)
         assert np.all(np.abs(a) <= 1) and np.isfinite(a).all()
@@ -289,6 +295,7 @@ def test_loading_a_run_unpickles_nothing(tiny_run, monkeypatch):
     op = PolicyOperator.load(tiny_run / "pg-exp1")
     env = gym.make(ENV_ID, task="random-reach", resolver="pg-exp1")
     obs, info = env.reset(seed=0)
+    info = episode_info(env, info)
     op.reset(info, np.random.default_rng(0))
     assert np.isfinite(op.act(obs, info)).all()
 
@@ -423,6 +430,7 @@ def test_the_shaping_term_telescopes_to_the_starting_potential(push):
 
     plain, shaped = make(), make(shaping_weight=10.0)
     _, info = plain.reset(seed=4)
+    info = episode_info(plain, info)
     shaped.reset(seed=4)
     start = np.linalg.norm((info["target"] - info["ee_pose"])[:2])
     rng = np.random.default_rng(1)
@@ -461,7 +469,7 @@ def test_the_vector_envs_active_mask_stands_rows_still():
 
 def test_batched_evaluation_is_the_policy_through_the_single_limb(tiny_run):
     """evaluate_rows' episode on seed s == the policy deciding every action_hold steps through
-    HumanLimb on seed s: steps, success, path error and effort (up to float32 rounding)."""
+    HumanLimb on seed s: steps, success, path error and effort, bit for bit."""
     from agents.learned import evaluate_rows
 
     op = PolicyOperator.load(tiny_run / "pg-exp1")
@@ -474,19 +482,53 @@ def test_batched_evaluation_is_the_policy_through_the_single_limb(tiny_run):
         env = HumanLimb(gym.make(ENV_ID, resolver="pg-exp1", task="random-reach",
                                  max_episode_steps=60), op.human)  # one control step a call
         obs, info = env.reset(seed=r["seed"])
+        info = episode_info(env, info)
         dt = float(info["control_dt"])
         k, err2, effort, done = 0, 0.0, 0.0, False
         while not done:
             if k % hold == 0:
-                action, _ = op.policy.predict(op._normalizer.normalize(obs), deterministic=True)
+                action = op.decide(obs[None])[0]
             obs, _, term, trunc, info = env.step(action)
             err2 += float(info["path_error"]) ** 2
             effort += float(np.linalg.norm(info["limb_force"][:2])) * dt
             k, done = k + 1, term or trunc
         assert (r["steps"], r["success"]) == (k, bool(info["is_success"]))
-        # torch's batched float32 inference rounds differently from one row at a time: the same
-        # episode up to that rounding
-        assert r["path_error_rms_m"] == pytest.approx(np.sqrt(err2 / k), rel=1e-5)
-        assert r["effort_Ns"] == pytest.approx(effort, rel=1e-5)
+        # the policy is evaluated row by row, so a batch of rows gives each its own episode
+        assert r["path_error_rms_m"] == np.sqrt(err2 / k)
+        assert r["effort_Ns"] == pytest.approx(effort, rel=1e-12)
     with pytest.raises(InvalidParameterError, match="at least one seed"):
         evaluate_rows(op, ENV_ID, [])
+
+
+def test_the_row_wise_policy_is_sb3s_action_and_each_rows_bits_ignore_the_batch(tiny_run):
+    op = PolicyOperator.load(tiny_run / "pg-exp1")
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(257, op.forward.input_size)).astype(np.float32)
+    batch = op.forward(x)
+    assert batch.dtype == np.float64 and batch.shape == (257, 3)
+    for n in (0, 1, 128, 256):  # alone, and inside batches of other sizes
+        np.testing.assert_array_equal(op.forward(x[n:n + 1])[0], batch[n])
+        np.testing.assert_array_equal(op.forward(x[max(n - 3, 0):n + 5])[min(n, 3)], batch[n])
+    sb3, _ = op.policy.predict(x, deterministic=True)  # torch, float32
+    np.testing.assert_allclose(batch, sb3, atol=1e-4)
+    assert np.abs(batch - sb3).max() > 0.0 or np.array_equal(batch, sb3)
+    with pytest.raises(InvalidParameterError, match=r"shape \(N, "):
+        op.forward(x[:, :-1])
+
+
+def test_a_studys_learned_people_run_as_rows_and_give_the_one_at_a_time_rows(tiny_run, tmp_path):
+    from mm_phri_env.study.config import StudyConfig
+    from mm_phri_env.study.runner import group_key, jobs, run_group, run_job
+
+    config = StudyConfig(tasks=("random-reach",), profiles=(), trajectory=False, max_seconds=3.0,
+                         seeds=(0, 1, 2), resolvers=("pg-exp1",),
+                         policies=({"path": str(tiny_run / "mpp"), "name": "m"},))
+    js = jobs(config, tmp_path)
+    assert len(js) == 3 and len({group_key(j) for j in js}) == 1 and group_key(js[0]) is not None
+    grouped = run_group([(j, None) for j in js])
+    for job, row in zip(js, grouped, strict=True):
+        alone = run_job(job)
+        assert set(alone) == set(row)
+        for key, value in alone.items():  # cell for cell, as the rows file writes them
+            assert str(value) == str(row[key]), key
+    assert len({row["tracking_rms"] for row in grouped}) == 3  # three seeds, three episodes

@@ -2,6 +2,8 @@ import importlib
 
 import pytest
 
+from mm_phri_env.envs import episode_info
+
 MODULES = ["mm_phri_env", "mm_phri_env.kinematics", "mm_phri_env.redundancy",
            "mm_phri_env.control", "mm_phri_env.tasks", "mm_phri_env.sim", "mm_phri_env.envs",
            "mm_phri_env.paper", "mm_phri_env.study", "agents"]
@@ -34,6 +36,7 @@ def test_public_api_of_the_design_sketch():
     # no TimeLimit wrapper: the env truncates at its task's own limit
     assert env.spec.max_episode_steps is None
     _, info = env.reset(seed=0)
+    info = episode_info(env, info)
     assert info["time_limit"] == pytest.approx(env.unwrapped.time_limit) and info["time_limit"] > 100
     assert isinstance(mm_phri_env.__version__, str)
     robot = planar_2p3r()

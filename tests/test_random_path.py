@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 import mm_phri_env  # noqa: F401
+from mm_phri_env.envs import episode_info
 from mm_phri_env.exceptions import InvalidParameterError, UnknownNameError
 from mm_phri_env.tasks import RandomPathTask, TaskMix, make_task
 
@@ -26,6 +27,7 @@ def test_random_paths_have_the_documented_segments_and_turns(env_id, dim):
     counts = set()
     for seed in range(12):
         _, info = env.reset(seed=seed)
+        info = episode_info(env, info)
         points = _corners(np.asarray(info["reference"]["pose"]), dim)
         seg = np.diff(points, axis=0)
         counts.add(len(seg))

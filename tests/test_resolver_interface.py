@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import mm_phri_env  # noqa: F401
+from mm_phri_env.envs import episode_info
 from mm_phri_env.exceptions import (
     InvalidParameterError,
     InvalidShapeError,
@@ -213,6 +214,7 @@ def test_the_readme_task_is_a_compiled_square_around_the_home_pose():
     Square = _run_example("task")["Square"]
     env = gym.make(PLANAR, task=Square()).unwrapped
     obs, info = env.reset(seed=0)
+    info = episode_info(env, info)
     assert env.fast_path and env.python_stages == ()
     pose = info["reference"]["pose"]
     x, y = pose[0, :2]

@@ -18,13 +18,15 @@ skrl_wrappers = pytest.importorskip("skrl.envs.wrappers.torch")
 PLANAR, UR10E = "mm_phri_env/PlanarMM-v0", "mm_phri_env/MobileUR10e-v0"
 
 
-def test_torchrl_gymenv_with_num_envs_rolls_out_the_batch():
+@pytest.mark.parametrize("env_id", [PLANAR, UR10E])
+def test_torchrl_gymenv_with_num_envs_rolls_out_the_batch_through_resets(env_id):
     # the workers are fresh processes: "module:id" makes each import the package that registers it
-    env = torchrl_envs.GymEnv(f"mm_phri_env:{PLANAR}", num_envs=4)
-    td = env.rollout(40)
+    env = torchrl_envs.GymEnv(f"mm_phri_env:{env_id}", num_envs=4, max_episode_steps=15)
+    td = env.rollout(40, break_when_any_done=False)  # each row ends and restarts twice
     assert td.batch_size == torch.Size([4, 40])
     for key in ("observation", "reward", "manipulability", "reward_progress", "is_success"):
         assert ("next", key) in td.keys(True), key
+    assert td["next", "truncated"].sum() == 4 * 2
     assert torch.isfinite(td["next", "observation"]).all()
     env.close()
 

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from mm_phri_env.envs import episode_info
 from mm_phri_env.exceptions import InvalidParameterError, UnknownNameError
 from mm_phri_env.study.config import StudyConfig
 from mm_phri_env.study.runner import job_key, read_rows, run_study
@@ -97,6 +98,7 @@ def test_practice_carries_the_learnt_grip_into_the_measured_episode_batched_or_a
     record_episode(env, op, practice)
     learnt = op.grip_state
     obs, info = env.reset(seed=config.seeds[0])
+    info = episode_info(env, info)
     op.reset(info, np.random.default_rng(config.seeds[0]))
     assert op.grip_state["relaxation"] == learnt["relaxation"] > 0.0  # it felt the light robot shake
     assert op.grip_state["cocontraction"] == learnt["cocontraction"]

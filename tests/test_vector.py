@@ -6,6 +6,7 @@ import pytest
 
 import mm_phri_env  # noqa: F401
 from mm_phri_env.control import ForceTorqueSensor
+from mm_phri_env.envs import EPISODE_INFO_KEYS, episode_info
 from mm_phri_env.envs.vector import MMPhriVectorEnv
 from mm_phri_env.exceptions import MMPhriError, UnknownNameError
 from mm_phri_env.kinematics import mobile_ur10e, planar_2p3r
@@ -486,7 +487,7 @@ def test_the_three_autoreset_modes_follow_gymnasiums_vector_envs(mode):
 def test_every_step_info_value_is_numeric_with_the_same_keys(env_id):
     """What RL libraries that stack infos into tensors need: numpy values, one key set."""
     env = gym.make(env_id).unwrapped
-    env.reset(seed=0)
+    reset_info = env.reset(seed=0)[1]
     keys: set[str] = set()
     for k in range(3):
         info = env.step(np.full(env.robot.n_task, 0.1 * k))[4]
@@ -495,6 +496,12 @@ def test_every_step_info_value_is_numeric_with_the_same_keys(env_id):
         for key, value in info.items():
             assert isinstance(value, np.ndarray | np.number | np.bool_), (key, type(value))
     assert info["is_success"].dtype == np.bool_ and info["step"] == 3
+    # the reset's info too: the episode's path and settings are on the env, not in it
+    assert set(reset_info) == keys and reset_info["step"] == 0
+    assert all(isinstance(v, np.ndarray | np.number) for v in reset_info.values())
+    assert set(env.episode_info) == set(EPISODE_INFO_KEYS)
+    merged = episode_info(gym.wrappers.RecordEpisodeStatistics(env), reset_info)
+    assert merged["reference"] is env.episode_info["reference"] and set(merged) >= keys
     for mode in ("vector_entry_point", "sync"):  # the native one and Gymnasium's own
         vec = gym.make_vec(env_id, num_envs=2, vectorization_mode=mode)
         vec.reset(seed=0)

@@ -19,7 +19,7 @@ import gymnasium as gym
 import numpy as np
 
 from mm_phri_env import rewards as R
-from mm_phri_env._validation import as_real_array
+from mm_phri_env._validation import as_real_array, check_mapping
 from mm_phri_env.control import AdmittanceController, AdmittanceParams, ForceTorqueSensor
 from mm_phri_env.envs.fast_path import PLANAR_OVERLAY_HEIGHT, STAGES, FastPath, fast_path_refusal
 from mm_phri_env.exceptions import (
@@ -57,7 +57,7 @@ MAX_FRAME_SKIP = 1000
 
 
 class ReferenceInfo(Mapping[str, np.ndarray]):
-    """The intended path in the reset ``info``: read like a dict (``info["reference"]["pose"]``).
+    """The intended path (``env.unwrapped.episode_info["reference"]``): read like a dict (``["pose"]``).
 
     It is a read-only mapping rather than a dict so that Gymnasium's vector envs keep each
     sub-env's own path as one object (paths differ in length, so they cannot be stacked).
@@ -88,9 +88,69 @@ class ReferenceInfo(Mapping[str, np.ndarray]):
         return f"ReferenceInfo({len(self._arrays['t'])} samples)"
 
 
-#: How many entries end the observation with the resolver's own state (m and γ): what a person
-#: pushing on the robot cannot perceive (a learned person's limb leaves them out by default).
+#: The keys of ``env.unwrapped.episode_info``: the episode's intended path and settings, which an
+#: operator reads at reset (:func:`episode_info` joins them to the reset's ``info``).
+EPISODE_INFO_KEYS = ("reference", "admittance", "wrench_scale", "control_dt", "time_limit",
+                     "observation_version")
+
+
+def episode_info(env: Any, info: Mapping[str, Any]) -> dict[str, Any]:
+    """The reset's ``info`` with the episode's path and settings beside it.
+
+    This is what an operator's ``reset`` takes: ``op.reset(episode_info(env, info))``.
+
+    Every ``info`` the env returns, the reset's included, holds the same numeric keys (so that
+    libraries which read the reset's info as the spec of every step's see one key set); the
+    episode's intended path (``reference``), ``admittance``, ``wrench_scale``, ``control_dt``,
+    ``time_limit`` and the env's ``observation_version`` are on the env
+    (``env.unwrapped.episode_info``). ``env`` may be wrapped.
+
+    Raises:
+        MMPhriError: if ``env`` is not a reset env of this package.
+    """
+    check_mapping("info", info)
+    extra = getattr(getattr(env, "unwrapped", env), "episode_info", None)
+    if not isinstance(extra, dict):
+        raise MMPhriError(f"env must be an env of this package after reset(), got {env!r:.80}")
+    return {**info, **extra}
+
+
+#: How many entries hold the resolver's own state (m and γ), just before the task's goal: what a
+#: person pushing on the robot cannot perceive (a learned person's limb leaves them out by default).
 RESOLVER_STATE_SIZE = 2
+#: The observation layouts: 1 ends at m and γ; 2 (the default) appends the task's final target
+#: (its pose, laid out as the end effector's), so the first observation shows where the task goes.
+OBSERVATION_VERSIONS = (1, 2)
+OBSERVATION_VERSION = 2
+
+
+def goal_size(n_task: int) -> int:
+    """How many entries the final target takes at the end of a version-2 observation.
+
+    4 for a planar task (x, y, cos φ, sin φ), 7 for a spatial one (position, quaternion).
+    """
+    return 4 if n_task == 3 else 7
+
+
+def check_observation_version(value: Any) -> int:
+    """``value`` as an observation version, or a named error listing the versions.
+
+    Raises:
+        InvalidParameterError: if it is not one of :data:`OBSERVATION_VERSIONS`.
+    """
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) \
+            or int(value) not in OBSERVATION_VERSIONS:
+        raise InvalidParameterError(
+            f"observation_version must be one of {', '.join(map(str, OBSERVATION_VERSIONS))}, "
+            f"got {value!r}")
+    return int(value)
+
+
+def goal_observation(planar: bool, pose: np.ndarray) -> np.ndarray:
+    """A final target pose as the observation lays it out (planar φ as cos φ, sin φ)."""
+    if planar:
+        return np.array([pose[0], pose[1], math.cos(pose[2]), math.sin(pose[2])])
+    return np.asarray(pose, dtype=np.float64).copy()
 
 
 def fill_observation(obs: np.ndarray, planar: bool, ee: np.ndarray, ee_vel: np.ndarray,
@@ -169,6 +229,7 @@ class MMPhriEnv(gym.Env):
         height: int,
         camera: str,
         fast_path: bool = True,
+        observation_version: int = OBSERVATION_VERSION,
     ) -> None:
         if not isinstance(robot, Robot):
             raise InvalidParameterError(f"robot must be a Robot, got {type(robot).__name__}")
@@ -272,6 +333,9 @@ class MMPhriEnv(gym.Env):
         self._planar = robot.pose_layout == "planar"
         self._m_scale = robot.manipulability_scale
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(robot.n_task,), dtype=np.float32)
+        #: The observation's layout (:data:`OBSERVATION_VERSIONS`): 2 ends with the final target.
+        self.observation_version = check_observation_version(observation_version)
+        self._goal_size = goal_size(robot.n_task) if self.observation_version >= 2 else 0
         low, high = self._obs_bounds()
         self.observation_space = gym.spaces.Box(low.astype(np.float32), high.astype(np.float32),
                                                 dtype=np.float32)
@@ -280,6 +344,7 @@ class MMPhriEnv(gym.Env):
         self._count = np.zeros(1, dtype=np.int64)  # info["step"]'s cell (see _info)
         self._last: dict[str, Any] = {}
         self._ready = False
+        self.episode_info: dict[str, Any] | None = None  # set by reset (EPISODE_INFO_KEYS)
         if not isinstance(fast_path, bool | np.bool_):
             raise InvalidParameterError(f"fast_path must be True or False, got {fast_path!r}")
         self._fast_wanted = bool(fast_path)
@@ -325,6 +390,9 @@ class MMPhriEnv(gym.Env):
         del t
         low = -high
         low[-2:] = 0.0
+        if self._goal_size:  # the final target: a position, then cos φ, sin φ or a quaternion
+            goal = np.concatenate([np.full(r.n_position, 15.0), np.ones(2 if self._planar else 4)])
+            low, high = np.concatenate([low, -goal]), np.concatenate([high, goal])
         return low, high
 
     def _get_obs(self) -> np.ndarray:
@@ -367,17 +435,21 @@ class MMPhriEnv(gym.Env):
         self._trace.clear()
         self._trace.append(self._ee_point())
         self._ready = True
+        if self._goal_size:  # written once an episode: the steps leave the last entries alone
+            self._obs_buffer[-self._goal_size:] = goal_observation(self._planar, ref.pose[-1])
         info = self._info(reward_components=dict.fromkeys(REWARD_NAMES, 0.0))
-        info["reference"] = ReferenceInfo(ref.t.copy(), ref.pose.copy(), ref.velocity.copy(),
-                                          ref.segment.copy())
-        info["admittance"] = self.admittance_params
-        info["wrench_scale"] = self.wrench_scale.copy()
-        info["control_dt"] = self.control_dt
         damping = self.admittance_params.damping[linear_axes(self.robot.n_task)]
         #: The episode's time limit [s] and in steps (the task's: its path at a slow pace).
         self.time_limit = float(self.task.time_limit(float(np.max(damping))))
         self.time_limit_steps = max(1, math.ceil(self.time_limit / self.control_dt - 1e-9))
-        info["time_limit"] = self.time_limit
+        #: What an operator needs to start the episode (:data:`EPISODE_INFO_KEYS`): on the env,
+        #: not in ``info``, so that the reset's info has the same numeric keys as every step's.
+        self.episode_info = {
+            "reference": ReferenceInfo(ref.t.copy(), ref.pose.copy(), ref.velocity.copy(),
+                                       ref.segment.copy()),
+            "admittance": self.admittance_params, "wrench_scale": self.wrench_scale.copy(),
+            "control_dt": self.control_dt, "time_limit": self.time_limit,
+            "observation_version": self.observation_version}
         if self._fast_wanted:
             refusal = fast_path_refusal(self, MMPhriEnv)
             if refusal is not None:

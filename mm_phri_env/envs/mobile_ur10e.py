@@ -8,7 +8,7 @@ import numpy as np
 from gymnasium.utils import EzPickle
 
 from mm_phri_env.control import AdmittanceParams
-from mm_phri_env.envs.base import MMPhriEnv, make_plant
+from mm_phri_env.envs.base import OBSERVATION_VERSION, MMPhriEnv, make_plant
 from mm_phri_env.kinematics import mobile_ur10e
 from mm_phri_env.redundancy import Resolver
 from mm_phri_env.rewards import RewardWeights
@@ -38,7 +38,8 @@ class MobileUR10eEnv(MMPhriEnv, EzPickle):
     ``NonFiniteInputError``; a wrong shape raises ``InvalidShapeError`` (a ``ValueError``).
 
     ## Observation
-    ``Box(low, high, (37,), float32)`` with generous finite bounds:
+    ``Box(low, high, (44,), float32)`` with generous finite bounds (37 with
+    ``observation_version=1``, which ends at γ):
 
     | index | quantity | unit |
     |---|---|---|
@@ -50,6 +51,7 @@ class MobileUR10eEnv(MMPhriEnv, EzPickle):
     | 27–34 | q̇ (executed) | m/s, rad/s |
     | 35 | arm manipulability m (full 6×6 arm Jacobian) | – |
     | 36 | activation γ (0.5 for MPP) | – |
+    | 37–43 | the task's final target: position, quaternion (fixed for the episode) | m, – |
 
     m and γ, like ``info["manipulability"]``, ``info["gamma"]`` and ``info["qdot"]``, belong to the
     resolver's solve of the step just taken; the pose, velocity and q entries are read after it.
@@ -118,11 +120,13 @@ class MobileUR10eEnv(MMPhriEnv, EzPickle):
         height: int = 480,
         camera: str = "perspective",
         fast_path: bool = True,
+        observation_version: int = OBSERVATION_VERSION,
     ) -> None:
         EzPickle.__init__(
             self, resolver, resolver_kwargs, task, task_kwargs, admittance, wrench_scale,
             sensor_noise, sensor_bias, sensor_cutoff_hz, base_model, reward_weights, start,
             control_dt, sim_dt, plant, render_mode, width, height, camera, fast_path,
+            observation_version,
         )
         robot = mobile_ur10e()
         the_plant = make_plant(plant, MobileUR10ePlant, robot, sim_dt, base_model)
@@ -132,5 +136,5 @@ class MobileUR10eEnv(MMPhriEnv, EzPickle):
             sensor_noise=sensor_noise, sensor_bias=sensor_bias, sensor_cutoff_hz=sensor_cutoff_hz,
             reward_weights=reward_weights, start=start, control_dt=control_dt,
             render_mode=render_mode, width=width, height=height, camera=camera,
-            fast_path=fast_path,
+            fast_path=fast_path, observation_version=observation_version,
         )

@@ -8,7 +8,7 @@ import numpy as np
 from gymnasium.utils import EzPickle
 
 from mm_phri_env.control import AdmittanceParams
-from mm_phri_env.envs.base import MMPhriEnv, make_plant
+from mm_phri_env.envs.base import OBSERVATION_VERSION, MMPhriEnv, make_plant
 from mm_phri_env.kinematics import planar_2p3r
 from mm_phri_env.redundancy import Resolver
 from mm_phri_env.rewards import RewardWeights
@@ -34,7 +34,8 @@ class PlanarMMEnv(MMPhriEnv, EzPickle):
     ``InvalidShapeError`` (a ``ValueError``).
 
     ## Observation
-    ``Box(low, high, (22,), float32)`` with generous finite bounds (see ``MMPhriEnv._obs_bounds``):
+    ``Box(low, high, (26,), float32)`` with generous finite bounds (see ``MMPhriEnv._obs_bounds``;
+    22 with ``observation_version=1``, which ends at γ):
 
     | index | quantity | unit |
     |---|---|---|
@@ -45,11 +46,14 @@ class PlanarMMEnv(MMPhriEnv, EzPickle):
     | 15–19 | q̇ (executed) | m/s, rad/s |
     | 20 | arm manipulability m | – |
     | 21 | activation γ (0.5 for MPP) | – |
+    | 22–25 | the task's final target: x, y, cos φ, sin φ (fixed for the episode) | m, m, –, – |
 
     The target is the task's current reference sample (the paper's path: where the person means
-    the end effector to be now). m and γ, like ``info["manipulability"]``, ``info["gamma"]`` and
-    ``info["qdot"]``, belong to the resolver's solve of the step just taken, i.e. to the
-    configuration at its start; the pose, velocity and q entries are read after it.
+    the end effector to be now); the final target is where the path ends, as Reacher's
+    observation shows its goal, so the first observation already says where the task goes. m and
+    γ, like ``info["manipulability"]``, ``info["gamma"]`` and ``info["qdot"]``, belong to the
+    resolver's solve of the step just taken, i.e. to the configuration at its start; the pose,
+    velocity and q entries are read after it.
 
     Under PG the null-space term climbs the manipulability gradient, so the joints move a little
     even when nobody pushes (the end effector stays put).
@@ -121,11 +125,13 @@ class PlanarMMEnv(MMPhriEnv, EzPickle):
         height: int = 480,
         camera: str = "top",
         fast_path: bool = True,
+        observation_version: int = OBSERVATION_VERSION,
     ) -> None:
         EzPickle.__init__(
             self, resolver, resolver_kwargs, task, task_kwargs, admittance, wrench_scale,
             sensor_noise, sensor_bias, sensor_cutoff_hz, base_model, reward_weights, start,
             control_dt, sim_dt, plant, render_mode, width, height, camera, fast_path,
+            observation_version,
         )
         robot = planar_2p3r()
         the_plant = make_plant(plant, PlanarPlant, robot, sim_dt, base_model)
@@ -135,5 +141,5 @@ class PlanarMMEnv(MMPhriEnv, EzPickle):
             sensor_noise=sensor_noise, sensor_bias=sensor_bias, sensor_cutoff_hz=sensor_cutoff_hz,
             reward_weights=reward_weights, start=start, control_dt=control_dt,
             render_mode=render_mode, width=width, height=height, camera=camera,
-            fast_path=fast_path,
+            fast_path=fast_path, observation_version=observation_version,
         )

@@ -32,8 +32,9 @@ In the same-step and disabled modes (those torchrl takes) a reset row's info, fr
 an autoreset, holds only the numeric keys every step has (:data:`ROW_INFO_KEYS`), so libraries
 that read the reset's info as the spec of every step's see one key set; the episode's path and
 settings are on the sub-env (``vec.envs[i].task.reference``, ``.admittance_params``,
-``.wrench_scale``, ``.control_dt``, ``.time_limit``). Next-step mode's reset infos carry them too,
-as the single env's do (the package's own operators read them there).
+``.wrench_scale``, ``.control_dt``, ``.time_limit``, all in ``.episode_info``). Next-step mode's
+reset infos carry them beside the numeric keys, for the package's batched operators, which read
+each reset row's path there.
 
 ``max_episode_steps`` (``gym.make_vec(..., max_episode_steps=K)``) truncates each sub-env's
 episode at K steps where its task's own time limit has not ended it first.
@@ -176,6 +177,10 @@ class MMPhriVectorEnv(VectorEnv):
         self._autoreset = np.zeros(N, dtype=bool)
         obs_size = e0.observation_space.shape[0]  # type: ignore[index]
         self._obs = np.zeros((N, obs_size), dtype=np.float32)
+        # the observation's final target (version 2): each row's, written at its reset; the
+        # compiled rows write the entries before it
+        self._goal_size = e0._goal_size
+        self._goal = np.zeros((N, self._goal_size), dtype=np.float32)
         self._ready = False
 
     @property
@@ -253,6 +258,8 @@ class MMPhriVectorEnv(VectorEnv):
             else:  # a component swapped for one of its class: the rows are built anew
                 self._fast_rows = None
         self._obs[i] = obs
+        if self._goal_size:
+            self._goal[i] = obs[-self._goal_size:]
         if self._fasts is not None:
             self._adopt(i)
         self._q[i], self._qd[i], self._ee[i], self._ee_vel[i] = env._q, env._qd, env._ee, env._ee_vel
@@ -263,7 +270,10 @@ class MMPhriVectorEnv(VectorEnv):
         self._elapsed[i] = 0
         self._limits[i] = env.time_limit_steps
         self._autoreset[i] = False
-        return info
+        # next-step mode's reset rows carry the episode's path and settings (the package's
+        # batched operators read them there); the other modes keep only the numeric keys
+        assert env.episode_info is not None  # set by its reset
+        return {**info, **env.episode_info}
 
     @property
     def python_stages(self) -> tuple[str, ...]:
@@ -513,6 +523,8 @@ class MMPhriVectorEnv(VectorEnv):
         m, gamma, scale = (ctl[:, c_m.start], ctl[:, c_m.start + 1], ctl[:, c_m.start + 2])
         self._m[rows], self._gamma[rows] = m, gamma
         self._obs[rows] = obs
+        if self._goal_size:
+            self._obs[rows, -self._goal_size:] = self._goal[rows]
         values = {"manipulability": m, "gamma": gamma, "qdot": ctl[:, c_qdot], "q": q,
                   "q_velocity": qd, "ee_pose": ee, "ee_velocity": ee_vel, "target": target,
                   "tracking_error": err, "path_error": path_err, "progress": progress,

@@ -182,14 +182,15 @@ def _row(job: dict[str, Any], log: Any, episode_path: str | None) -> dict[str, A
 def group_key(job: dict[str, Any]) -> tuple[str, ...] | None:
     """Jobs with one group key can run as rows of one vector env (None: the job runs alone).
 
-    Scripted people group on the resolver, task, env and its configuration; the trajectory
-    follower and learned operators run one episode at a time.
+    Scripted people group on the resolver, task, env and its configuration; a learned person's
+    episodes (its seeds) on the same and its policy; the trajectory follower runs one episode at a
+    time.
     """
-    if job["operator"] != "scripted":
+    if job["operator"] not in ("scripted", "policy"):
         return None
+    own = str(job.get("practice", 0)) if job["operator"] == "scripted" else f"policy:{job['policy']}"
     return (job["resolver"], job["task"], job["env"], json.dumps(job["env_kwargs"], sort_keys=True),
-            repr(job["max_seconds"]), json.dumps(list(job.get("imports", ()))),
-            str(job.get("practice", 0)))
+            repr(job["max_seconds"]), json.dumps(list(job.get("imports", ()))), own)
 
 
 def run_group(tasks: list[tuple[dict[str, Any], str | None]],
@@ -197,8 +198,8 @@ def run_group(tasks: list[tuple[dict[str, Any], str | None]],
               on_row: Callable[[int, dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
     """Run jobs of one :func:`group_key` as the rows of one native vector env; their rows, in order.
 
-    Each row is the one :func:`run_job` gives for its job (the vector env and the batched people
-    are the single ones row by row: tested). ``on_done(k)`` hears how many episodes have ended,
+    Each row is the one :func:`run_job` gives for its job (the vector env and the batched people,
+    scripted or learned, are the single ones row by row: tested). ``on_done(k)`` hears how many episodes have ended,
     ``on_row(k, row)`` each job's row as soon as its episode ends.
 
     Raises:
@@ -206,7 +207,8 @@ def run_group(tasks: list[tuple[dict[str, Any], str | None]],
     """
     import gymnasium as gym
 
-    from agents import ScriptedOperator
+    from agents import PolicyOperator, ScriptedOperator
+    from agents.learned import PolicyRows
     from mm_phri_env.episode_log import iter_episodes
 
     if not isinstance(tasks, list) or not tasks:
@@ -218,16 +220,22 @@ def run_group(tasks: list[tuple[dict[str, Any], str | None]],
     key = group_key(j0)
     if key is None or any(group_key(job) != key for job, _ in tasks):
         raise InvalidParameterError(
-            "run_group runs scripted jobs that share a group_key; run others with run_job")
+            "run_group runs scripted or learned jobs that share a group_key; run others with "
+            "run_job")
     steps = _limit_steps(j0)
     vec = gym.make_vec(j0["env"], num_envs=len(tasks), vectorization_mode="vector_entry_point",
                        max_episode_steps=steps, resolver=j0["resolver"], task=j0["task"],
                        **j0["env_kwargs"])
-    people = ScriptedOperator([_people(job["population"])[job["user"]] for job, _ in tasks],
-                              keep_learning=True)
-    practice = [practice_seeds(int(job["seed"]), int(j0.get("practice", 0))) for job, _ in tasks]
-    for seeds in zip(*practice, strict=True):  # familiarisation: only the learnt grip carries on
-        iter_episodes(vec, people, list(seeds), [{} for _ in tasks])  # runs them; no log is cut
+    people: Any
+    if j0["operator"] == "policy":  # one trained person, a row per seed
+        people = PolicyRows(PolicyOperator.load(j0["policy"]), len(tasks))
+    else:
+        people = ScriptedOperator([_people(job["population"])[job["user"]] for job, _ in tasks],
+                                  keep_learning=True)
+        practice = [practice_seeds(int(job["seed"]), int(j0.get("practice", 0)))
+                    for job, _ in tasks]
+        for seeds in zip(*practice, strict=True):  # familiarisation: the learnt grip carries on
+            iter_episodes(vec, people, list(seeds), [{} for _ in tasks])  # runs them; no log cut
     rows: list[dict[str, Any] | None] = [None] * len(tasks)
 
     def ended(k: int, log: Any) -> None:  # a row as its episode ends; its log is dropped
