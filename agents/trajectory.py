@@ -23,6 +23,7 @@ import numpy as np
 
 from mm_phri_env._validation import check_mapping, check_rng
 from mm_phri_env.control import AdmittanceController
+from mm_phri_env.control.admittance import Coefficients, advance, wrench_for
 from mm_phri_env.exceptions import InvalidParameterError, check_nonnegative
 from mm_phri_env.kinematics.poses import pose_error
 
@@ -73,5 +74,81 @@ class TrajectoryOperator:
         if self.clip:
             action = np.clip(action, -1.0, 1.0)
         self._adm.step(action * self._scale)
+        self._k += 1
+        return action.astype(np.float32)
+
+
+class TrajectoryRows:
+    """N trajectory followers, a row each of a native vector env (the batched :class:`TrajectoryOperator`).
+
+    ``reset(infos, rngs)`` takes the vector env's batched reset info (next-step mode), ``act(obs,
+    infos)`` every step; a row whose episode has ended is stepped on and its action ignored (as
+    :func:`~mm_phri_env.episode_log.iter_episodes` does). Row i gives the single operator's actions
+    on the same episode bit for bit: the same elementwise formulas on the row's own path and
+    admittance copy (tested). Each row runs one episode per reset.
+
+    Args:
+        n: Number of rows.
+        position_gain, clip: As in :class:`TrajectoryOperator`.
+
+    Raises:
+        InvalidParameterError: on a bad row count or a negative gain.
+    """
+
+    def __init__(self, n: int, position_gain: float = 2.0, clip: bool = True) -> None:
+        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+            raise InvalidParameterError(f"n must be an integer >= 1, got {n!r}")
+        self.n = int(n)
+        self.position_gain = check_nonnegative("position_gain", position_gain)
+        self.clip = bool(clip)
+        self._ready = False
+
+    def reset(self, infos: dict[str, Any], rngs: Any = None) -> None:
+        """Read every row's path, admittance, wrench scale and control period from ``infos``.
+
+        Raises:
+            InvalidParameterError: if ``infos`` lacks one of them.
+        """
+        del rngs  # deterministic
+        check_mapping("infos", infos, ("reference", "admittance", "wrench_scale", "control_dt"),
+                      "pass the info returned by the vector env's reset()")
+        n = self.n
+        poses = [np.asarray(infos["reference"][i]["pose"], dtype=np.float64) for i in range(n)]
+        vels = [np.asarray(infos["reference"][i]["velocity"], dtype=np.float64) for i in range(n)]
+        T = max(p.shape[0] for p in poses)
+        self._len = np.array([p.shape[0] for p in poses], dtype=np.int64)
+        self._pose = np.zeros((n, T, poses[0].shape[1]))
+        self._vel = np.zeros((n, T, vels[0].shape[1]))
+        for i in range(n):
+            self._pose[i, : self._len[i]] = poses[i]
+            self._vel[i, : self._len[i]] = vels[i]
+        self._scale = np.asarray(infos["wrench_scale"], dtype=np.float64).reshape(n, -1).copy()
+        adms = [AdmittanceController(infos["admittance"][i], float(infos["control_dt"][i]))
+                for i in range(n)]
+        # each row's coefficients (φ00, φ01, Γ0, φ10, φ11, Γ1), stacked (N, n_task)
+        c = [np.stack([a.coefficients[j] for a in adms]) for j in range(6)]
+        self._coef: Coefficients = (c[0], c[1], c[2], c[3], c[4], c[5])
+        self._x = np.zeros_like(self._scale)
+        self._v = np.zeros_like(self._scale)
+        self._k = 0
+        self._ready = True
+
+    def act(self, obs: np.ndarray, infos: dict[str, Any]) -> np.ndarray:
+        """The normalised wrenches (N, n_task) for this step."""
+        from mm_phri_env.kinematics._pose_kernels import pose_error_rows
+
+        if not self._ready:
+            raise InvalidParameterError("call reset(infos) before act()")
+        check_mapping("infos", infos, ("ee_pose",), "pass the info returned by the vector env's step()")
+        rows = np.arange(self.n)
+        k = np.minimum(self._k + 1, self._len - 1)
+        ee = np.ascontiguousarray(infos["ee_pose"], dtype=np.float64).reshape(self.n, -1)
+        err = np.empty_like(self._scale)
+        pose_error_rows(np.ascontiguousarray(self._pose[rows, k]), ee, err)
+        v_des = self._vel[rows, k] + self.position_gain * err
+        action = wrench_for(self._coef, self._x, self._v, v_des) / self._scale
+        if self.clip:
+            action = np.clip(action, -1.0, 1.0)
+        self._x, self._v = advance(self._coef, self._x, self._v, action * self._scale)
         self._k += 1
         return action.astype(np.float32)

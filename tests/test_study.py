@@ -487,7 +487,8 @@ def test_units_deal_every_groups_pieces_in_turn_and_keep_every_job_once():
                  "env": "mm_phri_env/PlanarMM-v0", "env_kwargs": {}, "max_seconds": None,
                  "profile": profile, "user": i}, None)
 
-    ideal = ({"operator": "trajectory", "resolver": "mpp", "profile": "ideal"}, None)
+    # an operator of no group (every kind of the study's has one) runs alone
+    ideal = ({"operator": "other", "resolver": "mpp", "profile": "ideal"}, None)
     tasks = [ideal] + [job(r, p, i) for r in ("mpp", "pg-exp1") for p in ("expert", "impaired")
                        for i in range(6)]
     work = units(tasks, batch=6, workers=2)
@@ -587,3 +588,19 @@ def test_the_maps_measures_are_checked_by_name_before_any_episode():
     pairs = regime_pairs(rows, measures=("sparc",))
     assert {e["metric"] for e in pairs} == {"sparc"}
     assert all(e["mean"] == pytest.approx(-0.1) for e in pairs)
+
+
+def test_the_trajectory_follower_runs_as_rows_and_gives_the_one_at_a_time_rows(tmp_path):
+    from mm_phri_env.study.runner import group_key, jobs, run_group, run_job
+
+    for env, task in (("mm_phri_env/PlanarMM-v0", "random-reach"),
+                      ("mm_phri_env/MobileUR10e-v0", "random-reach-3d")):
+        config = StudyConfig(env=env, tasks=(task,), profiles=(), trajectory=True,
+                             max_seconds=4.0, seeds=(0, 1, 2), resolvers=("pg-exp1",))
+        js = jobs(config, tmp_path)
+        assert len(js) == 3 and len({group_key(j) for j in js}) == 1
+        grouped = run_group([(j, None) for j in js])
+        for job, row in zip(js, grouped, strict=True):
+            alone = run_job(job)
+            assert {k: str(v) for k, v in alone.items()} == {k: str(v) for k, v in row.items()}
+        assert len({row["tracking_rms"] for row in grouped}) == 3

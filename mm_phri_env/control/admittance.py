@@ -118,6 +118,16 @@ def advance(coefficients: Coefficients, position: np.ndarray, velocity: np.ndarr
             p10 * position + p11 * velocity + g1 * wrench)
 
 
+def wrench_for(coefficients: Coefficients, position: np.ndarray, velocity: np.ndarray,
+               velocity_next: np.ndarray) -> np.ndarray:
+    """The constant wrench that takes :func:`advance` from (x, v) to ``velocity_next``.
+
+    For one state (n,) or a batch (N, n): ``F = (v' − φ10 x − φ11 v) / Γ1``.
+    """
+    _, _, _, p10, p11, g1 = coefficients
+    return (velocity_next - p10 * position - p11 * velocity) / g1
+
+
 class AdmittanceController:
     """Exact zero-order-hold discretisation of ``F = M ẍ + C ẋ + K x`` per task axis.
 
@@ -209,5 +219,4 @@ class AdmittanceController:
             NonFiniteInputError: on NaN or inf.
         """
         vn = as_fixed("velocity_next", velocity_next, self.n, broadcast=False)
-        phi, g = self._phi, self._gamma
-        return (vn - phi[:, 1, 0] * self.position - phi[:, 1, 1] * self.velocity) / g[:, 1]
+        return wrench_for(self.coefficients, self.position, self.velocity, vn)

@@ -183,12 +183,18 @@ def group_key(job: dict[str, Any]) -> tuple[str, ...] | None:
     """Jobs with one group key can run as rows of one vector env (None: the job runs alone).
 
     Scripted people group on the resolver, task, env and its configuration; a learned person's
-    episodes (its seeds) on the same and its policy; the trajectory follower runs one episode at a
-    time.
+    episodes (its seeds) on the same and its policy; the trajectory follower's on the same. Every
+    job of a study has a group; None is kept for jobs of another operator.
     """
-    if job["operator"] not in ("scripted", "policy"):
+    kind = job["operator"]
+    if kind == "scripted":
+        own = str(job.get("practice", 0))
+    elif kind == "policy":
+        own = f"policy:{job['policy']}"
+    elif kind == "trajectory":
+        own = "trajectory"
+    else:
         return None
-    own = str(job.get("practice", 0)) if job["operator"] == "scripted" else f"policy:{job['policy']}"
     return (job["resolver"], job["task"], job["env"], json.dumps(job["env_kwargs"], sort_keys=True),
             repr(job["max_seconds"]), json.dumps(list(job.get("imports", ()))), own)
 
@@ -199,8 +205,9 @@ def run_group(tasks: list[tuple[dict[str, Any], str | None]],
     """Run jobs of one :func:`group_key` as the rows of one native vector env; their rows, in order.
 
     Each row is the one :func:`run_job` gives for its job (the vector env and the batched people,
-    scripted or learned, are the single ones row by row: tested). ``on_done(k)`` hears how many episodes have ended,
-    ``on_row(k, row)`` each job's row as soon as its episode ends.
+    scripted, learned or the trajectory follower, are the single ones row by row: tested).
+    ``on_done(k)`` hears how many episodes have ended, ``on_row(k, row)`` each job's row as soon
+    as its episode ends.
 
     Raises:
         InvalidParameterError: if the jobs do not share a group key.
@@ -209,6 +216,7 @@ def run_group(tasks: list[tuple[dict[str, Any], str | None]],
 
     from agents import PolicyOperator, ScriptedOperator
     from agents.learned import PolicyRows
+    from agents.trajectory import TrajectoryRows
     from mm_phri_env.episode_log import iter_episodes
 
     if not isinstance(tasks, list) or not tasks:
@@ -220,8 +228,8 @@ def run_group(tasks: list[tuple[dict[str, Any], str | None]],
     key = group_key(j0)
     if key is None or any(group_key(job) != key for job, _ in tasks):
         raise InvalidParameterError(
-            "run_group runs scripted or learned jobs that share a group_key; run others with "
-            "run_job")
+            "run_group runs jobs that share a group_key (scripted, learned or trajectory); run "
+            "others with run_job")
     steps = _limit_steps(j0)
     vec = gym.make_vec(j0["env"], num_envs=len(tasks), vectorization_mode="vector_entry_point",
                        max_episode_steps=steps, resolver=j0["resolver"], task=j0["task"],
@@ -229,6 +237,8 @@ def run_group(tasks: list[tuple[dict[str, Any], str | None]],
     people: Any
     if j0["operator"] == "policy":  # one trained person, a row per seed
         people = PolicyRows(PolicyOperator.load(j0["policy"]), len(tasks))
+    elif j0["operator"] == "trajectory":
+        people = TrajectoryRows(len(tasks))
     else:
         people = ScriptedOperator([_people(job["population"])[job["user"]] for job, _ in tasks],
                                   keep_learning=True)
