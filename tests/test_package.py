@@ -43,3 +43,33 @@ def test_public_api_of_the_design_sketch():
     assert (robot.n, robot.n_platform, robot.n_arm) == (5, 2, 3)
     sol = make_resolver("mpp", robot).solve([0, 0, 0.3, -2.0, 1.7], [0.1, 0, 0])
     assert sol.qdot.shape == (5,)
+
+
+@pytest.mark.parametrize("name", ["PlanarMMEnv", "MobileUR10eEnv"])
+def test_each_robot_envs_keyword_arguments_are_the_base_envs_with_its_documented_defaults(name):
+    import inspect
+    import re
+
+    import numpy as np
+
+    from mm_phri_env import envs
+    from mm_phri_env.envs.base import PLANT_KWARGS, MMPhriEnv
+
+    cls = getattr(envs, name)
+    params = inspect.signature(cls).parameters
+    shared = [p for p in inspect.signature(MMPhriEnv.__init__).parameters
+              if p not in ("self", "robot", "plant")]
+    assert list(params) == [*shared, *PLANT_KWARGS]  # written once, in MMPhriEnv
+    assert all(p.kind is inspect.Parameter.KEYWORD_ONLY for p in params.values())
+    # the docstring's table states every argument with the default the constructor has
+    table = dict(re.findall(r"^\s*\| (\w+) \| ``(.+?)`` \|", cls.__doc__, re.M))
+    assert set(table) == set(params)
+    import ast
+
+    for arg, text in table.items():
+        assert params[arg].default == ast.literal_eval(text), arg
+    env = cls(sensor_noise=0.5, control_dt=0.02)
+    assert env.control_dt == 0.02 and np.all(env.sensor.noise_std == 0.5)
+    with pytest.raises(TypeError, match=r"unexpected keyword arguments \['resolvr'\]; valid: "
+                                        r"resolver, resolver_kwargs"):
+        cls(resolvr="mpp")

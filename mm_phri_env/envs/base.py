@@ -10,10 +10,11 @@ Subclasses only choose the robot, the plant and their defaults.
 from __future__ import annotations
 
 import copy
+import inspect
 import math
 from collections import deque
-from collections.abc import Iterator, Mapping
-from typing import Any
+from collections.abc import Callable, Iterator, Mapping
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -182,6 +183,65 @@ def fill_observation(obs: np.ndarray, planar: bool, ee: np.ndarray, ee_vel: np.n
     obs[..., i + 1] = gamma
 
 
+#: The plant's keyword arguments of a robot env, with their defaults (``base_model``'s is the
+#: robot's own: ``robot_defaults``); the others are :class:`MMPhriEnv`'s.
+PLANT_KWARGS: dict[str, Any] = {"base_model": "ideal", "sim_dt": 0.002, "plant": "mujoco"}
+_PLANT_ANNOTATIONS = {"base_model": "str | dict[str, Any] | BaseModel", "sim_dt": "float",
+                      "plant": "str"}
+
+
+def robot_env_init(cls: type[MMPhriEnv]) -> Callable[..., None]:
+    """The constructor of a robot env: :class:`MMPhriEnv`'s keyword arguments, then the plant's.
+
+    Every argument is keyword-only, with ``cls.robot_defaults`` filling in the defaults the base
+    leaves to the robot; the constructor records its arguments for pickling (``EzPickle``),
+    builds ``cls.make_robot()`` and its plant (:func:`make_plant` with ``cls.plant_class``) and
+    hands the rest to :class:`MMPhriEnv`. Its ``__signature__`` lists them, so ``help()`` and
+    ``inspect.signature`` show each robot's own defaults.
+
+    Raises:
+        TypeError: if ``robot_defaults`` names an argument there is not, or leaves one without a
+            default.
+    """
+    from gymnasium.utils import EzPickle
+
+    base = inspect.signature(MMPhriEnv.__init__).parameters
+    defaults = {**PLANT_KWARGS, **cls.robot_defaults}
+    unknown = sorted(set(defaults) - set(base) - set(PLANT_KWARGS))
+    if unknown:
+        raise TypeError(f"{cls.__name__}.robot_defaults names unknown arguments: {unknown}")
+    empty = inspect.Parameter.empty
+    params = [inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD)]
+    for name, p in [*((n, q) for n, q in base.items() if n not in ("self", "robot", "plant")),
+                    *((n, None) for n in PLANT_KWARGS)]:
+        default = defaults.get(name, empty if p is None else p.default)
+        if default is empty:
+            raise TypeError(f"{cls.__name__}.robot_defaults lacks a default for {name!r}")
+        params.append(inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=default,
+                                        annotation=_PLANT_ANNOTATIONS[name] if p is None
+                                        else p.annotation))
+    signature = inspect.Signature(params)
+
+    def __init__(self: MMPhriEnv, **kwargs: Any) -> None:
+        unknown = sorted(set(kwargs) - set(signature.parameters))
+        if unknown:  # as Python's own message, with the valid names
+            raise TypeError(f"{type(self).__name__}() got unexpected keyword arguments {unknown}; "
+                            f"valid: {', '.join(list(signature.parameters)[1:])}")
+        bound = signature.bind(self, **kwargs)
+        bound.apply_defaults()
+        values = {k: v for k, v in bound.arguments.items() if k != "self"}
+        EzPickle.__init__(self, **values)  # type: ignore[arg-type]  # robot envs are EzPickles
+        robot = type(self).make_robot()
+        plant = make_plant(values.pop("plant"), type(self).plant_class, robot, values.pop("sim_dt"),
+                           values.pop("base_model"))
+        MMPhriEnv.__init__(self, robot, plant, **values)
+
+    __init__.__signature__ = signature  # type: ignore[attr-defined]
+    __init__.__qualname__ = f"{cls.__name__}.__init__"
+    __init__.__doc__ = f"Keyword arguments and their defaults: the table in {cls.__name__}'s docstring."
+    return __init__
+
+
 def make_plant(plant: str, mujoco_plant: type, robot: Robot, sim_dt: float,
                base_model: Any) -> Plant:
     """The plant an environment asked for by name: its MuJoCo plant class, or the kinematic one.
@@ -206,6 +266,18 @@ class MMPhriEnv(gym.Env):
     """
 
     metadata: dict[str, Any] = {"render_modes": list(RENDER_MODES), "render_fps": 25}  # noqa: RUF012
+    #: A robot env's own defaults of the keyword arguments without one here (``resolver``,
+    #: ``task``, ``wrench_scale``, ``camera``) and of the plant's (:data:`PLANT_KWARGS`). A
+    #: subclass that sets it, with ``make_robot`` and ``plant_class``, gets its constructor from
+    #: this class's signature (:func:`robot_env_init`): the keyword arguments are written once.
+    robot_defaults: ClassVar[dict[str, Any]] = {}
+    make_robot: ClassVar[Callable[[], Robot]]
+    plant_class: ClassVar[type]
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "robot_defaults" in cls.__dict__ and "__init__" not in cls.__dict__:
+            cls.__init__ = robot_env_init(cls)  # type: ignore[method-assign]
 
     def __init__(
         self,
@@ -213,20 +285,20 @@ class MMPhriEnv(gym.Env):
         plant: Plant,
         *,
         resolver: str | Resolver,
-        resolver_kwargs: dict[str, Any] | None,
+        resolver_kwargs: dict[str, Any] | None = None,
         task: str | Task,
-        task_kwargs: dict[str, Any] | None,
-        admittance: AdmittanceParams | dict[str, Any] | None,
-        wrench_scale: np.ndarray,
-        sensor_noise: float | np.ndarray,
-        sensor_bias: float | np.ndarray,
-        sensor_cutoff_hz: float | None,
-        reward_weights: dict[str, float] | R.RewardWeights | None,
-        start: str | np.ndarray,
-        control_dt: float,
-        render_mode: str | None,
-        width: int,
-        height: int,
+        task_kwargs: dict[str, Any] | None = None,
+        admittance: AdmittanceParams | dict[str, Any] | None = None,
+        wrench_scale: Any,
+        sensor_noise: float | np.ndarray = 0.0,
+        sensor_bias: float | np.ndarray = 0.0,
+        sensor_cutoff_hz: float | None = None,
+        reward_weights: dict[str, float] | R.RewardWeights | None = None,
+        start: str | np.ndarray = "task",
+        control_dt: float = 0.01,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
         camera: str,
         fast_path: bool = True,
         observation_version: int = OBSERVATION_VERSION,

@@ -2,18 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
-import numpy as np
 from gymnasium.utils import EzPickle
 
-from mm_phri_env.control import AdmittanceParams
-from mm_phri_env.envs.base import OBSERVATION_VERSION, MMPhriEnv, make_plant
+from mm_phri_env.envs.base import MMPhriEnv
 from mm_phri_env.kinematics import planar_2p3r
-from mm_phri_env.redundancy import Resolver
-from mm_phri_env.rewards import RewardWeights
 from mm_phri_env.sim import PlanarPlant
-from mm_phri_env.tasks import Task
 
 #: Default wrench at action ±1: (Fx [N], Fy [N], τz [N·m]).
 DEFAULT_WRENCH_SCALE = (150.0, 150.0, 20.0)
@@ -98,48 +93,16 @@ class PlanarMMEnv(MMPhriEnv, EzPickle):
     | height | ``480`` | rendered height [px] |
     | camera | ``"top"`` | camera name in the scene |
     | fast_path | ``True`` | compiled step when every component is built in; False: the general path |
+    | observation_version | ``2`` | 2: the observation ends with the final target; 1: without it |
 
     ## Version history
     * v0: first release.
     """
 
-    def __init__(
-        self,
-        resolver: str | Resolver = "pg-exp1",
-        resolver_kwargs: dict[str, Any] | None = None,
-        task: str | Task = "paper-rectangle",
-        task_kwargs: dict[str, Any] | None = None,
-        admittance: AdmittanceParams | dict[str, Any] | None = None,
-        wrench_scale: tuple[float, float, float] = DEFAULT_WRENCH_SCALE,
-        sensor_noise: float = 0.0,
-        sensor_bias: float = 0.0,
-        sensor_cutoff_hz: float | None = None,
-        base_model: Any = "lagged",
-        reward_weights: dict[str, float] | RewardWeights | None = None,
-        start: str | np.ndarray = "task",
-        control_dt: float = 0.01,
-        sim_dt: float = 0.002,
-        plant: str = "mujoco",
-        render_mode: str | None = None,
-        width: int = 640,
-        height: int = 480,
-        camera: str = "top",
-        fast_path: bool = True,
-        observation_version: int = OBSERVATION_VERSION,
-    ) -> None:
-        EzPickle.__init__(
-            self, resolver, resolver_kwargs, task, task_kwargs, admittance, wrench_scale,
-            sensor_noise, sensor_bias, sensor_cutoff_hz, base_model, reward_weights, start,
-            control_dt, sim_dt, plant, render_mode, width, height, camera, fast_path,
-            observation_version,
-        )
-        robot = planar_2p3r()
-        the_plant = make_plant(plant, PlanarPlant, robot, sim_dt, base_model)
-        super().__init__(
-            robot, the_plant, resolver=resolver, resolver_kwargs=resolver_kwargs, task=task,
-            task_kwargs=task_kwargs, admittance=admittance, wrench_scale=np.asarray(wrench_scale),
-            sensor_noise=sensor_noise, sensor_bias=sensor_bias, sensor_cutoff_hz=sensor_cutoff_hz,
-            reward_weights=reward_weights, start=start, control_dt=control_dt,
-            render_mode=render_mode, width=width, height=height, camera=camera,
-            fast_path=fast_path, observation_version=observation_version,
-        )
+    #: This robot's defaults of the keyword arguments MMPhriEnv leaves to it; the constructor is
+    #: built from MMPhriEnv's signature (``envs.base.robot_env_init``).
+    robot_defaults: ClassVar[dict[str, Any]] = {
+        "resolver": "pg-exp1", "task": "paper-rectangle", "wrench_scale": DEFAULT_WRENCH_SCALE,
+        "base_model": "lagged", "camera": "top"}
+    make_robot = staticmethod(planar_2p3r)
+    plant_class = PlanarPlant
