@@ -371,15 +371,18 @@ def test_a_killed_worker_costs_only_its_own_unit_and_the_study_never_hangs(tmp_p
     assert {r["steps"] for r in by["crash-once"]} == {r["steps"] for r in by["mpp"]}
 
 
-def test_a_stopped_worker_costs_only_its_own_unit_retried_once_then_failed(tmp_path,
-                                                                           monkeypatch):
+@pytest.mark.parametrize("backend", ["local", "ray"])
+def test_a_stopped_worker_costs_only_its_own_unit_retried_once_then_failed(tmp_path, monkeypatch,
+                                                                           backend):
     """A worker that stops (SIGSTOP) is found by its silence, killed, and its unit run again
-    alone; one that stops every time gets failed rows naming the hang; the study never hangs."""
+    (alone, on the local pool); one that stops every time gets failed rows naming the hang; the
+    study never hangs."""
     monkeypatch.setenv("MM_PHRI_FAULT_MARKER", str(tmp_path / "hung"))
     config = StudyConfig(**{**TINY, "seeds": [0], "max_seconds": 2.0,
                             "resolvers": ["mpp", "hang-once", "hang-always"], "imports": [FAULTS]})
     start = time.time()
-    rows = run_study(config, tmp_path / "s", workers=2, progress=False, hang_timeout=10.0)
+    rows = run_study(config, tmp_path / "s", backend=backend, workers=2, progress=False,
+                     hang_timeout=10.0)
     assert time.time() - start < 240
     assert (tmp_path / "hung").is_file()  # hang-once did stop its worker, once
     by = {res: [r for r in rows if r["resolver"] == res] for res in config.resolvers}
@@ -391,7 +394,8 @@ def test_a_stopped_worker_costs_only_its_own_unit_retried_once_then_failed(tmp_p
         run_study(config, tmp_path / "t", hang_timeout=1.0)
 
 
-def test_rows_are_written_as_each_episode_ends_not_as_the_unit_ends(tmp_path):
+@pytest.mark.parametrize("backend", ["local", "ray"])
+def test_rows_are_written_as_each_episode_ends_not_as_the_unit_ends(tmp_path, backend):
     """A group's rows reach rows.csv one episode at a time (a kill loses only those in flight)."""
     seen: list[int] = []
     rows_file = tmp_path / "s" / "rows.csv"
@@ -400,7 +404,8 @@ def test_rows_are_written_as_each_episode_ends_not_as_the_unit_ends(tmp_path):
         seen.append(len(read_rows(rows_file)))  # rows on disk when this row is handed on
 
     config = StudyConfig(**{**TINY, "seeds": [0], "users": 3, "resolvers": ["mpp"]})
-    rows = run_study(config, tmp_path / "s", workers=1, progress=False, on_row=count)
+    rows = run_study(config, tmp_path / "s", backend=backend, workers=1, progress=False,
+                     on_row=count)
     assert len(rows) == len(seen) == 4  # the ideal follower alone, then a group of three people
     assert seen == [1, 2, 3, 4]  # each on disk before the next episode's row (not 1, 4, 4, 4)
 

@@ -20,7 +20,7 @@ import io
 import json
 import math
 import os
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -576,11 +576,33 @@ def _run_local(work: Units, workers: int, write: Writer,
         pids.clear()
 
 
-def _run_ray(work: Units, workers: int, address: str | None
-             ) -> Iterator[tuple[int, list[dict[str, Any]]]]:
+def _ray_unit(queue: Any, i: int, unit: list[tuple[dict[str, Any], str | None]]
+              ) -> list[dict[str, Any]]:
+    """:func:`_run_unit_reporting` in a Ray worker, saying how it goes through ``queue``."""
+    global _PROGRESS
+    _PROGRESS = queue
+    try:
+        return _run_unit_reporting(i, unit)
+    finally:
+        _PROGRESS = None
+
+
+def _run_ray(work: Units, workers: int, address: str | None, write: Writer,
+             progress: Callable[[int, int], None] | None = None,
+             hang_timeout: float = HANG_TIMEOUT) -> None:
+    """:func:`_run_local` on Ray: rows handed to ``write`` as episodes end, hung units cut short.
+
+    The workers report through a Ray queue (an actor) as the pool's do. A lost worker or node:
+    Ray runs the unit once more (without the rows already written), then its rows are failed
+    ones. A unit silent for ``hang_timeout`` seconds is cancelled (its worker process killed) and
+    run once more; if it hangs again its rows are failed ones naming the hang.
+    """
+    import time
+
     try:
         import ray
-        from ray.exceptions import RayError
+        from ray.exceptions import RayError, TaskCancelledError
+        from ray.util.queue import Queue
     except ImportError as err:
         raise InvalidParameterError(
             "the ray backend needs Ray: pip install -e \".[ray]\" (or use --backend local)") from err
@@ -592,20 +614,69 @@ def _run_ray(work: Units, workers: int, address: str | None
             ray.init(num_cpus=max(workers, 1), ignore_reinit_error=True, log_to_driver=False,
                      include_dashboard=False)
         started = True
-    # a lost worker or node: Ray runs the unit once more, then its rows are failed ones
-    remote = ray.remote(max_retries=1, retry_exceptions=False)(run_unit)
+    written: list[set[tuple[str, ...]]] = [set() for _ in work]
+    heard: dict[int, float] = {}
+    hung = [0] * len(work)
+    refs: dict[Any, int] = {}
     try:
-        refs = {remote.remote(unit): i for i, unit in enumerate(work)}
-        pending = list(refs)
-        while pending:
-            done, pending = ray.wait(pending, num_returns=1)
-            i = refs[done[0]]
-            try:
-                rows = ray.get(done[0])
-            except RayError as err:
-                reason = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-                rows = [failed_row(job, f"{type(err).__name__}: {reason}") for job, _ in work[i]]
-            yield i, rows
+        queue = Queue()
+        remote = ray.remote(max_retries=1, retry_exceptions=False)(_ray_unit)
+
+        def submit(i: int) -> None:
+            unit = [t for t in work[i] if job_key(t[0]) not in written[i]]
+            if not unit:
+                write(i, [], True)
+                return
+            work[i] = unit
+            heard.pop(i, None)
+            refs[remote.remote(queue, i, unit)] = i
+
+        def drain() -> None:
+            while not queue.empty():
+                for what, i, k in queue.get_nowait_batch(queue.qsize()):
+                    heard[i] = time.monotonic()
+                    if what == "row":
+                        key = job_key(work[i][k[0]][0])
+                        if key not in written[i]:
+                            written[i].add(key)
+                            write(i, [k[1]], False)
+                    elif what == "ended" and progress is not None:
+                        progress(i, k)
+
+        def finish(i: int, rows: list[dict[str, Any]]) -> None:
+            write(i, [row for (job, _), row in zip(work[i], rows, strict=True)
+                      if job_key(job) not in written[i]], True)
+
+        for i in range(len(work)):
+            submit(i)
+        while refs:
+            done, _ = ray.wait(list(refs), num_returns=1, timeout=0.5)
+            drain()
+            now = time.monotonic()
+            for ref, i in list(refs.items()):  # a unit that started and fell silent: hung
+                if ref not in done and now - heard.get(i, now) > hang_timeout and i in heard:
+                    hung[i] += 1
+                    heard.pop(i)
+                    ray.cancel(ref, force=True)
+            for ref in done:
+                i = refs.pop(ref)
+                try:
+                    rows = ray.get(ref)
+                except TaskCancelledError:
+                    drain()
+                    if hung[i] < 2:
+                        submit(i)  # once more
+                        continue
+                    why = f"its worker hung (no word for {hang_timeout:g} s, twice)"
+                    rows = [failed_row(job, why) for job, _ in work[i]]
+                except RayError as err:
+                    drain()
+                    text = str(err).strip()
+                    reason = text.splitlines()[0] if text else type(err).__name__
+                    rows = [failed_row(job, f"{type(err).__name__}: {reason}") for job, _ in work[i]]
+                else:
+                    drain()
+                finish(i, rows)
     finally:
         if started:
             ray.shutdown()
@@ -832,8 +903,7 @@ def run_study(config: StudyConfig, out: str | os.PathLike[str], backend: str = "
         if backend == "local":
             _run_local(work, workers, write, heard, hang_timeout)
         else:
-            for i, rows in _run_ray(work, workers, address):
-                write(i, rows, True)
+            _run_ray(work, workers, address, write, heard, hang_timeout)
     bar.close()
     clock()
     return read_rows(rows_path)
