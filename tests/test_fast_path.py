@@ -291,7 +291,8 @@ def test_a_refused_step_draws_and_makes_what_the_general_path_does():
         with pytest.raises(NonFiniteInputError, match="do not fit in a float"):
             env.step(np.ones(3))
         assert env.plant.base_model.velocity is None  # the lag starts on the first command
-        after.append(env.reset()[1]["reference"]["pose"])
+        env.reset()
+        after.append(env.episode_info["reference"]["pose"])
     np.testing.assert_array_equal(after[0], after[1])
     # a refused action leaves the filter and the lag unstarted on both paths
     for fast_path in (True, False):

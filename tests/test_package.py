@@ -48,7 +48,6 @@ def test_public_api_of_the_design_sketch():
 @pytest.mark.parametrize("name", ["PlanarMMEnv", "MobileUR10eEnv"])
 def test_each_robot_envs_keyword_arguments_are_the_base_envs_with_its_documented_defaults(name):
     import inspect
-    import re
 
     import numpy as np
 
@@ -61,13 +60,7 @@ def test_each_robot_envs_keyword_arguments_are_the_base_envs_with_its_documented
               if p not in ("self", "robot", "plant")]
     assert list(params) == [*shared, *PLANT_KWARGS]  # written once, in MMPhriEnv
     assert all(p.kind is inspect.Parameter.KEYWORD_ONLY for p in params.values())
-    # the docstring's table states every argument with the default the constructor has
-    table = dict(re.findall(r"^\s*\| (\w+) \| ``(.+?)`` \|", cls.__doc__, re.M))
-    assert set(table) == set(params)
-    import ast
-
-    for arg, text in table.items():
-        assert params[arg].default == ast.literal_eval(text), arg
+    # (the docstring tables are held to these defaults in test_env_planar and test_env_mobile_ur10e)
     env = cls(sensor_noise=0.5, control_dt=0.02)
     assert env.control_dt == 0.02 and np.all(env.sensor.noise_std == 0.5)
     with pytest.raises(TypeError, match=r"unexpected keyword arguments \['resolvr'\]; valid: "

@@ -42,8 +42,8 @@ def test_random_paths_have_the_documented_segments_and_turns(env_id, dim):
             assert np.all((points[1:, 2] >= 0.8) & (points[1:, 2] <= 1.5))
     assert len(counts) >= 3  # the number of segments varies
     # the same seed, the same path
-    a = env.reset(seed=5)[1]["reference"]["pose"]
-    np.testing.assert_array_equal(a, env.reset(seed=5)[1]["reference"]["pose"])
+    a = episode_info(env, env.reset(seed=5)[1])["reference"]["pose"]
+    np.testing.assert_array_equal(a, episode_info(env, env.reset(seed=5)[1])["reference"]["pose"])
 
 
 @pytest.mark.parametrize(("env_id", "members"), [

@@ -502,14 +502,18 @@ class MMPhriEnv(gym.Env):
             ref = self.task.start_from(self._ee, self.control_dt)
         sol = self.resolver.solve(self._q, np.zeros(self.robot.n_task))
         self._status = self.task.status(self._ee)
+        n, t = self.robot.n, self.robot.n_task
+        # every key a step's info has, so the reset's info has them too: nothing commanded yet
         self._last = {"manipulability": float(sol.manipulability), "gamma": float(sol.gamma),
-                      "qdot": np.zeros(self.robot.n), "xdot": np.zeros(self.robot.n_task)}
+                      "qdot": np.zeros(n), "xdot": np.zeros(t), "wrench": np.zeros(t),
+                      "measured_wrench": np.zeros(t), "sensed_wrench": np.zeros(t),
+                      "scale": 1.0, "primary": np.zeros(n), "secondary": np.zeros(n)}
         self._trace.clear()
         self._trace.append(self._ee_point())
         self._ready = True
         if self._goal_size:  # written once an episode: the steps leave the last entries alone
             self._obs_buffer[-self._goal_size:] = goal_observation(self._planar, ref.pose[-1])
-        info = self._info(reward_components=dict.fromkeys(REWARD_NAMES, 0.0))
+        info = self._info(reward_components=dict.fromkeys(REWARD_NAMES, 0.0), unrecoverable=False)
         damping = self.admittance_params.damping[linear_axes(self.robot.n_task)]
         #: The episode's time limit [s] and in steps (the task's: its path at a slow pace).
         self.time_limit = float(self.task.time_limit(float(np.max(damping))))
