@@ -63,6 +63,7 @@ def test_each_robot_envs_keyword_arguments_are_the_base_envs_with_its_documented
     # (the docstring tables are held to these defaults in test_env_planar and test_env_mobile_ur10e)
     env = cls(sensor_noise=0.5, control_dt=0.02)
     assert env.control_dt == 0.02 and np.all(env.sensor.noise_std == 0.5)
-    with pytest.raises(TypeError, match=r"unexpected keyword arguments \['resolvr'\]; valid: "
+    # Python's own words for it (torchrl reads them to drop its frameskip), then the valid names
+    with pytest.raises(TypeError, match=r"got an unexpected keyword argument 'resolvr'; valid: "
                                         r"resolver, resolver_kwargs"):
         cls(resolvr="mpp")

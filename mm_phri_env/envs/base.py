@@ -223,10 +223,10 @@ def robot_env_init(cls: type[MMPhriEnv]) -> Callable[..., None]:
     signature = inspect.Signature(params)
 
     def __init__(self: MMPhriEnv, **kwargs: Any) -> None:
-        unknown = sorted(set(kwargs) - set(signature.parameters))
-        if unknown:  # as Python's own message, with the valid names
-            raise TypeError(f"{type(self).__name__}() got unexpected keyword arguments {unknown}; "
-                            f"valid: {', '.join(list(signature.parameters)[1:])}")
+        unknown = [k for k in kwargs if k not in signature.parameters]
+        if unknown:  # Python's own words (libraries such as torchrl read them), then the valid names
+            raise TypeError(f"{type(self).__name__}.__init__() got an unexpected keyword argument "
+                            f"{unknown[0]!r}; valid: {', '.join(list(signature.parameters)[1:])}")
         bound = signature.bind(self, **kwargs)
         bound.apply_defaults()
         values = {k: v for k, v in bound.arguments.items() if k != "self"}
