@@ -478,8 +478,9 @@ def test_every_group_hands_its_freed_memory_back(tmp_path, monkeypatch):
     calls = []
     monkeypatch.setattr(runner, "give_back_memory", lambda: calls.append(1))
     rows = run_study(StudyConfig(**TINY), tmp_path / "s", workers=1, progress=False)
-    groups = {r["resolver"] for r in rows if r["operator"] == "scripted"}  # a group per resolver
-    assert len(calls) == len(groups) == 2
+    # a group per resolver and operator kind (the ideal follower's seeds are a group too)
+    groups = {(r["resolver"], r["operator"]) for r in rows}
+    assert len(calls) == len(groups) == 4
     monkeypatch.undo()
     runner.give_back_memory()  # and the real one runs here
 
