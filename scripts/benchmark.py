@@ -389,14 +389,14 @@ def bench_study(people: int, population: bool) -> tuple[list[tuple], list[tuple]
         steps = float(np.nansum(numeric(rows, "steps")))
         study_rate = steps / wall
         figures = [(f"study env steps/s, one core ({len(rows)} people, whole episodes)", study_rate,
-                    "vector env N=256, zero actions", zero_rate, study_rate / zero_rate, ">= 0.5")]
+                    "vector env N=256, zero actions", zero_rate, study_rate / zero_rate, ">= 0.8")]
         env = {**os.environ, "MUJOCO_GL": "egl"}
         script = str(Path(__file__).parent / "evaluate.py")
         walls = []
         runs = [("default study (66 episodes, two workers)", [], 20.0)]
         if population:
             runs.append(("population study (1,000 people x MPP and PG Exp. 1, two workers)",
-                         ["--users", "250", "--resolvers", "mpp,pg-exp1"], 600.0))
+                         ["--users", "250", "--resolvers", "mpp,pg-exp1"], 300.0))
         for name, extra, target in runs:
             start = time.perf_counter()
             # every core of the machine, even when this process is pinned to one (taskset)
@@ -458,7 +458,8 @@ def main(argv: list[str] | None = None) -> None:
         rates = {name: r for name, r, _, _ in rows}
         for name, r, base, ratio in rows:
             if name != base:
-                target = ">= 1.0" if name in ("PlanarMM-v0 (pg-exp1)", "MobileUR10e-v0 (pg-physical)") else ""
+                target = {"PlanarMM-v0 (pg-exp1)": ">= 1.2",
+                          "MobileUR10e-v0 (pg-physical)": ">= 1.0"}.get(name, "")
                 summary.append((f"{name} steps/s", r, base, rates[base], ratio, target))
     if args.section in ("all", "vector"):
         rows = bench_vector(args.min_time)
@@ -467,9 +468,10 @@ def main(argv: list[str] | None = None) -> None:
                     rows)
         for name, vector, single, floor in rows:
             summary.append((f"{name} vector N=256 steps/s", vector, f"{name} single env", single,
-                            vector / single, ">= 10, or floor time ratio <= 1.5"))
+                            vector / single, ""))
+            # at most 1.3x the floor's time: at least 1/1.3 = 0.77 of its rate
             summary.append((f"{name} vector N=256: floor time / vector time", vector,
-                            "physics of 256 robots alone (floor)", floor, vector / floor, ">= 0.67"))
+                            "physics of 256 robots alone (floor)", floor, vector / floor, ">= 0.77"))
     if args.section in ("all", "people"):
         rows = bench_people(args.min_time)
         print_table("Scripted people against the env they push (PlanarMM-v0, random-reach, one core)",

@@ -94,3 +94,41 @@ def test_bad_parameters():
         ForceTorqueSensor(3, 0.01, cutoff_hz=0.0)
     with pytest.raises(InvalidParameterError, match="noise_std"):
         ForceTorqueSensor(3, 0.01, noise_std=-1.0)
+
+
+def test_the_compiled_stages_are_their_components_numpy_stages_bit_for_bit():
+    """The env's compiled step calls these kernels; the numpy stages are their references."""
+    from mm_phri_env.control.admittance import AdmittanceController, AdmittanceParams, advance, advance_kernel
+    from mm_phri_env.control.ft_sensor import ForceTorqueSensor, signal_kernel
+    from mm_phri_env.sim.base_models import LaggedBase, lag_kernel
+
+    rng = np.random.default_rng(4)
+    sensor = ForceTorqueSensor(3, 0.01, noise_std=0.0, bias=[0.5, -1.0, 0.1], cutoff_hz=8.0)
+    sensor.reset()
+    state, sensed = sensor.bias.copy(), np.empty(3)
+    adm = AdmittanceController(AdmittanceParams.table3((True, True, False)), 0.01)
+    coef = np.stack(adm.coefficients)
+    x, v, xdot = np.zeros(3), np.zeros(3), np.empty(3)
+    base = LaggedBase(time_constant=0.3, slip_std=0.05)
+    base.reset(np.random.default_rng(7))
+    draws = np.random.default_rng(7)  # the base's own stream, drawn as it draws
+    lag = np.zeros(2)
+    for _ in range(50):
+        w = rng.normal(scale=30.0, size=3)
+        noise = rng.normal(size=3)
+        ref = sensor.step_unchecked(w)
+        signal_kernel(w, sensor.bias, np.zeros(0), sensor.alpha, state, sensed)
+        np.testing.assert_array_equal(sensed, ref)
+        signal_kernel(w, sensor.bias, noise, 0.25, state.copy(), sensed)  # the noise enters u
+        np.testing.assert_array_equal(sensed, state + 0.25 * (w + sensor.bias + noise - state))
+        x_ref, v_ref = advance(adm.coefficients, x, v, ref)
+        advance_kernel(coef, x, v, ref, xdot)
+        np.testing.assert_array_equal(x, x_ref)
+        np.testing.assert_array_equal(v, v_ref)
+        np.testing.assert_array_equal(xdot, v_ref)
+        cmd = rng.normal(size=2)
+        executed = base.step_unchecked(cmd, 0.01)
+        out = cmd.copy()
+        lag_kernel(out, base._alpha, base.slip_std, draws.standard_normal(2), lag)
+        np.testing.assert_array_equal(lag, base.velocity)
+        np.testing.assert_array_equal(out, executed)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
+from numba import njit
 
 from mm_phri_env._validation import as_fixed, as_real_array, as_vectors
 from mm_phri_env.exceptions import InvalidParameterError, UnknownNameError, check_positive
@@ -116,6 +117,23 @@ def advance(coefficients: Coefficients, position: np.ndarray, velocity: np.ndarr
     p00, p01, g0, p10, p11, g1 = coefficients
     return (p00 * position + p01 * velocity + g0 * wrench,
             p10 * position + p11 * velocity + g1 * wrench)
+
+
+@njit(cache=True, nogil=True)
+def advance_kernel(coefficients, position, velocity, wrench, xdot):  # pragma: no cover - compiled
+    """:func:`advance` compiled, in place, for one state (n,): the env's compiled step.
+
+    ``coefficients`` (6, n) are the six of :attr:`AdmittanceController.coefficients` stacked;
+    the new velocity goes into ``velocity`` and ``xdot``. The same arithmetic as :func:`advance`.
+    """
+    for i in range(position.shape[0]):
+        x = position[i]
+        v = velocity[i]
+        f = wrench[i]
+        position[i] = coefficients[0, i] * x + coefficients[1, i] * v + coefficients[2, i] * f
+        v = coefficients[3, i] * x + coefficients[4, i] * v + coefficients[5, i] * f
+        velocity[i] = v
+        xdot[i] = v
 
 
 def wrench_for(coefficients: Coefficients, position: np.ndarray, velocity: np.ndarray,

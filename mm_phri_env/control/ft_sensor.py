@@ -8,6 +8,7 @@ like the simple IIR filter the paper puts after the UR10e's sensor.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from mm_phri_env._validation import as_fixed, check_int, check_rng, refuse_renamed
 from mm_phri_env.exceptions import InvalidParameterError, check_positive
@@ -16,6 +17,24 @@ from mm_phri_env.exceptions import InvalidParameterError, check_positive
 def low_pass(state: np.ndarray, u: np.ndarray, alpha: float) -> np.ndarray:
     """One step of the filter, ``y + α (u − y)``, for one wrench (n,) or a batch (N, n)."""
     return state + alpha * (u - state)
+
+
+@njit(cache=True, nogil=True)
+def signal_kernel(measured, bias, noise, alpha, state, sensed):  # pragma: no cover - compiled
+    """:meth:`ForceTorqueSensor.step_unchecked` compiled, for the env's compiled step.
+
+    ``u = measured + bias (+ noise, when ``noise`` is not empty)``, then the filter's
+    ``y ← y + α (u − y)`` into ``state`` (n,) and ``sensed`` (n,): the same arithmetic in the same
+    order as the numpy stage, which stays as its reference (tested equal bit for bit).
+    """
+    for i in range(measured.shape[0]):
+        u = measured[i] + bias[i]
+        if noise.shape[0]:
+            u = u + noise[i]
+        y = state[i]
+        y = y + alpha * (u - y)
+        state[i] = y
+        sensed[i] = y
 
 
 def _check_seed(seed: object) -> int | None:

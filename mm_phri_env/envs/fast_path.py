@@ -40,8 +40,8 @@ from numba import njit
 from numba.typed import List
 
 from mm_phri_env._validation import as_real_array
-from mm_phri_env.control.admittance import AdmittanceController
-from mm_phri_env.control.ft_sensor import ForceTorqueSensor
+from mm_phri_env.control.admittance import AdmittanceController, advance_kernel
+from mm_phri_env.control.ft_sensor import ForceTorqueSensor, signal_kernel
 from mm_phri_env.exceptions import InvalidShapeError, NonFiniteInputError
 from mm_phri_env.kinematics._pose_kernels import last_within, nearest_within, planar_error, spatial_error
 from mm_phri_env.redundancy import KernelResolver
@@ -50,7 +50,7 @@ from mm_phri_env.redundancy.base import UNFIT_MESSAGE
 from mm_phri_env.rewards import HUGE_SPEED, REWARD_NAMES
 from mm_phri_env.sim import _mujoco_calls
 from mm_phri_env.sim._mujoco_calls import physics_stage
-from mm_phri_env.sim.base_models import IdealBase, LaggedBase
+from mm_phri_env.sim.base_models import IdealBase, LaggedBase, lag_kernel
 from mm_phri_env.sim.mobile_ur10e_plant import MobileUR10ePlant, draw_wheels, ft_exchange, pose_wheels
 from mm_phri_env.sim.mujoco_plant import MujocoPlant, PlanarPlant
 from mm_phri_env.sim.swerve import SwerveBase, swerve_execute
@@ -227,29 +227,11 @@ def control_step(
     if upto <= AT_FT:
         return OK
     if start <= AT_FT:
-        # the F/T signal model (ForceTorqueSensor.step_unchecked and low_pass)
-        for i in range(t):
-            u = measured[i] + bias[i]
-            if noise.shape[0]:
-                u = u + noise[i]
-            y = filt[i]
-            y = y + alpha * (u - y)
-            filt[i] = y
-            sensed[i] = y
+        signal_kernel(measured, bias, noise, alpha, filt, sensed)  # the F/T signal model
     if upto <= AT_ADMITTANCE:
         return OK
     if start <= AT_ADMITTANCE:
-        # the admittance (control.admittance.advance)
-        p00, p01, g0 = coefficients[0], coefficients[1], coefficients[2]
-        p10, p11, g1 = coefficients[3], coefficients[4], coefficients[5]
-        for i in range(t):
-            x = adm_x[i]
-            v = adm_v[i]
-            f = sensed[i]
-            adm_x[i] = p00[i] * x + p01[i] * v + g0[i] * f
-            v = p10[i] * x + p11[i] * v + g1[i] * f
-            adm_v[i] = v
-            xdot[i] = v
+        advance_kernel(coefficients, adm_x, adm_v, sensed, xdot)  # the admittance
     if upto <= AT_SOLVE:
         return OK
     # the resolver (Resolver.solve: the same kernels)
@@ -286,14 +268,7 @@ def drive_stage(
     for i in range(n):
         cmd[i] = qdot[i]
     if base_kind == 1:  # LaggedBase.step_unchecked
-        for i in range(n_p):
-            lag_v[i] += lag_alpha * (cmd[i] - lag_v[i])
-        if slip_std == 0.0:
-            for i in range(n_p):
-                cmd[i] = lag_v[i]
-        else:
-            for i in range(n_p):
-                cmd[i] = lag_v[i] * (1.0 + slip_std * slip[i])
+        lag_kernel(cmd[:n_p], lag_alpha, slip_std, slip, lag_v[:n_p])
     elif base_kind == 2:  # SwerveBase.step_unchecked
         executed = np.empty(n_p)
         swerve_execute(cmd[:n_p], control_dt, sw_rows, sw_params[0], sw_params[1], sw_params[2],

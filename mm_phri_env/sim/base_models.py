@@ -12,6 +12,7 @@ import abc
 from collections.abc import Mapping
 
 import numpy as np
+from numba import njit
 
 from mm_phri_env._validation import as_real_array, check_rng, refuse_renamed
 from mm_phri_env.exceptions import (
@@ -20,6 +21,25 @@ from mm_phri_env.exceptions import (
     check_nonnegative,
     check_positive,
 )
+
+
+@njit(cache=True, nogil=True)
+def lag_kernel(command, alpha, slip_std, slip, velocity):  # pragma: no cover - compiled
+    """:meth:`LaggedBase.step_unchecked` compiled, in place, for the env's compiled step.
+
+    The lag ``v ← v + α (command − v)`` into ``velocity`` (n_p,), then the executed velocity
+    (``v``, or ``v (1 + slip_std · slip)`` with the step's standard normal draws ``slip``) into
+    ``command``: the same arithmetic as the numpy stage.
+    """
+    n = velocity.shape[0]
+    for i in range(n):
+        velocity[i] += alpha * (command[i] - velocity[i])
+    if slip_std == 0.0:
+        for i in range(n):
+            command[i] = velocity[i]
+    else:
+        for i in range(n):
+            command[i] = velocity[i] * (1.0 + slip_std * slip[i])
 
 
 def _as_command(command: object) -> np.ndarray:
