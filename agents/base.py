@@ -11,9 +11,10 @@ import numpy as np
 class Operator(Protocol):
     """A simulated person: a normalised wrench for each observation.
 
-    ``reset`` is called with the ``info`` of ``env.reset`` (which carries the intended path, the
-    admittance parameters, the wrench scale and the control period) and an explicit random
-    generator; ``act`` is called once per step.
+    ``reset`` is called with the ``info`` of ``env.reset`` joined with the episode's
+    (``envs.episode_info(env, info)``: the intended path, the admittance parameters, the wrench
+    scale and the control period) and an explicit random generator; ``act`` is called once per
+    step.
     """
 
     def reset(self, info: dict[str, Any], rng: np.random.Generator | None = None) -> None:

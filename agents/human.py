@@ -398,7 +398,8 @@ class ScriptedOperator:
     """One simulated person, or N of them acting for a native vector env, behind the ``Operator`` protocol.
 
     With one :class:`HumanModel` the operator acts for a single env: ``reset(info, rng)`` with
-    the env's reset info, ``act(obs, info)`` → an (n_task,) action. With a sequence of N models
+    the env's reset info joined with its episode's (``envs.episode_info(env, info)``),
+    ``act(obs, info)`` → an (n_task,) action. With a sequence of N models
     it acts for a vector env of N sub-envs: ``reset(infos, rngs)`` with the vector env's reset
     infos, ``act(obs, infos)`` → (N, n_task) actions; rows whose sub-env was reset by the vector
     env's autoreset (their infos carry a new ``reference``) start a new episode on their own. The
@@ -479,7 +480,7 @@ class ScriptedOperator:
         per_row = [self._row_info(info, int(r)) for r in rows]
         for ri in per_row:
             check_mapping("info", ri, ("reference", "wrench_scale", "control_dt", "ee_pose"),
-                          "pass the info returned by env.reset()")
+                          "pass envs.episode_info(env, info) of env.reset()'s info")
         first = per_row[0] if per_row else None
         if first is not None and not self._ready:
             self._allocate(first)

@@ -233,7 +233,7 @@ class LimbRows:
         for j, r in enumerate(rows):
             info = infos[j]
             check_mapping("info", info, ("reference", "wrench_scale", "control_dt"),
-                          "pass the info returned by env.reset()")
+                          "pass envs.episode_info(env, info) of env.reset()'s info")
             version = check_observation_version(info.get("observation_version", OBSERVATION_VERSION))
             if version != self.env_observation_version:
                 self.env_observation_version, self._cols = version, None
@@ -372,7 +372,7 @@ class LimbState:
                  observe_resolver_state: bool = False,
                  observation_version: int = OBSERVATION_VERSION) -> None:
         check_mapping("info", info, ("reference", "wrench_scale", "control_dt"),
-                      "pass the info returned by env.reset()")
+                      "pass envs.episode_info(env, info) of env.reset()'s info")
         self.model = model
         n = np.asarray(info["wrench_scale"]).shape[0]
         self.rows = LimbRows(model, 1, n, float(info["control_dt"]), observe_resolver_state,

@@ -161,7 +161,8 @@ class LimbVecEnv(_OverVectorEnv):
     def _start(self, rows: np.ndarray, obs: np.ndarray, infos: dict[str, Any]) -> None:
         """Start the limbs of ``rows`` on their new episodes (the env was reset) and observe."""
         per_row = [{key: infos[key][i] for key in ("reference", "wrench_scale", "control_dt",
-                                                   "target", "ee_pose")} for i in rows]
+                                                   "observation_version", "target", "ee_pose")}
+                   for i in rows]
         # each person's motor noise is seeded from its sub-env's generator, as HumanLimb does
         gens = [np.random.default_rng(self.vec.envs[i].np_random.integers(2**63)) for i in rows]
         self.limb.reset_rows(rows, per_row, gens)

@@ -54,7 +54,7 @@ class TrajectoryOperator:
         """
         check_rng("rng", rng)  # deterministic: checked, not used
         check_mapping("info", info, ("reference", "admittance", "wrench_scale", "control_dt"),
-                      "pass the info returned by env.reset()")
+                      "pass envs.episode_info(env, info) of env.reset()'s info")
         self._pose = np.asarray(info["reference"]["pose"])
         self._vel = np.asarray(info["reference"]["velocity"])
         self._scale = np.asarray(info["wrench_scale"], dtype=np.float64)

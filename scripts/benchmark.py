@@ -274,6 +274,7 @@ def bench_people(min_time: float, num_envs: int = 256) -> list[tuple]:
 
     import mm_phri_env  # noqa: F401
     from agents import ScriptedOperator, sample_population
+    from mm_phri_env.envs import episode_info
 
     env_id, task = "mm_phri_env/PlanarMM-v0", "random-reach"
     people = [u for p in ("expert", "novice", "elderly", "impaired")
@@ -293,7 +294,7 @@ def bench_people(min_time: float, num_envs: int = 256) -> list[tuple]:
     env = gym.make(env_id, task=task)
     obs1, info1 = env.reset(seed=0)
     one = ScriptedOperator(people[0])
-    one.reset(info1)
+    one.reset(episode_info(env, info1))
     a1 = one.act(obs1, info1)
     env_rate1 = _single_rate(env, a1, min_time)
     obs1, _, _, _, info1 = env.step(a1)

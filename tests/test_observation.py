@@ -89,3 +89,20 @@ def test_a_person_of_version_1_sees_a_version_2_env_as_its_own():
     # a run's config names its version; one that predates the key was trained on version 1
     assert observation_version_of({}) == 1 and observation_version_of({"observation_version": 2}) == 2
     assert LimbRows(model, 2, 3, 0.01, observation_version=1).observation_version == 1
+
+
+def test_the_vector_limb_of_an_old_run_steps_a_version_1_and_a_version_2_env_alike():
+    from agents.sb3_vec import LimbVecEnv
+
+    seen = []
+    for version in (1, 2):
+        vec = gym.make_vec("mm_phri_env/PlanarMM-v0", num_envs=2, vectorization_mode="vector_entry_point",
+                           task="random-reach", observation_version=version)
+        limb = LimbVecEnv(vec, HumanModel(), observation_version=1)
+        limb.seed(5)
+        obs = limb.reset()
+        assert obs.shape == (2, 20 + 12) and limb.observation_space.shape == (32,)
+        limb.step_async(np.full((2, 3), 0.2, dtype=np.float32))
+        seen.append((obs, limb.step_wait()[0]))
+    for a, b in zip(*seen, strict=True):
+        np.testing.assert_array_equal(a, b)

@@ -633,8 +633,8 @@ class MMPhriEnv(gym.Env):
         """The step's ``info`` from the env's state (the one builder of a row's info).
 
         Every value is numeric, a numpy scalar or array (RL libraries that stack infos into
-        tensors, torchrl's among them, need that), with the same keys every step; what is not
-        numeric lives on the env (:attr:`python_stages`) or in ``reset``'s info.
+        tensors, torchrl's among them, need that), with the same keys every step and at reset;
+        what is not numeric lives on the env (:attr:`python_stages`, :attr:`episode_info`).
         """
         st = self._status
         last = self._last

@@ -62,7 +62,7 @@ class MobileUR10eEnv(MMPhriEnv, EzPickle):
     ## Episode end
     ``terminated`` when the task is complete or unrecoverable (the end effector more than the
     task's ``lost_distance`` from the path near the point reached, or a joint outside the limits of
-    ``mobile_ur10e()``). ``truncated`` at the task's own time limit (``info["time_limit"]``,
+    ``mobile_ur10e()``). ``truncated`` at the task's own time limit (``env.unwrapped.time_limit``,
     ``Task.time_limit``; about 100 s for the default edge-and-back push).
 
     ## Arguments

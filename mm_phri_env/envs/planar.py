@@ -66,7 +66,7 @@ class PlanarMMEnv(MMPhriEnv, EzPickle):
     (``info["unrecoverable"]``): the end effector more than ``lost_distance`` (1.5 m) from the
     path near the point it reached, or a joint outside ``robot.q_lower``/``q_upper``; the task is
     complete once the end effector has settled at the last target. ``truncated`` at the task's own
-    time limit (``info["time_limit"]``, in seconds: ``Task.time_limit``), whatever ``control_dt``.
+    time limit (``env.unwrapped.time_limit``, in seconds: ``Task.time_limit``), whatever ``control_dt``.
     With ``start`` other than ``"task"`` the intended path begins with an approach segment from
     where the end effector starts (segment index −1).
 

@@ -576,13 +576,17 @@ def _run_local(work: Units, workers: int, write: Writer,
         pids.clear()
 
 
-def _ray_unit(queue: Any, i: int, unit: list[tuple[dict[str, Any], str | None]]
+def _ray_unit(queue: Any, attempt: tuple[int, int], unit: list[tuple[dict[str, Any], str | None]]
               ) -> list[dict[str, Any]]:
-    """:func:`_run_unit_reporting` in a Ray worker, saying how it goes through ``queue``."""
+    """:func:`_run_unit_reporting` in a Ray worker, saying how it goes through ``queue``.
+
+    Its messages name the ``attempt`` (unit, try), so a killed try's late words are read
+    against the jobs that try was given.
+    """
     global _PROGRESS
     _PROGRESS = queue
     try:
-        return _run_unit_reporting(i, unit)
+        return _run_unit_reporting(attempt, unit)  # type: ignore[arg-type]
     finally:
         _PROGRESS = None
 
@@ -592,16 +596,17 @@ def _run_ray(work: Units, workers: int, address: str | None, write: Writer,
              hang_timeout: float = HANG_TIMEOUT) -> None:
     """:func:`_run_local` on Ray: rows handed to ``write`` as episodes end, hung units cut short.
 
-    The workers report through a Ray queue (an actor) as the pool's do. A lost worker or node:
-    Ray runs the unit once more (without the rows already written), then its rows are failed
-    ones. A unit silent for ``hang_timeout`` seconds is cancelled (its worker process killed) and
-    run once more; if it hangs again its rows are failed ones naming the hang.
+    The workers report through a Ray queue (an actor) as the pool's do. A unit whose worker is
+    lost (a crash, a lost node) or that falls silent for ``hang_timeout`` seconds (then it is
+    cancelled, its worker killed) runs once more, without the rows already written; if it is
+    lost or hangs again, its rows are failed ones naming the cause. The study's own retries, not
+    Ray's (``max_retries=0``), so every try starts its watch afresh.
     """
     import time
 
     try:
         import ray
-        from ray.exceptions import RayError, TaskCancelledError
+        from ray.exceptions import RayError, RayTaskError
         from ray.util.queue import Queue
     except ImportError as err:
         raise InvalidParameterError(
@@ -615,12 +620,16 @@ def _run_ray(work: Units, workers: int, address: str | None, write: Writer,
                      include_dashboard=False)
         started = True
     written: list[set[tuple[str, ...]]] = [set() for _ in work]
-    heard: dict[int, float] = {}
+    given: dict[tuple[int, int], list[tuple[dict[str, Any], str | None]]] = {}  # each try's jobs
+    tries = [0] * len(work)
+    heard: dict[int, float] = {}  # the current try's last word
     hung = [0] * len(work)
+    lost = [0] * len(work)
     refs: dict[Any, int] = {}
+    cancelled: set[Any] = set()
     try:
         queue = Queue()
-        remote = ray.remote(max_retries=1, retry_exceptions=False)(_ray_unit)
+        remote = ray.remote(max_retries=0, retry_exceptions=False)(_ray_unit)
 
         def submit(i: int) -> None:
             unit = [t for t in work[i] if job_key(t[0]) not in written[i]]
@@ -628,19 +637,23 @@ def _run_ray(work: Units, workers: int, address: str | None, write: Writer,
                 write(i, [], True)
                 return
             work[i] = unit
+            tries[i] += 1
+            given[(i, tries[i])] = unit
             heard.pop(i, None)
-            refs[remote.remote(queue, i, unit)] = i
+            refs[remote.remote(queue, (i, tries[i]), unit)] = i
 
         def drain() -> None:
             while not queue.empty():
-                for what, i, k in queue.get_nowait_batch(queue.qsize()):
-                    heard[i] = time.monotonic()
+                for what, attempt, k in queue.get_nowait_batch(queue.qsize()):
+                    i, n = attempt
+                    if n == tries[i]:  # a killed try's late words do not keep the new one alive
+                        heard[i] = time.monotonic()
                     if what == "row":
-                        key = job_key(work[i][k[0]][0])
-                        if key not in written[i]:
-                            written[i].add(key)
+                        job = given[(i, n)][k[0]][0]
+                        if job_key(job) not in written[i]:
+                            written[i].add(job_key(job))
                             write(i, [k[1]], False)
-                    elif what == "ended" and progress is not None:
+                    elif what == "ended" and progress is not None and n == tries[i]:
                         progress(i, k)
 
         def finish(i: int, rows: list[dict[str, Any]]) -> None:
@@ -653,29 +666,35 @@ def _run_ray(work: Units, workers: int, address: str | None, write: Writer,
             done, _ = ray.wait(list(refs), num_returns=1, timeout=0.5)
             drain()
             now = time.monotonic()
-            for ref, i in list(refs.items()):  # a unit that started and fell silent: hung
-                if ref not in done and now - heard.get(i, now) > hang_timeout and i in heard:
+            for ref, i in list(refs.items()):  # a try that started and fell silent: hung
+                if ref not in done and i in heard and now - heard[i] > hang_timeout:
                     hung[i] += 1
                     heard.pop(i)
+                    cancelled.add(ref)
                     ray.cancel(ref, force=True)
             for ref in done:
                 i = refs.pop(ref)
                 try:
                     rows = ray.get(ref)
-                except TaskCancelledError:
-                    drain()
-                    if hung[i] < 2:
-                        submit(i)  # once more
-                        continue
-                    why = f"its worker hung (no word for {hang_timeout:g} s, twice)"
-                    rows = [failed_row(job, why) for job, _ in work[i]]
                 except RayError as err:
                     drain()
                     text = str(err).strip()
-                    reason = text.splitlines()[0] if text else type(err).__name__
-                    rows = [failed_row(job, f"{type(err).__name__}: {reason}") for job, _ in work[i]]
+                    reason = f"{type(err).__name__}: {text.splitlines()[0] if text else ''}"
+                    if ref in cancelled:  # whatever the error Ray raises for a killed task
+                        why = f"its worker hung (no word for {hang_timeout:g} s, twice)"
+                    elif isinstance(err, RayTaskError):  # the unit raised: no retry helps
+                        hung[i] = lost[i] = 2
+                        why = reason
+                    else:
+                        lost[i] += 1
+                        why = f"its worker was lost twice ({reason})"
+                    if hung[i] + lost[i] < 2:
+                        submit(i)  # once more
+                        continue
+                    rows = [failed_row(job, why) for job, _ in work[i]]
                 else:
                     drain()
+                cancelled.discard(ref)
                 finish(i, rows)
     finally:
         if started:
