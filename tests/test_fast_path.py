@@ -407,3 +407,25 @@ def test_a_sensor_or_admittance_of_ones_own_runs_only_its_stage_in_python(env_id
     assert ends >= 1
     np.testing.assert_array_equal(fast_env.unwrapped.admittance.velocity,
                                   slow_env.unwrapped.admittance.velocity)
+
+
+def test_the_packed_settings_read_back_by_name():
+    """pack_settings' layout and the kernels' named readers agree, field by field."""
+    from mm_phri_env.envs.fast_path import float_settings, int_settings, pack_settings
+
+    t, n, nw = 6, 9, 4
+    rng = np.random.default_rng(0)
+    fields = [rng.normal(size=k) for k in (t, 3, t)]
+    coefficients = rng.normal(size=(6, t))
+    sw, lower, upper = rng.normal(size=6), rng.normal(size=n), rng.normal(size=n)
+    scalars = (0.3, 0.2, 0.05, 0.11, 0.01)
+    ids = [np.arange(4) + 1, np.arange(n) + 10, np.arange(nw) + 30, np.arange(nw) + 40]
+    fstat, istat = pack_settings(*fields, coefficients, sw, lower, upper, scalars, (1, 3, 2, 1, nw),
+                                 *ids)
+    got = float_settings(fstat, t, n)
+    for want, have in zip([*fields, coefficients, sw, lower, upper, *scalars], got, strict=True):
+        np.testing.assert_array_equal(have, want)
+    ft, n_p, kind, drawn, *got_ids = int_settings(istat, n)
+    assert (ft, n_p, kind, drawn) == (True, 3, 2, True)
+    for want, have in zip(ids, got_ids, strict=True):
+        np.testing.assert_array_equal(have, want)

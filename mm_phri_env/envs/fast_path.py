@@ -187,22 +187,10 @@ def control_step(
         for i in range(t):
             if not np.isfinite(action[i]):
                 return NONFINITE_ACTION
-    # the settings (pack_settings' layout)
-    ft, n_p, base_kind, wheels, nw = istat[0] != 0, istat[1], istat[2], istat[3] != 0, istat[4]
-    ft_ids = istat[5:9]
-    act_ids = istat[9:9 + n]
-    module_bodies = istat[9 + n:9 + n + nw]
-    wheel_bodies = istat[9 + n + nw:9 + n + 2 * nw]
-    wrench_scale = fstat[0:t]
-    weight = fstat[t:t + 3]
-    bias = fstat[t + 3:2 * t + 3]
-    coefficients = fstat[2 * t + 3:8 * t + 3].reshape((6, t))
-    sw_params = fstat[8 * t + 3:8 * t + 9]
-    ctrl_lower = fstat[8 * t + 9:8 * t + 9 + n]
-    ctrl_upper = fstat[8 * t + 9 + n:8 * t + 9 + 2 * n]
-    k = 8 * t + 9 + 2 * n
-    alpha, lag_alpha, slip_std = fstat[k], fstat[k + 1], fstat[k + 2]
-    wheel_radius, control_dt = fstat[k + 3], fstat[k + 4]
+    # the settings, by name (pack_settings' layout, read back by float_settings/int_settings)
+    ft, n_p, base_kind, wheels, ft_ids, act_ids, module_bodies, wheel_bodies = int_settings(istat, n)
+    (wrench_scale, weight, bias, coefficients, sw_params, ctrl_lower, ctrl_upper, alpha, lag_alpha,
+     slip_std, wheel_radius, control_dt) = float_settings(fstat, t, n)
     a = out[0:t]
     wrench = out[t:2 * t]
     measured = out[2 * t:3 * t]
@@ -611,6 +599,16 @@ def typed_list(arrays: list[np.ndarray]) -> Any:
     return out
 
 
+#: control_step's float settings, in the order :func:`pack_settings` lays them out, each with its
+#: length (t: task axes, n: joints); :func:`float_settings` reads them back by these names.
+FLOAT_SETTINGS = ("wrench_scale (t)", "weight (3)", "bias (t)", "coefficients (6 t)",
+                  "swerve (6)", "ctrl_lower (n)", "ctrl_upper (n)", "alpha (1)", "lag_alpha (1)",
+                  "slip_std (1)", "wheel_radius (1)", "control_dt (1)")
+#: Its integer settings, likewise (nw: drawn wheels); :func:`int_settings` reads them back.
+INT_SETTINGS = ("transducer (1)", "n_platform (1)", "base_kind (1)", "wheels_drawn (1)",
+                "n_wheels (1)", "ft_ids (4)", "act_ids (n)", "module_ids (nw)", "wheel_ids (nw)")
+
+
 def pack_settings(wrench_scale: np.ndarray, weight: np.ndarray, bias: np.ndarray,
                   coefficients: np.ndarray, sw_params: np.ndarray, ctrl_lower: np.ndarray,
                   ctrl_upper: np.ndarray, scalars: tuple[float, ...], ints: tuple[int, ...],
@@ -618,16 +616,61 @@ def pack_settings(wrench_scale: np.ndarray, weight: np.ndarray, bias: np.ndarray
                   wheel_ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """control_step's settings as one float and one integer array (fewer arguments to pass).
 
-    Floats: wrench scale (t), tool weight (3), F/T bias (t), admittance coefficients (6 × t),
-    swerve settings (6), servo limits (n, n), then the F/T filter's α, the lag factor, the slip,
-    the drawn wheels' radius and the control period. Integers: transducer, n_p, base kind, wheels
-    drawn, number of drawn wheels, the F/T ids (4), the servo ids (n), steer and drive ids.
+    Laid out as :data:`FLOAT_SETTINGS` and :data:`INT_SETTINGS` name them; ``scalars`` are the
+    five float scalars (α … control period) and ``ints`` the five integer ones (transducer …
+    number of drawn wheels), in those orders. The kernels read them back by name with
+    :func:`float_settings` and :func:`int_settings` (tested: a round trip gives each back).
     """
     fstat = np.concatenate([wrench_scale, weight, bias, np.ravel(coefficients), sw_params,
                             ctrl_lower, ctrl_upper, np.array(scalars, dtype=np.float64)])
     istat = np.concatenate([np.array(ints, dtype=np.int64), ft_ids, act_ids, module_ids,
                             wheel_ids]).astype(np.int64)
     return np.ascontiguousarray(fstat, dtype=np.float64), istat
+
+
+@njit(cache=True, nogil=True)
+def float_settings(fstat, t, n):  # pragma: no cover - compiled
+    """The float settings :func:`pack_settings` packed, by name (views and scalars).
+
+    Returns (wrench_scale, weight, bias, coefficients (6, t), swerve, ctrl_lower, ctrl_upper,
+    alpha, lag_alpha, slip_std, wheel_radius, control_dt), :data:`FLOAT_SETTINGS`' order.
+    """
+    c = 0
+    wrench_scale = fstat[c:c + t]
+    c += t
+    weight = fstat[c:c + 3]
+    c += 3
+    bias = fstat[c:c + t]
+    c += t
+    coefficients = fstat[c:c + 6 * t].reshape((6, t))
+    c += 6 * t
+    swerve = fstat[c:c + 6]
+    c += 6
+    ctrl_lower = fstat[c:c + n]
+    c += n
+    ctrl_upper = fstat[c:c + n]
+    c += n
+    return (wrench_scale, weight, bias, coefficients, swerve, ctrl_lower, ctrl_upper, fstat[c],
+            fstat[c + 1], fstat[c + 2], fstat[c + 3], fstat[c + 4])
+
+
+@njit(cache=True, nogil=True)
+def int_settings(istat, n):  # pragma: no cover - compiled
+    """The integer settings :func:`pack_settings` packed, by name.
+
+    Returns (transducer, n_platform, base_kind, wheels_drawn, ft_ids, act_ids, module_ids,
+    wheel_ids), :data:`INT_SETTINGS`' order (the number of drawn wheels sizes the last two).
+    """
+    nw = istat[4]
+    c = 5
+    ft_ids = istat[c:c + 4]
+    c += 4
+    act_ids = istat[c:c + n]
+    c += n
+    module_ids = istat[c:c + nw]
+    c += nw
+    return (istat[0] != 0, istat[1], istat[2], istat[3] != 0, ft_ids, act_ids, module_ids,
+            istat[c:c + nw])
 
 
 def put_solution(ctl: np.ndarray, sol: Any, t: int, n: int) -> None:
