@@ -21,15 +21,22 @@ from typing import Any
 
 import numpy as np
 
-from mm_phri_env._validation import check_mapping, check_rng
+from mm_phri_env._validation import as_real_array, check_mapping, check_rng
 from mm_phri_env.control import AdmittanceController
 from mm_phri_env.control.admittance import Coefficients, advance, wrench_for
-from mm_phri_env.exceptions import InvalidParameterError, check_nonnegative
-from mm_phri_env.kinematics.poses import pose_error
+from mm_phri_env.exceptions import (
+    InvalidParameterError,
+    InvalidShapeError,
+    NonFiniteInputError,
+    check_nonnegative,
+)
 
 
 class TrajectoryOperator:
     """Follows ``info["reference"]`` with feed-forward plus position feedback.
+
+    One row of :class:`TrajectoryRows` (the one implementation of the follower), behind the
+    single-env ``Operator`` protocol.
 
     Args:
         position_gain: k_p on the position and heading error [1/s], ≥ 0.
@@ -41,10 +48,17 @@ class TrajectoryOperator:
     """
 
     def __init__(self, position_gain: float = 2.0, clip: bool = True) -> None:
-        self.position_gain = check_nonnegative("position_gain", position_gain)
-        self.clip = bool(clip)
-        self._adm: AdmittanceController | None = None
-        self._k = 0
+        self._rows = TrajectoryRows(1, position_gain, clip)
+
+    @property
+    def position_gain(self) -> float:
+        """k_p [1/s]."""
+        return self._rows.position_gain
+
+    @property
+    def clip(self) -> bool:
+        """Whether the action is clipped to [-1, 1]."""
+        return self._rows.clip
 
     def reset(self, info: dict[str, Any], rng: np.random.Generator | None = None) -> None:
         """Read the path, admittance, wrench scale and control period from the reset ``info``.
@@ -53,29 +67,28 @@ class TrajectoryOperator:
             InvalidParameterError: if ``info`` lacks one of them.
         """
         check_rng("rng", rng)  # deterministic: checked, not used
-        check_mapping("info", info, ("reference", "admittance", "wrench_scale", "control_dt"),
-                      "pass envs.episode_info(env, info) of env.reset()'s info")
-        self._pose = np.asarray(info["reference"]["pose"])
-        self._vel = np.asarray(info["reference"]["velocity"])
-        self._scale = np.asarray(info["wrench_scale"], dtype=np.float64)
-        self._adm = AdmittanceController(info["admittance"], float(info["control_dt"]))
-        self._k = 0
+        keys = ("reference", "admittance", "wrench_scale", "control_dt")
+        check_mapping("info", info, keys, "pass envs.episode_info(env, info) of env.reset()'s info")
+        self._rows.reset({k: [info[k]] for k in keys})
 
     def act(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
-        """The normalised wrench for this step."""
-        if self._adm is None:
+        """The normalised wrench for this step.
+
+        Raises:
+            InvalidParameterError: if called before :meth:`reset`.
+            InvalidShapeError / NonFiniteInputError: on an end-effector pose of another layout
+                than the path's, or one with NaN or inf.
+        """
+        if not self._rows._ready:
             raise InvalidParameterError("call reset(info) before act()")
         check_mapping("info", info, ("ee_pose",), "pass the info returned by env.step()")
-        k = min(self._k + 1, self._pose.shape[0] - 1)
-        ee = np.asarray(info["ee_pose"], dtype=np.float64)
-        v_des = self._vel[k] + self.position_gain * pose_error(self._pose[k], ee)
-        wrench = self._adm.wrench_for(v_des)
-        action = wrench / self._scale
-        if self.clip:
-            action = np.clip(action, -1.0, 1.0)
-        self._adm.step(action * self._scale)
-        self._k += 1
-        return action.astype(np.float32)
+        ee = as_real_array("info['ee_pose']", info["ee_pose"])
+        width = self._rows._pose.shape[2]
+        if ee.shape != (width,):
+            raise InvalidShapeError(f"info['ee_pose'] must have shape ({width},), got {ee.shape}")
+        if not np.isfinite(ee).all():
+            raise NonFiniteInputError(f"info['ee_pose'] must be finite, got {ee!r}")
+        return self._rows.act(obs, {"ee_pose": ee[None]})[0]
 
 
 class TrajectoryRows:
@@ -84,8 +97,8 @@ class TrajectoryRows:
     ``reset(infos, rngs)`` takes the vector env's batched reset info (next-step mode), ``act(obs,
     infos)`` every step; a row whose episode has ended is stepped on and its action ignored (as
     :func:`~mm_phri_env.episode_log.iter_episodes` does). Row i gives the single operator's actions
-    on the same episode bit for bit: the same elementwise formulas on the row's own path and
-    admittance copy (tested). Each row runs one episode per reset.
+    on the same episode bit for bit (it is this class at N = 1). Each row runs one episode per
+    reset.
 
     Args:
         n: Number of rows.
