@@ -88,8 +88,8 @@ def effort(action: np.ndarray, control_dt: float) -> float:
 
 
 # -- unchecked twins: the same formulas for validated input, one step (n,) or a batch (N, n) ------
-# The general path calls these; the compiled step (envs.fast_path.observe_step, which the vector
-# env runs row by row) does the same operations in the same order and is tested bitwise against
+# The reference path calls these; the step engine's finish stage (envs._step_kernels.finish_stage,
+# row by row) does the same operations in the same order and is tested bitwise against
 # them. Squares are summed with np.sum(v * v), not v @ v: BLAS's dot product rounds differently
 # from a row sum in about one case in five.
 

@@ -10,7 +10,7 @@ Sections:
     env    environment steps per second (random actions, resets included) of PlanarMM-v0 with
            MPP and with PG against Gymnasium's Reacher-v5, and of MobileUR10e-v0 against
            Gymnasium's Pusher-v5 (the 7-DoF arm of Gymnasium's MuJoCo suite), in the same run;
-           the compiled fast path (the default) and the general path (fast_path=False).
+           the step engine (the default) and the reference path (compiled=False).
     vector the native vector env at N = 256 against the single env, and MuJoCo's physics for
            the N robots alone (the floor of a vector step).
     people the scripted operator's ``act`` for 256 people in rows (people per second) against
@@ -193,9 +193,9 @@ def bench_env(min_time: float) -> list[tuple]:
                               "Reacher-v5"),
         "PlanarMM-v0 (pg-exp1)": (lambda: gym.make(planar, resolver="pg-exp1", task="random-reach"),
                                   "Reacher-v5"),
-        # the same env on the general path (what a user-supplied component runs)
-        "PlanarMM-v0 (pg-exp1, general path)": (lambda: gym.make(
-            planar, resolver="pg-exp1", task="random-reach", fast_path=False), "Reacher-v5"),
+        # the same env on the reference path (every stage through the components' Python methods)
+        "PlanarMM-v0 (pg-exp1, reference path)": (lambda: gym.make(
+            planar, resolver="pg-exp1", task="random-reach", compiled=False), "Reacher-v5"),
         # a resolver and a base model of a user's own: only their stage runs in Python
         "PlanarMM-v0 (pg-exp1 as a user's resolver)": (lambda: gym.make(
             planar, resolver=_users_resolver(), task="random-reach"), "Reacher-v5"),
@@ -212,8 +212,8 @@ def bench_env(min_time: float) -> list[tuple]:
                                  "Pusher-v5"),
         "MobileUR10e-v0 (pg-physical)": (lambda: gym.make(ur10e, task="random-reach-3d"),
                                          "Pusher-v5"),
-        "MobileUR10e-v0 (pg-physical, general path)": (lambda: gym.make(
-            ur10e, task="random-reach-3d", fast_path=False), "Pusher-v5"),
+        "MobileUR10e-v0 (pg-physical, reference path)": (lambda: gym.make(
+            ur10e, task="random-reach-3d", compiled=False), "Pusher-v5"),
         "MobileUR10e-v0 (pg-physical, ideal base)": (lambda: gym.make(
             ur10e, task="random-reach-3d", base_model="ideal"), "Pusher-v5"),
     }

@@ -114,11 +114,11 @@ def test_vector_sub_envs_from_one_set_of_instances_are_independent(mode):
     vec.close()
 
 
-@pytest.mark.parametrize("fast_path", [True, False])
+@pytest.mark.parametrize("compiled", [True, False])
 @pytest.mark.parametrize("how", ["deepcopy", "pickle"])
-def test_a_copied_vector_env_continues_bitwise_on_its_own_robots(fast_path, how):
+def test_a_copied_vector_env_continues_bitwise_on_its_own_robots(compiled, how):
     vec = gym.make_vec("mm_phri_env/PlanarMM-v0", num_envs=3, vectorization_mode="vector_entry_point",
-                       sensor_noise=1.0, fast_path=fast_path)
+                       sensor_noise=1.0, compiled=compiled)
     vec.reset(seed=2)
     rng = np.random.default_rng(1)
     for _ in range(5):

@@ -91,7 +91,7 @@ def test_the_graph_sees_lazy_imports_and_ignores_annotations():
     assert "mm_phri_env.redundancy.base" in g["mm_phri_env.redundancy.presets"]
     # agents.limb imports agents.human lazily (inside check_limb_args) and for annotations
     assert "agents.human" in g["agents.limb"]
-    assert "mm_phri_env.envs.base" not in g["mm_phri_env.envs.fast_path"]  # annotations only
+    assert "mm_phri_env.envs.base" not in g["mm_phri_env.envs.engine"]  # annotations only
 
 
 def test_no_import_cycles():

@@ -51,12 +51,12 @@ def test_envs_step_the_same_with_the_compiled_calls_or_the_bindings(env_id, monk
             env = gym.make_vec(env_id, num_envs=3, vectorization_mode="vector_entry_point")
             env.reset(seed=[0, 1, 2])
             out = [env.step(np.tile(a, (3, 1)).astype(np.float32))[0] for a in actions]
-            compiled = env.unwrapped._rows()._compiled_physics
+            compiled = env.unwrapped.engine.compiled_physics
         else:
             env = gym.make(env_id)
             env.reset(seed=0)
             out = [env.step(a.astype(np.float32))[0] for a in actions]
-            compiled = env.unwrapped._fast._compiled_physics
+            compiled = env.unwrapped.engine.compiled_physics
         env.close()
         return np.array(out), compiled
 

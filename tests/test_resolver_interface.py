@@ -110,7 +110,7 @@ def test_the_readme_resolver_runs_in_the_env_and_the_vector_env_by_name(dls):
     env = gym.make(PLANAR, resolver="dls-fixed", task="random-reach", max_episode_steps=40)
     u = env.unwrapped
     assert type(u.resolver).__name__ == "DampedLeastSquares" and u.resolver.limit_speed
-    assert u.fast_path and u.python_stages == ("resolver", "speed_limits")  # its stage alone
+    assert u.compiled and u.python_stages == ("resolver", "speed_limits")  # its stage alone
     n = 3
     vec = gym.make_vec(PLANAR, num_envs=n, vectorization_mode="vector_entry_point", resolver="dls-fixed",
                        task="random-reach", max_episode_steps=40)
@@ -192,7 +192,7 @@ def test_the_readme_base_model_executes_its_share_and_is_its_own_python_stage():
     Sluggish = _run_example("base-model")["Sluggish"]
     env = gym.make(PLANAR, base_model=Sluggish(0.8), task="random-reach").unwrapped
     env.reset(seed=0)
-    assert env.fast_path and env.python_stages == ("base_model",)
+    assert env.compiled and env.python_stages == ("base_model",)
     command = np.array([0.2, -0.1, 0.3, 0.0, -0.2])
     executed = env.plant.drive(command, env.control_dt)
     np.testing.assert_allclose(executed[:2], 0.8 * command[:2], rtol=1e-15)
@@ -200,8 +200,8 @@ def test_the_readme_base_model_executes_its_share_and_is_its_own_python_stage():
     for _ in range(5):
         *_, info = env.step(np.array([0.5, 0.2, 0.0]))
     assert env.python_stages == ("base_model",)
-    # the same episode on the general path, bit for bit
-    slow = gym.make(PLANAR, base_model=Sluggish(0.8), task="random-reach", fast_path=False)
+    # the same episode on the reference path, bit for bit
+    slow = gym.make(PLANAR, base_model=Sluggish(0.8), task="random-reach", compiled=False)
     fast = gym.make(PLANAR, base_model=Sluggish(0.8), task="random-reach")
     for e in (slow, fast):
         e.reset(seed=2)
@@ -215,7 +215,7 @@ def test_the_readme_task_is_a_compiled_square_around_the_home_pose():
     env = gym.make(PLANAR, task=Square()).unwrapped
     obs, info = env.reset(seed=0)
     info = episode_info(env, info)
-    assert env.fast_path and env.python_stages == ()
+    assert env.compiled and env.python_stages == ()
     pose = info["reference"]["pose"]
     x, y = pose[0, :2]
     corners = np.array([(x + 0.3, y), (x + 0.3, y + 0.3), (x, y + 0.3), (x, y)])

@@ -20,11 +20,11 @@ CASES = [
                                  "base_model": {"kind": "lagged", "slip_std": 0.05}}),
     ("mm_phri_env/MobileUR10e-v0", {"task": "random-reach-3d", "sensor_noise": 1.0,
                                     "sensor_cutoff_hz": 20.0}),
-    # sub-envs on the general path: the vector env steps them through their objects
-    ("mm_phri_env/PlanarMM-v0", {"task": "random-reach", "sensor_noise": 1.0, "fast_path": False,
+    # sub-envs on the reference path: the vector env steps them through their objects
+    ("mm_phri_env/PlanarMM-v0", {"task": "random-reach", "sensor_noise": 1.0, "compiled": False,
                                  "base_model": {"kind": "lagged", "slip_std": 0.05}}),
     ("mm_phri_env/MobileUR10e-v0", {"task": "random-reach-3d", "sensor_noise": 1.0,
-                                    "base_model": "swerve", "fast_path": False}),
+                                    "base_model": "swerve", "compiled": False}),
     # a task drawn per episode: each reset rebinds the drawn task's path and tolerances
     ("mm_phri_env/PlanarMM-v0", {"task": "mix"}),
     ("mm_phri_env/MobileUR10e-v0", {"task": "mix"}),
@@ -77,7 +77,7 @@ def test_each_sub_env_is_bit_identical_to_a_single_env_through_resets(env_id, kw
     assert isinstance(vec, MMPhriVectorEnv)
     singles = [gym.make(env_id, max_episode_steps=horizon, **kwargs) for _ in range(n)]
     obs, _ = vec.reset(seed=[7, 8, 7])
-    assert (vec._fasts is None) == (kwargs.get("fast_path") is False)
+    assert (vec.engine is None) == (kwargs.get("compiled") is False)
     assert vec.python_stages == singles[0].unwrapped.python_stages
     for i, env in enumerate(singles):
         np.testing.assert_array_equal(obs[i], env.reset(seed=[7, 8, 7][i])[0])
@@ -213,15 +213,15 @@ def test_a_sensor_of_your_own_is_used_by_the_single_env_and_the_vector_env():
     env = gym.make("mm_phri_env/PlanarMM-v0", task="random-reach").unwrapped
     env.sensor = _DoublingSensor(3, env.control_dt)
     env.reset(seed=1)
-    assert env.fast_path and env.python_stages == ("ft_sensor",)  # its stage alone in Python
+    assert env.compiled and env.python_stages == ("ft_sensor",)  # its stage alone in Python
     _, _, _, _, info = env.step(np.array([0.5, 0.0, 0.0]))
     np.testing.assert_allclose(info["sensed_wrench"], 2.0 * info["measured_wrench"], rtol=1e-12)
-    # in the vector env that sub-env takes its own general step; the others are unchanged
+    # in the vector env that sub-env takes its own step (its own engine); the others are unchanged
     vec = gym.make_vec("mm_phri_env/PlanarMM-v0", num_envs=2,
                        vectorization_mode="vector_entry_point", task="random-reach").unwrapped
     vec.envs[1].sensor = _DoublingSensor(3, env.control_dt)
     vec.reset(seed=0)
-    assert vec._fasts is None and "ft_sensor" in vec.python_stages and "task" in vec.python_stages
+    assert vec.engine is None and vec.python_stages == ("ft_sensor",)
     plain = gym.make("mm_phri_env/PlanarMM-v0", task="random-reach").unwrapped
     singles = [plain, env]
     env.reset(seed=1)
@@ -235,11 +235,27 @@ def test_a_sensor_of_your_own_is_used_by_the_single_env_and_the_vector_env():
             np.testing.assert_array_equal(obs[i], o)
             assert rew[i] == r
             np.testing.assert_array_equal(info["sensed_wrench"][i], inf["sensed_wrench"])
-    # the sensor swapped back at a reset: the compiled rows again, from the sub-envs' own states
+    # the sensor swapped back at a reset: one engine over the rows again
     vec.envs[1].sensor = ForceTorqueSensor(3, env.control_dt)
     vec.reset(seed=0)
-    assert vec._fasts is not None
+    assert vec.engine is not None and vec.python_stages == ()
     vec.step(np.zeros((2, 3)))
+    # every sub-env with the sensor of its own: one engine, that stage alone in Python, row by row
+    for e in vec.envs:
+        e.sensor = _DoublingSensor(3, env.control_dt)
+    vec.reset(seed=0)
+    assert vec.engine is not None and vec.python_stages == ("ft_sensor",)
+    plain.sensor = _DoublingSensor(3, env.control_dt)
+    env.reset(seed=1)
+    plain.reset(seed=0)
+    for _ in range(30):
+        a = rng.uniform(-1, 1, (2, 3))
+        obs, rew, *_, info = vec.step(a)
+        for i, single in enumerate(singles):
+            o, r, *_, inf = single.step(a[i])
+            np.testing.assert_array_equal(obs[i], o)
+            assert rew[i] == r
+            np.testing.assert_array_equal(info["sensed_wrench"][i], inf["sensed_wrench"])
 
 
 def test_step_rows_is_step_without_the_info_and_refuses_pending_resets():
@@ -275,13 +291,13 @@ def test_step_rows_is_step_without_the_info_and_refuses_pending_resets():
 
 
 @pytest.mark.parametrize("env_id", ["mm_phri_env/PlanarMM-v0", "mm_phri_env/MobileUR10e-v0"])
-def test_one_pass_over_the_rows_is_the_three_loops(env_id):
-    def run(fused):
+def test_the_solve_in_the_compiled_pass_is_the_batched_solve(env_id):
+    def run(in_pass):
         vec = gym.make_vec(env_id, num_envs=5, vectorization_mode="vector_entry_point",
                            max_episode_steps=40)
         vec.reset(seed=[5, 6, 7, 8, 9])
         vec.step(np.zeros((5, vec.single_action_space.shape[0])))
-        vec.unwrapped._rows().fused = fused
+        vec.unwrapped.engine.solve_in_pass = in_pass
         rng = np.random.default_rng(3)
         out = []
         for k in range(90):  # through the autoresets, and with rows standing still

@@ -203,6 +203,14 @@ class AdmittanceController:
         self.position = np.zeros(self.n) if position is None else as_fixed(
             "position", position, self.n, broadcast=False).copy()
 
+    def kernel_settings(self) -> np.ndarray:
+        """The six coefficients stacked (6, n), as :func:`advance_kernel` takes them."""
+        return np.ascontiguousarray(np.array(self.coefficients, dtype=np.float64))
+
+    def kernel_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """The position and velocity (n,) the compiled step updates in place."""
+        return self.position, self.velocity
+
     def step(self, wrench: object) -> np.ndarray:
         """Advance one control period under ``wrench`` held constant; return the new velocity.
 

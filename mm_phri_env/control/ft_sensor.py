@@ -111,10 +111,18 @@ class ForceTorqueSensor:
         u = wrench + self.bias
         if self._noisy:
             u = u + self.draw_noise()
-        if self._state is None:
-            self._state = self.bias.copy()  # at rest before contact the filter has settled on the bias
-        self._state = low_pass(self._state, u, self.alpha)
+        self._state = low_pass(self.kernel_state(), u, self.alpha)
         return self._state.copy()
+
+    def kernel_state(self) -> np.ndarray:
+        """The filter's state (t,), the array the compiled step updates in place.
+
+        Made on first use after a reset: at rest before contact the filter has settled on the
+        bias (the one place that says so; this sensor's own step starts from it too).
+        """
+        if self._state is None:
+            self._state = self.bias.copy()
+        return self._state
 
     @property
     def noisy(self) -> bool:

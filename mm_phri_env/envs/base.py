@@ -22,7 +22,22 @@ import numpy as np
 from mm_phri_env import rewards as R
 from mm_phri_env._validation import as_real_array, check_mapping
 from mm_phri_env.control import AdmittanceController, AdmittanceParams, ForceTorqueSensor
-from mm_phri_env.envs.fast_path import PLANAR_OVERLAY_HEIGHT, STAGES, FastPath, fast_path_refusal
+from mm_phri_env.envs.engine import (
+    PLANAR_OVERLAY_HEIGHT,
+    STAGES,
+    StepEngine,
+    engine_refusal,
+    python_stages,
+)
+from mm_phri_env.envs.observation import (  # re-exported: the observation's layout
+    OBSERVATION_VERSION,
+    OBSERVATION_VERSIONS,
+    RESOLVER_STATE_SIZE,
+    check_observation_version,
+    fill_observation,
+    goal_observation,
+    goal_size,
+)
 from mm_phri_env.exceptions import (
     InvalidParameterError,
     InvalidShapeError,
@@ -39,11 +54,12 @@ from mm_phri_env.rendering import RENDER_MODES, SceneRenderer
 from mm_phri_env.sim.kinematic_plant import KinematicPlant
 from mm_phri_env.sim.plant import Plant
 from mm_phri_env.tasks import Task, make_task
+from mm_phri_env.tasks.base import TaskStatus
 
 #: The plants an environment can run on: MuJoCo's physics, or exact kinematic integration.
 PLANTS = ("mujoco", "kinematic")
 #: Named start configurations: the task's own start, the robot's home pose, or q = 0.
-#: The stages the general path runs in Python: all but MuJoCo's physics.
+#: The stages the reference path runs in Python: all but MuJoCo's physics.
 GENERAL_STAGES = tuple(s for s in STAGES if s != "physics")
 STARTS = ("task", "home", "zero")
 REWARD_NAMES = R.REWARD_NAMES  # the reward terms, in the order they are summed
@@ -51,6 +67,8 @@ REWARD_KEYS = R.REWARD_KEYS  # their flat keys in info: "reward_progress", …
 _REWARD_PAIRS = tuple(zip(REWARD_NAMES, REWARD_KEYS, strict=True))
 _TRUE, _FALSE = np.array(True), np.array(False)  # info's flags (copied: a caller may write them)
 #: The control stage's arrays a step's info carries as they are (the env makes them afresh).
+_F32, _F64 = np.dtype(np.float32), np.dtype(np.float64)
+_ROW0 = np.zeros(1, dtype=np.int64)  # the single env's one row of its engine
 CONTROL_INFO_KEYS = ("xdot", "wrench", "measured_wrench", "sensed_wrench", "primary", "secondary")
 #: Longest control period [s] and most physics steps per control step.
 MAX_CONTROL_DT = 1.0
@@ -114,73 +132,6 @@ def episode_info(env: Any, info: Mapping[str, Any]) -> dict[str, Any]:
     if not isinstance(extra, dict):
         raise MMPhriError(f"env must be an env of this package after reset(), got {env!r:.80}")
     return {**info, **extra}
-
-
-#: How many entries hold the resolver's own state (m and γ), just before the task's goal: what a
-#: person pushing on the robot cannot perceive (a learned person's limb leaves them out by default).
-RESOLVER_STATE_SIZE = 2
-#: The observation layouts: 1 ends at m and γ; 2 (the default) appends the task's final target
-#: (its pose, laid out as the end effector's), so the first observation shows where the task goes.
-OBSERVATION_VERSIONS = (1, 2)
-OBSERVATION_VERSION = 2
-
-
-def goal_size(n_task: int) -> int:
-    """How many entries the final target takes at the end of a version-2 observation.
-
-    4 for a planar task (x, y, cos φ, sin φ), 7 for a spatial one (position, quaternion).
-    """
-    return 4 if n_task == 3 else 7
-
-
-def check_observation_version(value: Any) -> int:
-    """``value`` as an observation version, or a named error listing the versions.
-
-    Raises:
-        InvalidParameterError: if it is not one of :data:`OBSERVATION_VERSIONS`.
-    """
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) \
-            or int(value) not in OBSERVATION_VERSIONS:
-        raise InvalidParameterError(
-            f"observation_version must be one of {', '.join(map(str, OBSERVATION_VERSIONS))}, "
-            f"got {value!r}")
-    return int(value)
-
-
-def goal_observation(planar: bool, pose: np.ndarray) -> np.ndarray:
-    """A final target pose as the observation lays it out (planar φ as cos φ, sin φ)."""
-    if planar:
-        return np.array([pose[0], pose[1], math.cos(pose[2]), math.sin(pose[2])])
-    return np.asarray(pose, dtype=np.float64).copy()
-
-
-def fill_observation(obs: np.ndarray, planar: bool, ee: np.ndarray, ee_vel: np.ndarray,
-                     pose_err: np.ndarray, q: np.ndarray, qd: np.ndarray, m: Any, gamma: Any) -> None:
-    """Write the observation (layout in :class:`MMPhriEnv`'s docstring) into ``obs``.
-
-    For one state (``obs`` (k,)) or a batch (``obs`` (N, k), every other argument with the same
-    leading axis), so the single and the vector env lay it out with the same code.
-    """
-    if planar:
-        obs[..., 0] = ee[..., 0]
-        obs[..., 1] = ee[..., 1]
-        obs[..., 2] = np.cos(ee[..., 2])
-        obs[..., 3] = np.sin(ee[..., 2])
-        i = 4
-    else:
-        obs[..., :7] = ee
-        i = 7
-    t, n = ee_vel.shape[-1], q.shape[-1]
-    obs[..., i: i + t] = ee_vel
-    i += t
-    obs[..., i: i + t] = pose_err
-    i += t
-    obs[..., i: i + n] = q
-    i += n
-    obs[..., i: i + n] = qd
-    i += n
-    obs[..., i] = m
-    obs[..., i + 1] = gamma
 
 
 #: The plant's keyword arguments of a robot env, with their defaults (``base_model``'s is the
@@ -300,7 +251,7 @@ class MMPhriEnv(gym.Env):
         width: int = 640,
         height: int = 480,
         camera: str,
-        fast_path: bool = True,
+        compiled: bool = True,
         observation_version: int = OBSERVATION_VERSION,
     ) -> None:
         if not isinstance(robot, Robot):
@@ -414,32 +365,41 @@ class MMPhriEnv(gym.Env):
         self._obs_buffer = np.empty(low.shape[0])
         self._trace: deque[np.ndarray] = deque(maxlen=4000)
         self._count = np.zeros(1, dtype=np.int64)  # info["step"]'s cell (see _info)
+        self._prev = np.zeros(1)  # the progress before a step, as the engine takes it
         self._last: dict[str, Any] = {}
         self._ready = False
         self.episode_info: dict[str, Any] | None = None  # set by reset (EPISODE_INFO_KEYS)
-        if not isinstance(fast_path, bool | np.bool_):
-            raise InvalidParameterError(f"fast_path must be True or False, got {fast_path!r}")
-        self._fast_wanted = bool(fast_path)
-        #: Why a step takes the general path (None: the compiled fast path runs); looked at again
-        #: at each reset, so a component swapped between episodes is seen.
-        self.fast_path_refusal: str | None = (
-            fast_path_refusal(self, MMPhriEnv) if fast_path else "fast_path=False was given")
-        self._fast = FastPath(self) if self.fast_path_refusal is None else None
+        if not isinstance(compiled, bool | np.bool_):
+            raise InvalidParameterError(f"compiled must be True or False, got {compiled!r}")
+        self._compile_wanted = bool(compiled)
+        #: Why a step takes the reference path (None: the step engine runs); looked at again at
+        #: each reset, so a component swapped between episodes is seen.
+        self.compile_refusal: str | None = (
+            engine_refusal(self, MMPhriEnv) if compiled else "compiled=False was given")
+        #: The step engine of this env's one row (made at the first reset).
+        self._engine: StepEngine | None = None
 
     @property
-    def fast_path(self) -> bool:
-        """Whether a step runs the compiled fast path (:mod:`mm_phri_env.envs.fast_path`)."""
-        return self._fast is not None
+    def engine(self) -> StepEngine | None:
+        """The step engine of this env's one row (None before the first reset, or off it)."""
+        return self._engine
+
+    @property
+    def compiled(self) -> bool:
+        """Whether a step runs the step engine (:mod:`mm_phri_env.envs.engine`), one row of it."""
+        return self.compile_refusal is None
 
     @property
     def python_stages(self) -> tuple[str, ...]:
-        """The stages of a step (:data:`~mm_phri_env.envs.fast_path.STAGES`) run in Python.
+        """The stages of a step (:data:`~mm_phri_env.envs.engine.STAGES`) run in Python.
 
-        Empty on the compiled path with the package's own components; a resolver or a base model
-        of a user's own runs only its own stage in Python; on the general path every stage does
+        Empty on the engine with the package's own components; a resolver or a base model of a
+        user's own runs only its own stage in Python; on the reference path every stage does
         (MuJoCo's physics aside). On the env, not in ``info``: every info value is numeric.
         """
-        return GENERAL_STAGES if self._fast is None else self._fast.python_stages
+        if self.compile_refusal is not None:
+            return GENERAL_STAGES
+        return self._engine.python_stages if self._engine is not None else python_stages(self)
 
     # -- observation ----------------------------------------------------------------------------
     def _obs_bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -526,15 +486,14 @@ class MMPhriEnv(gym.Env):
             "admittance": self.admittance_params, "wrench_scale": self.wrench_scale.copy(),
             "control_dt": self.control_dt, "time_limit": self.time_limit,
             "observation_version": self.observation_version}
-        if self._fast_wanted:
-            refusal = fast_path_refusal(self, MMPhriEnv)
-            if refusal is not None:
-                self._fast = None
-            elif self._fast is None or not self._fast.fits(self):  # a component swapped
-                self._fast = FastPath(self)
-            self.fast_path_refusal = refusal
-        if self._fast is not None:
-            self._fast.bind()
+        if self._compile_wanted:
+            self.compile_refusal = engine_refusal(self, MMPhriEnv)
+        if self.compile_refusal is not None:
+            self._engine = None
+        elif self._engine is None or not self._engine.holds(0):  # new, or a component swapped
+            self._engine = StepEngine([self])
+        if self._engine is not None:
+            self._engine.bind(0)  # this episode's path and settings
         if self.render_mode == "human":
             self.render()
         return self._get_obs(), info
@@ -549,13 +508,59 @@ class MMPhriEnv(gym.Env):
         """
         if not self._ready:
             raise MMPhriError("call reset() before step()")
-        if self._fast is not None:
-            obs, reward, terminated, _, info = self._fast.step(action)
-        else:
-            obs, reward, terminated, _, info = self._step_general(action)
+        obs, reward, terminated, info = self._step_once(action)
         # the env's own time limit (the task's, set at reset): no TimeLimit wrapper needed
         truncated = not terminated and self._steps >= self.time_limit_steps
         return obs, reward, terminated, truncated, info
+
+    def _step_once(self, action: Any) -> tuple[np.ndarray, float, bool, dict[str, Any]]:
+        """One step on the engine (N = 1) or the reference path: obs, reward, terminated, info."""
+        if self._engine is None:
+            obs, reward, terminated, _, info = self._step_general(action)
+            return obs, reward, terminated, info
+        # a float array goes in as it is (float32 is widened exactly in the kernel)
+        if type(action) is np.ndarray and (action.dtype is _F64 or action.dtype is _F32):
+            a = action
+        else:
+            a = as_real_array("action", action)
+        if a.shape != self.action_space.shape:
+            raise InvalidShapeError(
+                f"action must have shape {self.action_space.shape}, got {a.shape}")
+        engine = self._engine
+        if engine.noisy and not np.isfinite(a).all():  # refused before the noise is drawn
+            a = as_real_array("action", action)
+            raise NonFiniteInputError(f"action contains NaN or inf: {a!r}")
+        self._prev[0] = self._progress
+        engine.q[0] = self._q  # the state the solve starts from is the env's
+        rows = engine.step(_ROW0, a.reshape(1, -1), self._prev)
+        lay = engine.layout
+        c, b = rows.control[0], rows.state[0]
+        code = int(rows.codes[0])
+        success, lost, inside = bool(code & 4), bool(code & 2), bool(code & 1)
+        # the env's state and info, as the reference path leaves and builds them
+        self._steps += 1
+        self._q: np.ndarray = b[lay.q]
+        self._qd: np.ndarray = b[lay.qd]
+        self._ee: np.ndarray = b[lay.ee]
+        self._ee_vel: np.ndarray = b[lay.ee_vel]
+        error, path_error, c0, c1, c2, c3, c4, reward, progress, task_progress = \
+            b[lay.error:lay.task_progress + 1].tolist()
+        self._progress = progress
+        status = rows.statuses[0] if rows.statuses is not None else None
+        self._status = (TaskStatus(b[lay.target], task_progress, success, lost, error, path_error)
+                        if status is None else status)
+        self._trace.append(b[lay.point])
+        m, gamma, scale = c[lay.m:lay.scale + 1].tolist()
+        self._last = {"manipulability": m, "gamma": gamma, "qdot": c[lay.qdot],
+                      "xdot": c[lay.xdot], "wrench": c[lay.wrench],
+                      "measured_wrench": c[lay.measured], "sensed_wrench": c[lay.sensed],
+                      "scale": scale, "primary": c[lay.primary], "secondary": c[lay.secondary]}
+        comps = dict(zip(REWARD_NAMES, (c0, c1, c2, c3, c4), strict=True))
+        unrecoverable = lost or not inside
+        info = self._info(comps, unrecoverable)
+        if self.render_mode == "human":
+            self.render()
+        return rows.obs[0], reward, success or unrecoverable, info
 
     def _step_general(self, action: Any):
         """One step through the components' Python methods (see :meth:`step`)."""
@@ -751,3 +756,9 @@ class MMPhriEnv(gym.Env):
         """Release the renderer and viewer."""
         if self._scene_renderer is not None:
             self._scene_renderer.close()
+
+
+__all__ = ["CONTROL_INFO_KEYS", "EPISODE_INFO_KEYS", "GENERAL_STAGES", "OBSERVATION_VERSION",
+           "OBSERVATION_VERSIONS", "PLANAR_OVERLAY_HEIGHT", "RESOLVER_STATE_SIZE", "MMPhriEnv",
+           "check_observation_version", "episode_info", "fill_observation", "goal_observation",
+           "goal_size"]

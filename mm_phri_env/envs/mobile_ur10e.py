@@ -87,7 +87,7 @@ class MobileUR10eEnv(MMPhriEnv, EzPickle):
     | width | ``640`` | rendered width [px] |
     | height | ``480`` | rendered height [px] |
     | camera | ``"perspective"`` | camera name in the scene (``"perspective"``, ``"top"``) |
-    | fast_path | ``True`` | compiled step when every component is built in; False: the general path |
+    | compiled | ``True`` | the step engine (a MuJoCo plant of this package); False: the reference path |
     | observation_version | ``2`` | 2: the observation ends with the final target; 1: without it |
 
     ## Version history

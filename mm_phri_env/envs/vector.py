@@ -1,22 +1,21 @@
-"""A native vector environment: N robots stepped through the single env's compiled step, in rows.
+"""A native vector environment: N robots stepped as N rows of one step engine.
 
 ``gym.make_vec("mm_phri_env/PlanarMM-v0", num_envs=N, vectorization_mode="vector_entry_point")``
 (or MobileUR10e-v0) returns a :class:`MMPhriVectorEnv`. Each sub-env is a full single environment
 built from the same keyword arguments (so it owns copies of the task, base model and plant, and
 its own random generator); the vector env uses them for resets, and steps them all at once.
 
-When every sub-env has the compiled fast path (:mod:`mm_phri_env.envs.fast_path`) with one F/T and
-admittance setting, a step is the single env's kernels over the stepped rows
-(:class:`~mm_phri_env.envs.fast_path.FastRows`):
+When every sub-env runs on the step engine (:mod:`mm_phri_env.envs.engine`) with one setting, a
+step is one :class:`~mm_phri_env.envs.engine.StepEngine` over the stepped rows, the engine whose
+one row is a single env's step:
 
-    control_rows (action, transducer, F/T model, admittance: control_step per row) →
-    one batched resolver call → advance_rows (drive_stage, MuJoCo's calls and observe_step:
-    state, task, rewards, termination, observation; per row, in one pass)
+    run_rows (action, transducer, F/T model, admittance, per row) → one batched resolver call →
+    run_rows (drive, MuJoCo's calls, state, task, rewards, termination, observation, per row)
 
-so each formula is written once for both, and a sub-env's trajectory is bit-identical to a single
-env's with the same seed and actions, through resets (tested). Otherwise (a task, sensor,
-admittance or plant of the user's own, or sub-envs with different settings) each sub-env takes its
-own general step, which is the single env's by construction.
+with a component of the user's own (sensor, admittance, resolver, base model, task) running its
+own stage in Python between the passes. So a sub-env's trajectory is bit-identical to a single
+env's with the same seed and actions, through resets (tested). Otherwise (a plant of the user's
+own, or sub-envs with different settings) each sub-env takes its own step, the single env's.
 Autoreset: Gymnasium 1.x's three modes, chosen with ``autoreset_mode`` and read back from the
 attribute of that name (as Gymnasium's own vector envs carry it):
 
@@ -52,19 +51,11 @@ from gymnasium.vector.utils import batch_space
 from mm_phri_env._validation import as_real_array, check_int
 from mm_phri_env.envs.base import (
     CONTROL_INFO_KEYS,
-    GENERAL_STAGES,
     REWARD_KEYS,
     REWARD_NAMES,
     MMPhriEnv,
 )
-from mm_phri_env.envs.fast_path import (
-    ROW_PYTHON_STAGES,
-    FastPath,
-    FastRows,
-    _compiled_resolver,
-    put_solution,
-    same_settings,
-)
+from mm_phri_env.envs.engine import STAGES, StepEngine, engine_settings, same_settings
 from mm_phri_env.exceptions import (
     InvalidParameterError,
     InvalidShapeError,
@@ -151,18 +142,10 @@ class MMPhriVectorEnv(VectorEnv):
         self._m_scale = r.manipulability_scale
         self._w = e0.weights
         self._scale = e0.wrench_scale.copy()
-        # the compiled rows when every sub-env has its fast path (chosen again at each reset)
-        self._fast_rows: FastRows | None = None
-        self._fasts: list[FastPath] | None = None
-        s = e0.sensor
-        self._bias, self._alpha, self._noisy = s.bias, s.alpha, s.noisy
-        self._coefficients = e0.admittance.coefficients
+        #: The step engine over every sub-env's row, when they all run on it with one setting
+        #: (chosen again at each reset); None: each sub-env takes its own step.
+        self.engine: StepEngine | None = None
         N, t, n = self.num_envs, self._t, self._n
-        # the F/T filter's and the admittance's states; each sub-env's sensor and admittance hold
-        # views of their rows (bound at reset), so they never go stale
-        self._sensor_state = np.zeros((N, t))
-        self._adm_x = np.zeros((N, t))
-        self._adm_v = np.zeros((N, t))
         self._q = np.zeros((N, n))
         self._qd = np.zeros((N, n))
         self._ee = np.zeros((N, 3 if self._planar else 7))
@@ -239,9 +222,6 @@ class MMPhriVectorEnv(VectorEnv):
                 info = {k: info[k] for k in ROW_INFO_KEYS}
             infos = self._add_info(infos, info, int(i))
         self._choose_path()  # once for all the sub-envs reset here
-        if self._fasts is not None:
-            for i in np.flatnonzero(mask):
-                self._adopt(int(i))
         self._ready = True
         return self._obs.copy(), infos
 
@@ -249,19 +229,9 @@ class MMPhriVectorEnv(VectorEnv):
                    choose: bool = True) -> dict[str, Any]:
         env = self.envs[i]
         obs, info = env.reset(seed=seed, options=options)
-        if choose and (self._fasts is None or env._fast is not self._fasts[i]
-                       or not self._same_settings(i)):
-            self._choose_path()  # a component swapped at this reset
-        elif self._fast_rows is not None:
-            if self._fast_rows.holds(i):
-                self._fast_rows.rebind(i)  # the task's new path
-            else:  # a component swapped for one of its class: the rows are built anew
-                self._fast_rows = None
         self._obs[i] = obs
         if self._goal_size:
             self._goal[i] = obs[-self._goal_size:]
-        if self._fasts is not None:
-            self._adopt(i)
         self._q[i], self._qd[i], self._ee[i], self._ee_vel[i] = env._q, env._qd, env._ee, env._ee_vel
         self._target[i] = env._status.target
         self._m[i], self._gamma[i] = env._last["manipulability"], env._last["gamma"]
@@ -270,6 +240,10 @@ class MMPhriVectorEnv(VectorEnv):
         self._elapsed[i] = 0
         self._limits[i] = env.time_limit_steps
         self._autoreset[i] = False
+        if choose:  # after the row holds the new episode (a change of path syncs every row)
+            engine = self.engine
+            if engine is None or not engine.holds(i) or not engine.bind(i):
+                self._choose_path()  # a component swapped, or the settings changed, at this reset
         # next-step mode's reset rows carry the episode's path and settings (the package's
         # batched operators read them there); the other modes keep only the numeric keys
         assert env.episode_info is not None  # set by its reset
@@ -277,69 +251,50 @@ class MMPhriVectorEnv(VectorEnv):
 
     @property
     def python_stages(self) -> tuple[str, ...]:
-        """The stages (:data:`~mm_phri_env.envs.fast_path.STAGES`) a step runs in Python.
+        """The stages (:data:`~mm_phri_env.envs.engine.STAGES`) a step runs in Python.
 
-        On the compiled rows, the stages of the sub-envs' components of the user's own (a
-        resolver, base model or task); otherwise each sub-env takes its own general step, and
-        every stage but the physics runs in Python.
+        On the engine, the stages of the sub-envs' components of the user's own; otherwise those
+        any sub-env's own step runs in Python (every stage but the physics on the reference
+        path).
         """
-        if self._fasts is None:
-            return GENERAL_STAGES
-        return self.envs[0].python_stages
+        if self.engine is not None:
+            return self.engine.python_stages
+        own = {s for e in self.envs for s in e.python_stages}
+        return tuple(s for s in STAGES if s in own)
 
     def _same_settings(self, i: int) -> bool:
-        """Whether sub-env i's F/T, admittance, base-model, task and reward settings are sub-env 0's.
+        """Whether sub-env i's engine settings (:func:`engine_settings`) are sub-env 0's.
 
-        The compiled rows step one setting for all (a task drawn per episode with its own
+        The engine steps one setting for all rows (a task drawn per episode with its own
         tolerances, or a base model swapped for one with another lag, sends the sub-envs to
         their own steps until the settings agree again).
         """
-        env, e0 = self.envs[i], self.envs[0]
-        s, s0 = env.sensor, e0.sensor
-        f, f0 = env._fast, e0._fast
-        if (f is not None and f0 is not None and f._bound and f0._bound
-                and not same_settings(f.row_settings(), f0.row_settings())):
-            return False
-        return bool(type(env.resolver) is type(e0.resolver)  # one batched solve for all rows
-                    and env.python_stages == e0.python_stages
-                    and np.array_equal(s.bias, s0.bias) and s.alpha == s0.alpha
-                    and np.array_equal(s.noise_std, s0.noise_std)
-                    and all(np.array_equal(a, b) for a, b in zip(
-                        env.admittance.coefficients, e0.admittance.coefficients, strict=True)))
+        return same_settings(tuple(engine_settings(self.envs[i])),
+                             tuple(engine_settings(self.envs[0])))
 
     def _choose_path(self) -> None:
-        """Choose how the sub-envs step.
+        """Choose how the sub-envs step: one engine over all rows, or each sub-env its own step.
 
-        Through the compiled rows when every sub-env has its fast path with one setting; else
-        through each sub-env's own general step (components of the user's own).
+        One engine where every sub-env runs on the engine with one setting; else each sub-env
+        steps on its own (its own engine of one row, or the reference path).
         """
-        fasts = [e._fast for e in self.envs]
-        ok = (all(f is not None for f in fasts)
-              and set(self.envs[0].python_stages) <= ROW_PYTHON_STAGES
-              and all(self._same_settings(i) for i in range(self.num_envs)))
-        was = self._fasts is not None
-        self._fasts = fasts if ok else None  # type: ignore[assignment]
-        self._fast_rows = None
-        if ok and not was and self._ready:  # the sub-envs' own states become the batched state
+        envs = self.envs
+        ok = (all(e.compiled for e in envs)
+              and all(self._same_settings(i) for i in range(1, self.num_envs)))
+        if ok:  # a new engine: it takes the components and settings as they are now
+            self.engine = StepEngine(envs)
             for i in range(self.num_envs):
-                self._adopt(i)
-
-    def _adopt(self, i: int) -> None:
-        """Take sub-env i's F/T filter and admittance state into the batched state and bind them."""
-        env = self.envs[i]
-        state = env.sensor._state
-        # a fresh filter starts from the bias (ForceTorqueSensor.step_unchecked's first step)
-        self._sensor_state[i] = env.sensor.bias if state is None else state
-        self._adm_x[i] = env.admittance.position
-        self._adm_v[i] = env.admittance.velocity
-        self._bind(i)
-
-    def _bind(self, i: int) -> None:
-        """Point sub-env i's sensor and admittance state at its rows of the batched state."""
-        env = self.envs[i]
-        env.sensor._state = self._sensor_state[i]
-        env.admittance.position = self._adm_x[i]
-        env.admittance.velocity = self._adm_v[i]
+                self.engine.bind(i)
+            return
+        if self.engine is not None and self._ready:
+            # mid-episode: the sub-envs take their state back from the rows, for their own steps
+            for i, env in enumerate(envs):
+                env._q, env._qd = self._q[i].copy(), self._qd[i].copy()
+                env._ee, env._ee_vel = self._ee[i].copy(), self._ee_vel[i].copy()
+                env._progress, env._steps = float(self._progress[i]), int(self._steps[i])
+                if env._engine is not None:
+                    env._engine.bind(0)
+        self.engine = None
 
     # -- step -------------------------------------------------------------------------------------
     def step(self, actions: Any, active: np.ndarray | None = None
@@ -463,12 +418,10 @@ class MMPhriVectorEnv(VectorEnv):
         Returns their info values and reward terms (``idx.size`` rows each).
         """
         rows = slice(None) if all_step else idx
-        fast_rows = self._rows()
-        if fast_rows is None:
+        if self.engine is None:
             values, comps, reward, success, unrecoverable = self._step_objects(idx, A)
         else:
-            values, comps, reward, success, unrecoverable = self._step_compiled(
-                fast_rows, idx, rows, A)
+            values, comps, reward, success, unrecoverable = self._step_compiled(idx, rows, A)
         rewards[idx] = reward
         terminated[idx] = success | unrecoverable
         self._elapsed[rows] += 1
@@ -479,40 +432,24 @@ class MMPhriVectorEnv(VectorEnv):
         truncated[idx] = (self._elapsed[rows] >= limit) & ~terminated[idx]
         return values, comps
 
-    def _step_compiled(self, fast_rows: FastRows, idx: np.ndarray, rows: slice | np.ndarray,
-                       A: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray],
-                                                np.ndarray, np.ndarray, np.ndarray]:
-        """The sub-envs' step through their single env's kernels, row by row, around one solve."""
-        envs = self.envs
-        if self._noisy:  # each sub-env's own generator, in the single env's order
-            noises = np.array([envs[i].sensor.draw_noise() for i in idx.tolist()])
-        else:
-            noises = np.empty((idx.size, 0))
-        # the action, the transducer, the F/T model and the admittance (control_step, per row)
-        ctl = fast_rows.control(idx, A, noises, self._sensor_state, self._adm_x, self._adm_v,
-                                self._q)
-        c_wrench, c_measured, c_sensed, c_xdot, c_qdot, c_primary, c_secondary, c_m = \
-            fast_rows.in_control
+    def _step_compiled(self, idx: np.ndarray, rows: slice | np.ndarray, A: np.ndarray
+                       ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], np.ndarray,
+                                  np.ndarray, np.ndarray]:
+        """The sub-envs' step as rows of the engine."""
+        engine, envs = self.engine, self.envs
+        assert engine is not None
+        out = engine.step(idx, A, self._progress[rows])
+        lay = engine.layout
+        ctl, block, packed, obs = out.control, out.state, out.codes, out.obs
+        o_q, o_qd, o_ee, o_eev, o_target = lay.q, lay.qd, lay.ee, lay.ee_vel, lay.target
+        c_wrench, c_measured, c_sensed, c_xdot, c_qdot, c_primary, c_secondary = (
+            lay.wrench, lay.measured, lay.sensed, lay.xdot, lay.qdot, lay.primary, lay.secondary)
         xdot = ctl[:, c_xdot]
-        # one batched resolver call (the same compiled kernel, sample by sample, as a single solve);
-        # a compiled resolver's packed rows are control_step's solution columns as they stand
-        resolver = envs[0].resolver
-        if _compiled_resolver(resolver):
-            k = 5 * self._t
-            ctl[:, k:k + 3 * self._n + 3] = resolver._rows(np.ascontiguousarray(self._q[rows]),
-                                                           np.ascontiguousarray(xdot))
-        else:
-            put_solution(ctl, resolver.solve(self._q[rows], xdot), self._t, self._n)
-        # the drive, MuJoCo's physics, then the state, task, rewards and observation (per row)
-        block, packed, obs = fast_rows.advance(idx, ctl, self._progress[rows])
-        o_q, o_qd, o_ee, o_eev, o_target, _, o_scalars, _ = fast_rows.in_out
         q, qd, ee, ee_vel, target = (block[:, o_q], block[:, o_qd], block[:, o_ee],
                                      block[:, o_eev], block[:, o_target])
-        # error, path error, the reward terms (5), the reward, the progress
-        c = o_scalars.start
-        err, path_err = block[:, c], block[:, c + 1]
-        terms = block[:, c + 2:c + 7]
-        reward, progress = block[:, c + 7], block[:, c + 8]
+        err, path_err = block[:, lay.error], block[:, lay.path_error]
+        terms = block[:, lay.terms]
+        reward, progress = block[:, lay.reward], block[:, lay.progress]
         success = (packed & 4) != 0
         unrecoverable = ((packed & 2) != 0) | ((packed & 1) == 0)
         self._q[rows], self._qd[rows], self._ee[rows], self._ee_vel[rows] = q, qd, ee, ee_vel
@@ -520,7 +457,7 @@ class MMPhriVectorEnv(VectorEnv):
         steps = self._steps[rows] + 1
         self._steps[rows] = steps
         self._progress[rows] = progress
-        m, gamma, scale = (ctl[:, c_m.start], ctl[:, c_m.start + 1], ctl[:, c_m.start + 2])
+        m, gamma, scale = ctl[:, lay.m], ctl[:, lay.gamma], ctl[:, lay.scale]
         self._m[rows], self._gamma[rows] = m, gamma
         self._obs[rows] = obs
         if self._goal_size:
@@ -542,11 +479,11 @@ class MMPhriVectorEnv(VectorEnv):
     def _step_objects(self, idx: np.ndarray, A: np.ndarray
                       ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], np.ndarray,
                                  np.ndarray, np.ndarray]:
-        """Each sub-env's own general step (components of the user's own, or mixed settings)."""
+        """Each sub-env's own step (a plant of the user's own, or mixed settings)."""
         envs = self.envs
         obs, infos, rewards = [], [], []
         for k, i in enumerate(idx.tolist()):
-            o, r, _, _, info = envs[i]._step_general(A[k])
+            o, r, _, info = envs[i]._step_once(A[k])
             obs.append(o)
             infos.append(info)
             rewards.append(r)
@@ -563,15 +500,6 @@ class MMPhriVectorEnv(VectorEnv):
         self._m[rows], self._gamma[rows] = values["manipulability"], values["gamma"]
         return (values, comps, np.array(rewards, dtype=np.float64), values["is_success"],
                 values["unrecoverable"])
-
-    def _rows(self) -> FastRows | None:
-        """The compiled rows when every sub-env has its fast path, else None.
-
-        Made on the first step after the first reset, or after a copy (see __getstate__).
-        """
-        if self._fast_rows is None and self._fasts is not None:
-            self._fast_rows = FastRows(self._fasts)
-        return self._fast_rows
 
     def _batched_info(self, idx: np.ndarray, all_step: bool, values: dict[str, np.ndarray],
                       comps: dict[str, np.ndarray]) -> dict[str, Any]:
@@ -594,23 +522,6 @@ class MMPhriVectorEnv(VectorEnv):
         for name, key in zip(REWARD_NAMES, REWARD_KEYS, strict=True):
             put(infos, key, comps[name])
         return infos
-
-    # -- copies -----------------------------------------------------------------------------------
-    def __getstate__(self) -> dict[str, Any]:
-        """The whole state but the compiled rows (typed lists of MuJoCo views).
-
-        A copy rebuilds them on its first step, from its own sub-envs.
-        """
-        state = self.__dict__.copy()
-        state["_fast_rows"] = None
-        return state
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        """Restore what :meth:`__getstate__` kept (and the sub-envs' views of the batched state)."""
-        self.__dict__.update(state)
-        if self._ready and self._fasts is not None:
-            for i in range(self.num_envs):
-                self._bind(i)
 
     # -- rendering and closing ----------------------------------------------------------------------
     def render(self) -> tuple[np.ndarray, ...] | None:

@@ -1,4 +1,4 @@
-"""Compiled single-pose error kernels: the per-step fast path of :func:`~.poses.pose_error`.
+"""Compiled single-pose error kernels: the per-step compiled path of :func:`~.poses.pose_error`.
 
 The environment computes one pose error per step for its observation and the operators one per
 action; numpy's call overhead on 3- and 7-vectors costs more than the arithmetic, so the single-pose

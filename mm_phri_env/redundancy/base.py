@@ -21,7 +21,7 @@ Resolvers never see MuJoCo: they work from the robot's DH model, as they would o
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -148,8 +148,8 @@ class Resolver(ABC):
             A :class:`Solution` of (N, n) and (N,) arrays; only ``qdot`` is required.
         """
 
-    def _rows(self, q: np.ndarray, xdot: np.ndarray) -> np.ndarray:
-        """The packed solutions of N checked rows, speed stage included.
+    def solve_packed(self, q: np.ndarray, xdot: np.ndarray) -> np.ndarray:
+        """The packed solutions of N checked rows (float64, C-contiguous), speed stage included.
 
         Returns:
             (N, 3n + 3) = [q̇ | primary | secondary | m, γ, s].
@@ -237,7 +237,7 @@ class Resolver(ABC):
                 ) from None
             Qf = np.ascontiguousarray(np.broadcast_to(Q, (*lead, n))).reshape(-1, n)
             Xf = np.ascontiguousarray(np.broadcast_to(X, (*lead, t))).reshape(-1, t)
-        out = self._rows(Qf, Xf)
+        out = self.solve_packed(Qf, Xf)
         if single:
             o = out[0]
             return Solution(o[:n], o[n : 2 * n], o[2 * n : 3 * n], o[3 * n], o[3 * n + 1],
@@ -311,8 +311,21 @@ class KernelResolver(Resolver):
         return Solution(out[:, :n], out[:, n: 2 * n], out[:, 2 * n: 3 * n], out[:, 3 * n],
                         out[:, 3 * n + 1], out[:, 3 * n + 2])
 
-    def _rows(self, q: np.ndarray, xdot: np.ndarray) -> np.ndarray:
-        """The packed solutions with the speed stage fused into the kernel."""
+    def kernel_arrays(self) -> tuple[Any, ...]:
+        """The compiled solve's arrays, as :func:`~mm_phri_env.redundancy._kernels.solve_batch` takes them.
+
+        (dh, prismatic, base, tool, n_platform, task_rows, manipulability_rows, params, opts,
+        qdot_max): the step engine solves each row with them in its own compiled pass. The
+        arrays are this resolver's own; its settings update them in place.
+        """
+        return (*self._static, self._params, self._opts, self._qdot_max)
+
+    def solve_packed(self, q: np.ndarray, xdot: np.ndarray) -> np.ndarray:
+        """:meth:`solve` of float64 C-contiguous rows (K, n), (K, t), packed as one (K, 3n + 3) array.
+
+        The columns are q̇ (n), primary (n), secondary (n), m, γ and the task scale: the
+        compiled step's solution columns. The speed stage is fused into the kernel.
+        """
         return self._kernel_rows(q, xdot, self._opts)
 
     def _kernel_rows(self, Qf: np.ndarray, Xf: np.ndarray, opts: np.ndarray) -> np.ndarray:

@@ -1,6 +1,6 @@
 """MuJoCo's physics calls made from compiled code: one control step's physics, for one plant or rows.
 
-The fast path's physics step is four calls into MuJoCo's C library (the second half of a physics
+The step engine's physics stage is four calls into MuJoCo's C library (the second half of a physics
 step, the remaining whole steps, the first half of the next, and the end effector's velocity),
 and a vector env made them in a Python loop, row by row, each through the Python bindings. Here
 the same C functions are declared to numba by name (:class:`numba.types.ExternalFunction`) and the
@@ -11,7 +11,7 @@ the others.
 
 MuJoCo reports a fatal error through its error callback, which the Python bindings turn into a
 C++ exception; raised inside a compiled kernel it would end the process rather than raise. The
-fast path's models are the package's own, with no contacts and a fixed stack, for which MuJoCo
+engine's models are the package's own, with no contacts and a fixed stack, for which MuJoCo
 raises no error; a warning (a diverging simulation) is stored in ``mjData.warning`` as usual.
 
 :data:`AVAILABLE` is False where the library file cannot be found or loaded (a MuJoCo build laid
@@ -62,7 +62,7 @@ _mj_objectVelocity = types.ExternalFunction(
 @njit(cache=True)
 def physics_stage(model, data, n_substeps, acc_stage, spatial, site, site_xmat, quat,
                   vel6):  # pragma: no cover - compiled
-    """One control step's physics of one plant, as ``MujocoPlant.step_unchecked`` and the fast path.
+    """One control step's physics of one plant, as ``MujocoPlant.step_unchecked`` and the engine.
 
     The state's position and velocity stages are current, so the first physics step needs only
     its second half (``mj_step2``); then ``n_substeps − 1`` whole steps; then the first half of the

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import abc
 from collections.abc import Mapping
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -49,6 +50,26 @@ def _as_command(command: object) -> np.ndarray:
     if not np.isfinite(cmd).all():
         raise NonFiniteInputError(f"command contains NaN or inf: {cmd!r}")
     return cmd
+
+
+class BaseKernel(NamedTuple):
+    """A base model's settings as the compiled step takes them (:meth:`BaseModel.kernel_settings`).
+
+    ``kind``: 0 ideal, 1 lagged (``lag_alpha``, ``slip_std``), 2 swerve (``swerve_rows`` (m, 8)
+    and ``swerve_params``: steering rate, wheel acceleration, wheel radius, wheel speed limit,
+    dead band, slow while steering); the fields a kind does not use are zeros.
+    """
+
+    kind: int
+    lag_alpha: float = 0.0
+    slip_std: float = 0.0
+    swerve_rows: np.ndarray = np.zeros((0, 8))
+    swerve_params: np.ndarray = np.zeros(6)
+
+
+#: BaseKernel's kinds.
+IDEAL_KIND, LAGGED_KIND, SWERVE_KIND = 0, 1, 2
+_EMPTY = np.zeros(0)
 
 
 class BaseModel(abc.ABC):
@@ -94,6 +115,25 @@ class BaseModel(abc.ABC):
     def step_unchecked(self, command: np.ndarray, control_dt: float) -> np.ndarray:
         """Like :meth:`step`, for a float64 (n_p,) command and a control_dt already checked."""
 
+    def kernel_settings(self, control_dt: float, n_p: int) -> BaseKernel | None:
+        """This model's settings for the compiled step, or None where its own step must run.
+
+        None by default: a model of one's own runs its :meth:`step_unchecked` in Python between
+        the compiled stages. The package's models return their :class:`BaseKernel` only when
+        their class's own step is the one that would run (a subclass that overrides it gets None).
+        """
+        del control_dt, n_p
+        return None
+
+    def kernel_state(self, n_p: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The arrays the compiled step updates in place: lag state, steering, wheel speeds, heading.
+
+        Empty arrays where the model keeps none (only called where :meth:`kernel_settings` is not
+        None).
+        """
+        del n_p
+        return _EMPTY, _EMPTY, _EMPTY, _EMPTY
+
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
 
@@ -105,6 +145,12 @@ class IdealBase(BaseModel):
         """Return a copy of ``command`` (n_p,)."""
         del control_dt
         return command.copy()
+
+    def kernel_settings(self, control_dt: float, n_p: int) -> BaseKernel | None:
+        """See :meth:`BaseModel.kernel_settings`."""
+        del control_dt, n_p
+        own = type(self).step_unchecked is IdealBase.step_unchecked
+        return BaseKernel(IDEAL_KIND) if own else None
 
 
 class LaggedBase(BaseModel):
@@ -155,12 +201,40 @@ class LaggedBase(BaseModel):
             raise InvalidShapeError(
                 f"command must have shape {self._velocity.shape} until the next reset, got {cmd.shape}"
             )
-        if control_dt != self._alpha_dt:  # the period's lag factor, cached for the (usually fixed) dt
-            self._alpha_dt, self._alpha = control_dt, -np.expm1(-control_dt / self.time_constant)
-        self._velocity += self._alpha * (cmd - self._velocity)
+        self._velocity += self.lag_factor(control_dt) * (cmd - self._velocity)
         if self.slip_std == 0.0:
             return self._velocity.copy()
         return self._velocity * (1.0 + self.slip_std * self._rng.standard_normal(cmd.shape))
+
+    def lag_factor(self, control_dt: float) -> float:
+        """The step's lag factor 1 − exp(−control_dt/T), cached for the (usually fixed) period."""
+        if control_dt != self._alpha_dt:
+            self._alpha_dt, self._alpha = control_dt, -np.expm1(-control_dt / self.time_constant)
+        return self._alpha
+
+    def kernel_settings(self, control_dt: float, n_p: int) -> BaseKernel | None:
+        """See :meth:`BaseModel.kernel_settings`."""
+        del n_p
+        if type(self).step_unchecked is not LaggedBase.step_unchecked:
+            return None
+        return BaseKernel(LAGGED_KIND, float(self.lag_factor(control_dt)), float(self.slip_std))
+
+    def kernel_state(self, n_p: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The lag state (n_p,), made at rest here if no command has come since the reset.
+
+        Raises:
+            InvalidShapeError: if the lag state has another length (as :meth:`step` refuses it).
+        """
+        if self._velocity is None:
+            self._velocity = np.zeros(n_p)
+        elif self._velocity.shape != (n_p,):
+            raise InvalidShapeError(
+                f"command must have shape {self._velocity.shape} until the next reset, got ({n_p},)")
+        return self._velocity, _EMPTY, _EMPTY, _EMPTY
+
+    def draw_slip(self, n_p: int) -> np.ndarray:
+        """The step's slip draws (n_p,) from this model's generator, as its own step draws them."""
+        return self._rng.standard_normal(n_p)
 
     def __repr__(self) -> str:
         return f"LaggedBase(time_constant={self.time_constant}, slip_std={self.slip_std})"

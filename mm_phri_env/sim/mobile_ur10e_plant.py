@@ -33,8 +33,8 @@ import numpy as np
 from numba import njit
 
 from mm_phri_env.kinematics.robots import Robot
-from mm_phri_env.sim.base_models import BaseModelSpec
-from mm_phri_env.sim.mujoco_plant import ASSETS_DIR, MujocoPlant, object_id
+from mm_phri_env.sim.base_models import SWERVE_KIND, BaseKernel, BaseModelSpec
+from mm_phri_env.sim.mujoco_plant import ASSETS_DIR, MujocoPlant, PlantKernel, object_id
 
 #: Module names in the MJCF (front-left, front-right, rear-left, rear-right).
 MODULES = ("fl", "fr", "rl", "rr")
@@ -101,7 +101,7 @@ class MobileUR10ePlant(MujocoPlant):
                     self._wheel_pose, np.zeros(len(MODULES)), 0.0)
         mujoco.mj_kinematics(self._model, self._data)
         self._tare[:] = 0.0
-        self._tare = self.apply_wrench_unchecked(np.zeros(6))
+        self._tare[:] = self.apply_wrench_unchecked(np.zeros(6))  # in place: the step holds it
 
     def apply_wrench_unchecked(self, wrench: np.ndarray) -> np.ndarray:
         """Apply ``wrench`` (F, T) at the end effector [N, N·m], world axes; return the F/T reading.
@@ -135,6 +135,27 @@ class MobileUR10ePlant(MujocoPlant):
         pose_wheels(self._model.body_quat, self._module_bodies, self._wheel_bodies, pose, speeds,
                     control_dt)
         return ctrl
+
+    def kernel_settings(self) -> PlantKernel:
+        """See :meth:`MujocoPlant.kernel_settings`: with the F/T transducer and the drawn wheels."""
+        i64 = np.int64
+        ft_ids = np.array([self._ft_site, self._tool, self._f_adr, self._t_adr], dtype=i64)
+        return super().kernel_settings()._replace(
+            transducer=True, ft_ids=ft_ids, weight=np.array(self._weight, dtype=np.float64),
+            module_ids=self._module_bodies.astype(i64), wheel_ids=self._wheel_bodies.astype(i64),
+            wheel_radius=float(self._wheel_radius))
+
+    def base_kernel(self, control_dt: float) -> BaseKernel | None:
+        """See :meth:`MujocoPlant.base_kernel`; None for swerve modules other than the drawn four."""
+        kernel = super().base_kernel(control_dt)
+        if (kernel is not None and kernel.kind == SWERVE_KIND
+                and kernel.swerve_rows.shape[0] != len(self._module_bodies)):
+            return None  # the wheels drawn from another count of modules: the own drive runs
+        return kernel
+
+    def kernel_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """The F/T tare (6,) and the drawn wheels' pose (8,), updated in place by the step."""
+        return self._tare, self._wheel_pose
 
     @property
     def steering_angles(self) -> np.ndarray:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import copy
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import mujoco
 import numpy as np
@@ -20,7 +20,7 @@ import numpy as np
 from mm_phri_env._validation import as_fixed, check_rng
 from mm_phri_env.exceptions import InvalidParameterError, UnknownNameError, check_positive
 from mm_phri_env.kinematics.robots import Robot
-from mm_phri_env.sim.base_models import BaseModel, BaseModelSpec
+from mm_phri_env.sim.base_models import BaseKernel, BaseModel, BaseModelSpec
 from mm_phri_env.sim.base_registry import make_base_model
 from mm_phri_env.sim.plant import Plant
 
@@ -77,6 +77,51 @@ def _load_scene(path: str | Path) -> tuple[mujoco.MjModel, tuple]:
     if model is None:
         model = _SCENES[key] = mujoco.MjModel.from_xml_path(key[0])
     return copy.copy(model), key
+
+
+class PlantKernel(NamedTuple):
+    """A MuJoCo plant's settings as the compiled step takes them (:meth:`MujocoPlant.kernel_settings`).
+
+    The joints' ``qpos``/``qvel`` addresses, the servos' actuator ids and control limits, the end
+    effector's site and its task rows of MuJoCo's 6-D velocity, whether a step ends with the
+    acceleration stage; the F/T transducer (``ft_ids``: F/T site, tool body, force and torque
+    sensor addresses; ``weight``: the tool's weight [N]) and the drawn wheels (module and wheel
+    body ids, wheel radius), both off on the planar plant.
+    """
+
+    qpos_adr: np.ndarray
+    dof_adr: np.ndarray
+    act_ids: np.ndarray
+    ctrl_lower: np.ndarray
+    ctrl_upper: np.ndarray
+    ee_site: int
+    vel_rows: np.ndarray
+    acc_stage: bool
+    transducer: bool
+    ft_ids: np.ndarray
+    weight: np.ndarray
+    module_ids: np.ndarray
+    wheel_ids: np.ndarray
+    wheel_radius: float
+
+
+class PlantBuffers(NamedTuple):
+    """The MuJoCo arrays one plant's compiled step reads and writes, and its model and data addresses."""
+
+    qpos: np.ndarray
+    qvel: np.ndarray
+    site_xpos: np.ndarray
+    site_xmat: np.ndarray
+    xipos: np.ndarray
+    sensordata: np.ndarray
+    xfrc_applied: np.ndarray
+    ctrl: np.ndarray
+    body_quat: np.ndarray
+    model_address: int
+    data_address: int
+
+
+_NO_IDS = np.zeros(0, dtype=np.int64)
 
 
 class MujocoPlant(Plant):
@@ -247,6 +292,32 @@ class MujocoPlant(Plant):
         ctrl = np.minimum(np.maximum(cmd, self._ctrl_lower), self._ctrl_upper)
         self._data.ctrl[self._act_idx] = ctrl
         return ctrl
+
+    # -- what the compiled step takes -----------------------------------------------------------
+    def kernel_settings(self) -> PlantKernel:
+        """This plant's settings for the compiled step (fixed for the plant's life)."""
+        i64 = np.int64
+        return PlantKernel(
+            np.asarray(self._qpos_adr, dtype=i64), np.asarray(self._dof_adr, dtype=i64),
+            np.asarray(self._act_ids, dtype=i64), np.array(self._ctrl_lower, dtype=np.float64),
+            np.array(self._ctrl_upper, dtype=np.float64), int(self._ee_site),
+            np.asarray(self._vel_rows, dtype=i64), self._acc_stage, False,
+            np.zeros(4, dtype=i64), np.zeros(3), _NO_IDS, _NO_IDS, 1.0)
+
+    def base_kernel(self, control_dt: float) -> BaseKernel | None:
+        """The base model's :class:`BaseKernel` for this plant's drive, or None (it runs in Python)."""
+        return self.base_model.kernel_settings(control_dt, self._n_platform)
+
+    def kernel_buffers(self) -> PlantBuffers:
+        """The MuJoCo arrays of this plant's data (fixed for the MjData's life) and its addresses."""
+        d = self._data
+        return PlantBuffers(d.qpos, d.qvel, d.site_xpos, d.site_xmat, d.xipos, d.sensordata,
+                            d.xfrc_applied, d.ctrl, self._model.body_quat,
+                            int(self._model._address), int(d._address))
+
+    def kernel_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """The transducer's tare (6,) and the drawn wheels' pose, updated by the step (empty here)."""
+        return np.zeros(0), np.zeros(0)
 
     def step_unchecked(self, n_substeps: int) -> None:
         """Like :meth:`step`, for a positive int (no checks)."""

@@ -21,7 +21,7 @@ from mm_phri_env.exceptions import (
     check_nonnegative,
     check_positive,
 )
-from mm_phri_env.sim.base_models import BaseModel
+from mm_phri_env.sim.base_models import SWERVE_KIND, BaseKernel, BaseModel
 
 # The four modules of mobile_ur10e.xml (front-left, front-right, rear-left, rear-right), base frame [m].
 DEFAULT_MODULE_POSITIONS = ((0.40, 0.25), (0.40, -0.25), (-0.40, 0.25), (-0.40, -0.25))
@@ -186,6 +186,23 @@ class SwerveBase(BaseModel):
                        self.wheel_radius, self.wheel_speed_limit, self.speed_deadband,
                        self.slow_while_steering, self._steer, self._wheel, self._heading_cell, out)
         return out
+
+    def kernel_settings(self, control_dt: float, n_p: int) -> BaseKernel | None:
+        """See :meth:`BaseModel.kernel_settings` (fixes the command length, as a step does)."""
+        del control_dt
+        if type(self).step_unchecked is not SwerveBase.step_unchecked:
+            return None
+        self.check_command_size(n_p)
+        params = np.array([self.steering_rate, self.wheel_acceleration, self.wheel_radius,
+                           self.wheel_speed_limit, self.speed_deadband,
+                           float(self.slow_while_steering)])
+        return BaseKernel(SWERVE_KIND, swerve_rows=np.ascontiguousarray(self._rows).copy(),
+                          swerve_params=params)
+
+    def kernel_state(self, n_p: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The steering angles, wheel speeds and heading cell, updated in place by the step."""
+        del n_p
+        return np.zeros(0), self._steer, self._wheel, self._heading_cell
 
     def check_command_size(self, n_p: int) -> None:
         """Fix the command length until the next reset, as the first :meth:`step` does.

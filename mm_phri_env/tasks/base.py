@@ -31,6 +31,23 @@ LIMIT_SLACK = 10.0
 __all__ = ["Task", "TaskStatus", "wrap_angle"]
 
 
+class TaskKernel(NamedTuple):
+    """A task's current path and tolerances as the compiled step takes them (:meth:`Task.kernel_arrays`).
+
+    ``pos`` (M, d): the path's positions; ``corner`` (M,): each sample's segment end; ``pose``
+    (M, L): the path; ``tol2``: the tolerance squared; ``settle``: (tolerance, settle speed);
+    ``lost_distance``; ``look_ahead``: how many samples the progress search looks ahead.
+    """
+
+    pos: np.ndarray
+    corner: np.ndarray
+    pose: np.ndarray
+    tol2: float
+    settle: np.ndarray
+    lost_distance: float
+    look_ahead: int
+
+
 class TaskStatus(NamedTuple):
     """The task's view of one step.
 
@@ -228,6 +245,19 @@ class Task(ABC):
         self._reached = 0
         self._step = 0
         self._speed = 0.0
+
+    def kernel_arrays(self) -> TaskKernel:
+        """The episode's path and the tolerances for the compiled step (after :meth:`reset`)."""
+        ref = self.reference
+        assert ref is not None, "reset() first"
+        return TaskKernel(self._pos, np.ascontiguousarray(self._corner, dtype=np.int64),
+                          np.ascontiguousarray(ref.pose, dtype=np.float64), float(self._tol2),
+                          np.array([self.tolerance, self.settle_speed], dtype=np.float64),
+                          float(self.lost_distance), _LOOK_AHEAD)
+
+    def kernel_counters(self) -> tuple[np.ndarray, np.ndarray]:
+        """The counters the compiled step advances in place: (steps, furthest sample) and the speed."""
+        return self._counts, self._speed_cell
 
     def time_limit(self, damping: float) -> float:
         """The episode's time limit [s]: the path at a slow person's pace, with a margin.

@@ -1,4 +1,4 @@
-"""The compiled fast path of one step: bitwise the general path's episodes, and taken only when it may."""
+"""The step engine: bitwise the reference path's episodes, on one row and many, and taken only when it may."""
 
 import gymnasium as gym
 import numpy as np
@@ -43,9 +43,9 @@ def _same(a, b):
 
 def _episodes(env_id, fast, kwargs, steps, actions=None, operator=False, horizon=60):
     """The whole record of ``steps`` steps with resets, and the components' final states."""
-    env = gym.make(env_id, fast_path=fast, max_episode_steps=horizon, **kwargs)
+    env = gym.make(env_id, compiled=fast, max_episode_steps=horizon, **kwargs)
     u = env.unwrapped
-    assert u.fast_path is fast, u.fast_path_refusal
+    assert u.compiled is fast, u.compile_refusal
     rng = np.random.default_rng(11)
     record = []
     obs, info = env.reset(seed=5)
@@ -89,7 +89,7 @@ def _episodes(env_id, fast, kwargs, steps, actions=None, operator=False, horizon
 
 
 @pytest.mark.parametrize(("env_id", "kwargs"), CASES)
-def test_the_fast_path_gives_the_general_paths_episodes_bitwise(env_id, kwargs):
+def test_the_engine_gives_the_reference_paths_episodes_bitwise(env_id, kwargs):
     fast, fast_state, ends = _episodes(env_id, True, kwargs, 200)
     slow, slow_state, _ = _episodes(env_id, False, kwargs, 200)
     assert ends >= 2  # several resets in the record
@@ -162,8 +162,8 @@ def test_task_velocities_beyond_the_kernels_range_take_the_same_safe_scale(env_i
         assert checked >= 1
     # a state that is not finite (a diverged simulation) gets the resolver's refusal on both paths
     errors = []
-    for fast_path in (True, False):
-        env = gym.make(env_id, fast_path=fast_path, task=kwargs["task"]).unwrapped
+    for compiled in (True, False):
+        env = gym.make(env_id, compiled=compiled, task=kwargs["task"]).unwrapped
         env.reset(seed=0)
         env._q = np.full(env.robot.n, np.nan)
         with pytest.raises(NonFiniteInputError, match="q or xdot contains NaN or inf") as err:
@@ -178,8 +178,8 @@ def test_bad_actions_get_the_same_errors_and_draw_nothing(env_id):
               "base_model": {"kind": "lagged", "slip_std": 0.1}}
     t = 3 if env_id == PLANAR else 6
     runs = []
-    for fast_path in (True, False):
-        env = gym.make(env_id, fast_path=fast_path, **kwargs).unwrapped
+    for compiled in (True, False):
+        env = gym.make(env_id, compiled=compiled, **kwargs).unwrapped
         env.reset(seed=1)
         messages = []
         for bad in (np.full(t, np.nan), np.r_[np.inf, np.zeros(t - 1)], np.zeros(t + 1), "push"):
@@ -214,23 +214,23 @@ class _OwnBase(BaseModel):
         return 0.5 * command
 
 
-def test_components_a_user_supplies_take_the_general_path():
+def test_a_plant_of_another_kind_or_compiled_false_takes_the_reference_path():
     made = {
         "plant": gym.make(PLANAR, plant="kinematic"),
-        "fast_path": gym.make(PLANAR, fast_path=False),
+        "compiled": gym.make(PLANAR, compiled=False),
     }
     for what, env in made.items():
         u = env.unwrapped
-        assert not u.fast_path and what.split()[0] in u.fast_path_refusal.lower()
+        assert not u.compiled and what.split()[0] in u.compile_refusal.lower()
         assert "physics" not in u.python_stages and "task" in u.python_stages
         env.reset(seed=0)
         info = env.step(env.action_space.sample())[4]
         assert "python_stages" not in info  # on the env: every info value is numeric
     # the built-in components with their settings changed still take it
     assert gym.make(UR10E, resolver="pg-physical", task="edge-and-back",
-                    base_model={"kind": "swerve", "slow_while_steering": True}).unwrapped.fast_path
-    with pytest.raises(InvalidParameterError, match="fast_path must be True or False"):
-        gym.make(PLANAR, fast_path="yes")
+                    base_model={"kind": "swerve", "slow_while_steering": True}).unwrapped.compiled
+    with pytest.raises(InvalidParameterError, match="compiled must be True or False"):
+        gym.make(PLANAR, compiled="yes")
 
 
 OWN_CASES = [  # a resolver or a base model of a user's own: only its stage runs in Python
@@ -267,7 +267,7 @@ def test_a_users_own_component_runs_only_its_stage_in_python_with_the_same_episo
         env_id, kwargs, stages):
     kw = _own(env_id, kwargs)
     env = gym.make(env_id, **kw).unwrapped
-    assert env.fast_path and env.python_stages == stages, env.fast_path_refusal
+    assert env.compiled and env.python_stages == stages, env.compile_refusal
     env.reset(seed=1)
     env.step(env.action_space.sample())
     assert env.python_stages == stages
@@ -278,37 +278,41 @@ def test_a_users_own_component_runs_only_its_stage_in_python_with_the_same_episo
     _same(fast_state, slow_state)
 
 
-def test_a_refused_step_draws_and_makes_what_the_general_path_does():
+def test_a_refused_step_draws_what_the_reference_path_draws_and_leaves_the_state_at_rest():
     # the solve refuses (the joint speeds do not fit in a float): no slip is drawn on either path,
     # so the next episode (reset without a seed) is the same
     kwargs = {"task": "random-reach", "base_model": {"kind": "lagged", "slip_std": 0.1},
               "resolver_kwargs": {"limit_speed": False}, "wrench_scale": np.full(3, 1e308),
               "admittance": {"mass": [1e-3] * 3, "damping": [1.0] * 3}}
     after = []
-    for fast_path in (True, False):
-        env = gym.make(PLANAR, fast_path=fast_path, **kwargs).unwrapped
+    for compiled in (True, False):
+        env = gym.make(PLANAR, compiled=compiled, **kwargs).unwrapped
         env.reset(seed=1)
         with pytest.raises(NonFiniteInputError, match="do not fit in a float"):
             env.step(np.ones(3))
-        assert env.plant.base_model.velocity is None  # the lag starts on the first command
+        # the lag at rest: made on the first command (reference) or at the reset (the engine)
+        v = env.plant.base_model.velocity
+        assert v is None or not v.any()
         env.reset()
         after.append(env.episode_info["reference"]["pose"])
     np.testing.assert_array_equal(after[0], after[1])
     # a refused action leaves the filter and the lag unstarted on both paths
-    for fast_path in (True, False):
-        env = gym.make(PLANAR, fast_path=fast_path).unwrapped
+    for compiled in (True, False):
+        env = gym.make(PLANAR, compiled=compiled).unwrapped
         env.reset(seed=1)
         with pytest.raises(NonFiniteInputError):
             env.step(np.full(3, np.nan))
-        assert env.sensor._state is None and env.plant.base_model.velocity is None
+        state, v = env.sensor._state, env.plant.base_model.velocity
+        assert state is None or np.array_equal(state, env.sensor.bias)  # settled on the bias
+        assert v is None or not v.any()
 
 
 def test_settings_changed_mid_episode_take_effect_at_the_next_reset():
-    # the fast path reads the slip (like the other settings) when it binds at reset: switching
+    # the engine reads the slip (like the other settings) when it binds at reset: switching
     # it off mid-episode must not make the kernel read a draw it did not get
     runs = []
-    for fast_path in (True, False):
-        env = gym.make(PLANAR, fast_path=fast_path,
+    for compiled in (True, False):
+        env = gym.make(PLANAR, compiled=compiled,
                        base_model={"kind": "lagged", "slip_std": 0.3}).unwrapped
         env.reset(seed=3)
         env.step(np.ones(3))
@@ -322,22 +326,22 @@ def test_settings_changed_mid_episode_take_effect_at_the_next_reset():
 def test_a_component_swapped_between_episodes_is_seen_at_reset():
     env = gym.make(PLANAR).unwrapped
     env.reset(seed=0)
-    assert env.fast_path and env.python_stages == ()
+    assert env.compiled and env.python_stages == ()
     env.task = _OwnTask()
     env.reset(seed=0)
-    assert env.fast_path and env.python_stages == ("task",)
+    assert env.compiled and env.python_stages == ("task",)
     env.step(np.zeros(3))
     from mm_phri_env.sim.kinematic_plant import KinematicPlant
 
     env.plant = KinematicPlant(env.robot)
     env.reset(seed=0)
-    assert not env.fast_path and "plant" in env.fast_path_refusal
+    assert not env.compiled and "plant" in env.compile_refusal
     env.step(np.zeros(3))
     # a swerve base whose module count differs from the UR10e's drawn wheels runs the plant's
     # own drive (which refuses to draw it)
     ur = gym.make(UR10E, base_model={"kind": "swerve",
                                      "module_positions": [[0.4, 0.25], [-0.4, 0.25], [0, -0.3]]})
-    assert ur.unwrapped.fast_path and ur.unwrapped.python_stages == ("base_model",)
+    assert ur.unwrapped.compiled and ur.unwrapped.python_stages == ("base_model",)
 
 
 def test_a_built_in_base_model_swapped_between_episodes_is_stepped_as_itself():
@@ -349,7 +353,7 @@ def test_a_built_in_base_model_swapped_between_episodes_is_stepped_as_itself():
     built = gym.make(PLANAR, base_model={"kind": "lagged", "time_constant": 0.3}).unwrapped
     for env in (swapped, built):
         env.reset(seed=3)
-        assert env.fast_path
+        assert env.compiled
     for _ in range(20):
         a = np.array([0.8, -0.4, 0.1])
         np.testing.assert_array_equal(swapped.step(a)[0], built.step(a)[0])
@@ -374,7 +378,7 @@ def test_a_sensor_or_admittance_of_ones_own_runs_only_its_stage_in_python(env_id
               "base_model": {"kind": "lagged", "slip_std": 0.1}}
     envs = []
     for fast in (True, False):
-        env = gym.make(env_id, fast_path=fast, max_episode_steps=60, **kwargs)
+        env = gym.make(env_id, compiled=fast, max_episode_steps=60, **kwargs)
         u = env.unwrapped
         if which in ("sensor", "both"):
             u.sensor = copy.deepcopy(u.sensor)
@@ -387,8 +391,8 @@ def test_a_sensor_or_admittance_of_ones_own_runs_only_its_stage_in_python(env_id
     fast_env, slow_env = envs
     stages = {"sensor": ("ft_sensor",), "admittance": ("admittance",),
               "both": ("ft_sensor", "admittance")}[which]
-    assert fast_env.unwrapped.fast_path and fast_env.unwrapped.python_stages == stages
-    assert not slow_env.unwrapped.fast_path
+    assert fast_env.unwrapped.compiled and fast_env.unwrapped.python_stages == stages
+    assert not slow_env.unwrapped.compiled
     rng = np.random.default_rng(8)
     ends = 0
     for _ in range(150):
@@ -411,7 +415,7 @@ def test_a_sensor_or_admittance_of_ones_own_runs_only_its_stage_in_python(env_id
 
 def test_the_packed_settings_read_back_by_name():
     """pack_settings' layout and the kernels' named readers agree, field by field."""
-    from mm_phri_env.envs.fast_path import float_settings, int_settings, pack_settings
+    from mm_phri_env.envs._step_kernels import float_settings, int_settings, pack_settings
 
     t, n, nw = 6, 9, 4
     rng = np.random.default_rng(0)
