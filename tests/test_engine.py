@@ -433,3 +433,60 @@ def test_the_packed_settings_read_back_by_name():
     assert (ft, n_p, kind, drawn) == (True, 3, 2, True)
     for want, have in zip(ids, got_ids, strict=True):
         np.testing.assert_array_equal(have, want)
+
+
+def test_the_engine_and_the_vector_env_read_no_other_objects_private_attributes():
+    # each component hands over its settings and state through its own public methods; a
+    # ``x._name`` on anything but ``self`` in these modules would be a component's insides
+    import ast
+    from pathlib import Path
+
+    root = Path(__file__).parents[1] / "mm_phri_env" / "envs"
+    found = []
+    for name in ("engine.py", "_step_kernels.py", "vector.py"):
+        for node in ast.walk(ast.parse((root / name).read_text())):
+            if (isinstance(node, ast.Attribute) and node.attr.startswith("_")
+                    and not node.attr.startswith("__")
+                    and not (isinstance(node.value, ast.Name) and node.value.id == "self")):
+                found.append(f"{name}:{node.lineno} {ast.unparse(node)}")
+    assert found == []
+
+
+def test_the_engine_refuses_an_array_it_cannot_address():
+    from mm_phri_env.envs.engine import _address
+    from mm_phri_env.exceptions import MMPhriError
+
+    with pytest.raises(MMPhriError, match="'filter' slot needs a C-contiguous float64 array"):
+        _address(np.zeros((3, 2))[:, 0], np.float64, "filter")
+    with pytest.raises(MMPhriError, match="'counts' slot needs a C-contiguous int64 array"):
+        _address(np.zeros(2, dtype=np.int32), np.int64, "counts")
+    assert _address(np.zeros(3), np.float64, "filter") > 0
+
+
+def test_one_row_and_many_rows_of_the_engine_step_alike_with_a_task_of_ones_own():
+    # a task whose step is its own runs in Python between the compiled state and finish stages,
+    # on the single env's one row and on the vector env's rows alike
+    class OwnTask(RandomReachTask):
+        def step(self, ee_pose, ee_velocity=None):
+            return super().step(ee_pose, ee_velocity)
+
+    n = 3
+    vec = gym.make_vec(PLANAR, num_envs=n, vectorization_mode="vector_entry_point",
+                       max_episode_steps=30).unwrapped
+    singles = [gym.make(PLANAR, max_episode_steps=30).unwrapped for _ in range(n)]
+    for e in (*vec.envs, *singles):
+        e.task = OwnTask()
+    vec.reset(seed=[3, 4, 5])
+    for i, s in enumerate(singles):
+        s.reset(seed=3 + i)
+    assert vec.engine is not None and vec.python_stages == ("task",)
+    assert singles[0].engine is not None and singles[0].python_stages == ("task",)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        a = rng.uniform(-1, 1, (n, 3))
+        obs, rew, term, _, info = vec.step(a)
+        for i, s in enumerate(singles):
+            o, r, t, _, inf = s.step(a[i])
+            np.testing.assert_array_equal(obs[i], o)
+            assert rew[i] == r and term[i] == t
+            np.testing.assert_array_equal(info["target"][i], inf["target"])

@@ -508,13 +508,17 @@ class MMPhriEnv(gym.Env):
         """
         if not self._ready:
             raise MMPhriError("call reset() before step()")
-        obs, reward, terminated, info = self._step_once(action)
+        obs, reward, terminated, info = self.step_row(action)
         # the env's own time limit (the task's, set at reset): no TimeLimit wrapper needed
         truncated = not terminated and self._steps >= self.time_limit_steps
         return obs, reward, terminated, truncated, info
 
-    def _step_once(self, action: Any) -> tuple[np.ndarray, float, bool, dict[str, Any]]:
-        """One step on the engine (N = 1) or the reference path: obs, reward, terminated, info."""
+    def step_row(self, action: Any) -> tuple[np.ndarray, float, bool, dict[str, Any]]:
+        """:meth:`step` without the time limit: obs, reward, terminated, info.
+
+        On the engine (this env's one row) or the reference path. The native vector env steps
+        a sub-env through it where the sub-envs cannot share one engine (it keeps the clock).
+        """
         if self._engine is None:
             obs, reward, terminated, _, info = self._step_general(action)
             return obs, reward, terminated, info
@@ -623,6 +627,38 @@ class MMPhriEnv(gym.Env):
         self._ee = self.plant.ee_pose
         self._ee_vel = self.plant.ee_velocity
 
+    # -- the row a vector env keeps of this env -------------------------------------------------
+    def row_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                 float, float]:
+        """The state a vector env's row keeps: q, q̇, ee pose, ee velocity, target, m, γ (copies)."""
+        last = self._last
+        return (self._q.copy(), self._qd.copy(), self._ee.copy(), self._ee_vel.copy(),
+                np.array(self._status.target, dtype=np.float64), float(last["manipulability"]),
+                float(last["gamma"]))
+
+    def adopt_row(self, q: np.ndarray, qd: np.ndarray, ee: np.ndarray, ee_vel: np.ndarray,
+                  progress: float, steps: int) -> None:
+        """Take back the state a vector env's engine stepped this env to, mid-episode.
+
+        The components' own state (filter, admittance, base model, task counters) is already
+        theirs, updated in place by the engine; this is the env's own (q, q̇, pose, velocity,
+        progress, steps), after which the env steps on its own (:meth:`step_row`).
+        """
+        self._q, self._qd = np.array(q, dtype=np.float64), np.array(qd, dtype=np.float64)
+        self._ee, self._ee_vel = np.array(ee, dtype=np.float64), np.array(ee_vel, dtype=np.float64)
+        self._progress, self._steps = float(progress), int(steps)
+        if self._engine is not None:
+            self._engine.bind(0)
+
+    def extend_trace(self, ee: np.ndarray) -> None:
+        """Append the end-effector pose ``ee`` to the drawn trace (a vector env's stepped row)."""
+        self._trace.append(self._ee_point(ee))
+
+    @property
+    def goal_size(self) -> int:
+        """How many entries the final target takes at the observation's end (0 in version 1)."""
+        return self._goal_size
+
     def _ee_point(self, ee: np.ndarray | None = None) -> np.ndarray:
         """The end effector's position (``ee``, default the env's own) as a world point of the trace.
 
@@ -675,7 +711,7 @@ class MMPhriEnv(gym.Env):
         return info
 
     # -- a shared MuJoCo model ------------------------------------------------------------------
-    def _share_model(self, other: MMPhriEnv) -> bool:
+    def share_model_with(self, other: MMPhriEnv) -> bool:
         """Step this env's plant on ``other``'s plant's MjModel (``MujocoPlant.share_model``).
 
         For the vector env, before the first reset; True if the model is now shared. Refused

@@ -126,7 +126,7 @@ class MMPhriVectorEnv(VectorEnv):
         e0 = self.envs[0]
         #: Whether every sub-env's plant steps on sub-env 0's MjModel (see ``share_model``).
         self.shares_model = bool(share_model) and self.num_envs > 1 and all(
-            [e._share_model(e0) for e in self.envs[1:]])
+            [e.share_model_with(e0) for e in self.envs[1:]])
         self.render_mode = e0.render_mode
         self.metadata = {**e0.metadata, "autoreset_mode": self._autoreset_mode}
         self.single_action_space = e0.action_space
@@ -162,7 +162,7 @@ class MMPhriVectorEnv(VectorEnv):
         self._obs = np.zeros((N, obs_size), dtype=np.float32)
         # the observation's final target (version 2): each row's, written at its reset; the
         # compiled rows write the entries before it
-        self._goal_size = e0._goal_size
+        self._goal_size = e0.goal_size
         self._goal = np.zeros((N, self._goal_size), dtype=np.float32)
         self._ready = False
 
@@ -232,9 +232,8 @@ class MMPhriVectorEnv(VectorEnv):
         self._obs[i] = obs
         if self._goal_size:
             self._goal[i] = obs[-self._goal_size:]
-        self._q[i], self._qd[i], self._ee[i], self._ee_vel[i] = env._q, env._qd, env._ee, env._ee_vel
-        self._target[i] = env._status.target
-        self._m[i], self._gamma[i] = env._last["manipulability"], env._last["gamma"]
+        (self._q[i], self._qd[i], self._ee[i], self._ee_vel[i], self._target[i], self._m[i],
+         self._gamma[i]) = env.row_state()
         self._progress[i] = 0.0
         self._steps[i] = 0
         self._elapsed[i] = 0
@@ -289,11 +288,8 @@ class MMPhriVectorEnv(VectorEnv):
         if self.engine is not None and self._ready:
             # mid-episode: the sub-envs take their state back from the rows, for their own steps
             for i, env in enumerate(envs):
-                env._q, env._qd = self._q[i].copy(), self._qd[i].copy()
-                env._ee, env._ee_vel = self._ee[i].copy(), self._ee_vel[i].copy()
-                env._progress, env._steps = float(self._progress[i]), int(self._steps[i])
-                if env._engine is not None:
-                    env._engine.bind(0)
+                env.adopt_row(self._q[i], self._qd[i], self._ee[i], self._ee_vel[i],
+                              self._progress[i], self._steps[i])
         self.engine = None
 
     # -- step -------------------------------------------------------------------------------------
@@ -473,7 +469,7 @@ class MMPhriVectorEnv(VectorEnv):
         comps = {name: terms[:, j] for j, name in enumerate(REWARD_NAMES)}
         if self.render_mode is not None:  # the drawn trace, as the single env's step extends it
             for j, i in enumerate(idx.tolist()):
-                envs[i]._trace.append(envs[i]._ee_point(ee[j]))
+                envs[i].extend_trace(ee[j])
         return values, comps, reward, success, unrecoverable
 
     def _step_objects(self, idx: np.ndarray, A: np.ndarray
@@ -483,7 +479,7 @@ class MMPhriVectorEnv(VectorEnv):
         envs = self.envs
         obs, infos, rewards = [], [], []
         for k, i in enumerate(idx.tolist()):
-            o, r, _, info = envs[i]._step_once(A[k])
+            o, r, _, info = envs[i].step_row(A[k])
             obs.append(o)
             infos.append(info)
             rewards.append(r)
