@@ -366,6 +366,7 @@ class MMPhriEnv(gym.Env):
         self._trace: deque[np.ndarray] = deque(maxlen=4000)
         self._count = np.zeros(1, dtype=np.int64)  # info["step"]'s cell (see _info)
         self._prev = np.zeros(1)  # the progress before a step, as the engine takes it
+        self._action_row = np.zeros((1, robot.n_task))  # the action, as the engine takes it
         self._last: dict[str, Any] = {}
         self._ready = False
         self.episode_info: dict[str, Any] | None = None  # set by reset (EPISODE_INFO_KEYS)
@@ -522,7 +523,7 @@ class MMPhriEnv(gym.Env):
         if self._engine is None:
             obs, reward, terminated, _, info = self._step_general(action)
             return obs, reward, terminated, info
-        # a float array goes in as it is (float32 is widened exactly in the kernel)
+        # a float array goes in as it is (float32 is widened exactly into the engine's row)
         if type(action) is np.ndarray and (action.dtype is _F64 or action.dtype is _F32):
             a = action
         else:
@@ -536,7 +537,9 @@ class MMPhriEnv(gym.Env):
             raise NonFiniteInputError(f"action contains NaN or inf: {a!r}")
         self._prev[0] = self._progress
         engine.q[0] = self._q  # the state the solve starts from is the env's
-        rows = engine.step(_ROW0, a.reshape(1, -1), self._prev)
+        row = self._action_row
+        row[0] = a
+        rows = engine.step(_ROW0, row, self._prev)
         lay = engine.layout
         c, b = rows.control[0], rows.state[0]
         code = int(rows.codes[0])

@@ -74,6 +74,8 @@ PYTHON_STAGES = {"ft_sensor": ("ft_sensor",), "admittance": ("admittance",),
                  "task": ("task",)}
 
 _SITE = mujoco.mjtObj.mjOBJ_SITE
+_F64 = np.dtype(np.float64)
+_NO_SLIPS = np.empty((1, 0))  # one row, no slip drawn (never written)
 _DUMMY_F = np.zeros(1)  # what an unused slot points at (never read: its shape is 0)
 _DUMMY_I = np.zeros(1, dtype=np.int64)
 
@@ -507,17 +509,22 @@ class StepEngine:
         envs = self.envs
         in_pass = self._plan_rows is not None and K < CHUNK and self.solve_in_pass
         plan = self._plan_rows if in_pass and self._plan_rows is not None else self._plan_batched
-        if self._draw:  # each row's own generator, in the reference path's order
+        if self._draw and K == 1:  # each row's own generator, in the reference path's order
+            noises = envs[int(idx[0])].sensor.draw_noise().reshape(1, -1)
+        elif self._draw:
             noises = np.array([envs[i].sensor.draw_noise() for i in idx.tolist()])
         else:
             noises = np.empty((K, 0))
         ctl = np.empty((K, lay.control_size))
         block = np.empty((K, lay.state_size))
         obs = np.empty((K, self._obs_len), dtype=np.float32)
-        codes = np.zeros(K, dtype=np.int64)
-        work = _Work(idx, np.ascontiguousarray(actions, dtype=np.float64), noises,
-                     np.empty((K, 0)), np.ascontiguousarray(prev, dtype=np.float64), ctl, block,
-                     obs, codes, None)
+        codes = np.empty(K, dtype=np.int64)
+        if actions.dtype is not _F64 or not actions.flags.c_contiguous:
+            actions = np.ascontiguousarray(actions, dtype=np.float64)
+        if prev.dtype is not _F64 or not prev.flags.c_contiguous:
+            prev = np.ascontiguousarray(prev, dtype=np.float64)
+        work = _Work(idx, actions, noises, _NO_SLIPS if K == 1 else np.empty((K, 0)), prev, ctl,
+                     block, obs, codes, None)
         dh, prismatic, base, tool, _, task_rows, m_rows, params, opts, qdot_max = self._res_arrays
         for start, stop, python in plan:
             if python is not None:
