@@ -161,6 +161,8 @@ def test_the_constructors_and_helpers_named_in_the_engine_issue_refuse_bad_input
         planar_arm_ik(robot, [0.5, 0.2, 0.1], 1.0)
     with pytest.raises(InvalidTypeError, match="phi must be a real number"):
         planar_arm_ik(robot, [0.5, 0.2], "up")
+    with pytest.raises(InvalidParameterError, match="needs the planar_2p3r robot"):
+        planar_arm_ik("planar", [0.5, 0.2], 1.0)
     with pytest.raises(InvalidTypeError, match="DH a must be a real number, got 'abc'"):
         DHJoint("revolute", a="abc")
     with pytest.raises(InvalidParameterError, match="DH d must be finite"):

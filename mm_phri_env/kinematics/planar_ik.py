@@ -38,8 +38,10 @@ def planar_arm_ik(
             the planar 2P3R.
         UnknownNameError: on an unknown elbow choice.
     """
-    if robot.name != "planar_2p3r":
-        raise InvalidParameterError(f"planar_arm_ik needs the planar_2p3r robot, got {robot.name}")
+    if not isinstance(robot, Robot) or robot.name != "planar_2p3r":
+        got = robot.name if isinstance(robot, Robot) else f"{robot!r:.60} ({type(robot).__name__})"
+        raise InvalidParameterError(
+            f"planar_arm_ik needs the planar_2p3r robot (planar_2p3r()), got {got}")
     if elbow not in ELBOWS:
         raise UnknownNameError("elbow", elbow, ELBOWS)
     l1, l2, l3 = (j.a for j in robot.chain.joints[2:])
