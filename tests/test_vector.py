@@ -357,7 +357,7 @@ def test_the_sub_envs_task_counters_follow_the_vector_steps_and_stay_their_own_i
         mine, theirs = sub.task, env.unwrapped.task
         assert (mine._step, mine._reached) == (theirs._step, theirs._reached) and mine._step == 60
         assert mine._speed == theirs._speed > 0.0
-        a, b = mine.status(vec.unwrapped._ee[i]), theirs.status(env.unwrapped._ee)
+        a, b = mine.status(sub.plant.ee_pose), theirs.status(env.unwrapped._ee)
         np.testing.assert_array_equal(a.target, b.target)
         assert (a.progress, a.success, a.lost, a.error, a.path_error) == (
             b.progress, b.success, b.lost, b.error, b.path_error)

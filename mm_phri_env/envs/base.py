@@ -631,24 +631,16 @@ class MMPhriEnv(gym.Env):
         self._ee_vel = self.plant.ee_velocity
 
     # -- the row a vector env keeps of this env -------------------------------------------------
-    def row_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
-                                 float, float]:
-        """The state a vector env's row keeps: q, q̇, ee pose, ee velocity, target, m, γ (copies)."""
-        last = self._last
-        return (self._q.copy(), self._qd.copy(), self._ee.copy(), self._ee_vel.copy(),
-                np.array(self._status.target, dtype=np.float64), float(last["manipulability"]),
-                float(last["gamma"]))
-
-    def adopt_row(self, q: np.ndarray, qd: np.ndarray, ee: np.ndarray, ee_vel: np.ndarray,
-                  progress: float, steps: int) -> None:
+    def adopt_row(self, progress: float, steps: int) -> None:
         """Take back the state a vector env's engine stepped this env to, mid-episode.
 
-        The components' own state (filter, admittance, base model, task counters) is already
-        theirs, updated in place by the engine; this is the env's own (q, q̇, pose, velocity,
-        progress, steps), after which the env steps on its own (:meth:`step_row`).
+        The components' own state (filter, admittance, base model, task counters) and the plant's
+        are already theirs, updated in place by the engine; this reads the env's own state off
+        the plant again (the engine's state stage reads the same values) and takes the
+        episode's ``progress`` and ``steps``, after which the env steps on its own
+        (:meth:`step_row`).
         """
-        self._q, self._qd = np.array(q, dtype=np.float64), np.array(qd, dtype=np.float64)
-        self._ee, self._ee_vel = np.array(ee, dtype=np.float64), np.array(ee_vel, dtype=np.float64)
+        self._read_plant()
         self._progress, self._steps = float(progress), int(steps)
         if self._engine is not None:
             self._engine.bind(0)

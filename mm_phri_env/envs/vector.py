@@ -145,14 +145,7 @@ class MMPhriVectorEnv(VectorEnv):
         #: The step engine over every sub-env's row, when they all run on it with one setting
         #: (chosen again at each reset); None: each sub-env takes its own step.
         self.engine: StepEngine | None = None
-        N, t, n = self.num_envs, self._t, self._n
-        self._q = np.zeros((N, n))
-        self._qd = np.zeros((N, n))
-        self._ee = np.zeros((N, 3 if self._planar else 7))
-        self._ee_vel = np.zeros((N, t))
-        self._target = np.zeros_like(self._ee)
-        self._m = np.zeros(N)
-        self._gamma = np.zeros(N)
+        N = self.num_envs
         self._progress = np.zeros(N)
         self._steps = np.zeros(N, dtype=np.int64)
         self._elapsed = np.zeros(N, dtype=np.int64)
@@ -232,8 +225,6 @@ class MMPhriVectorEnv(VectorEnv):
         self._obs[i] = obs
         if self._goal_size:
             self._goal[i] = obs[-self._goal_size:]
-        (self._q[i], self._qd[i], self._ee[i], self._ee_vel[i], self._target[i], self._m[i],
-         self._gamma[i]) = env.row_state()
         self._progress[i] = 0.0
         self._steps[i] = 0
         self._elapsed[i] = 0
@@ -288,8 +279,7 @@ class MMPhriVectorEnv(VectorEnv):
         if self.engine is not None and self._ready:
             # mid-episode: the sub-envs take their state back from the rows, for their own steps
             for i, env in enumerate(envs):
-                env.adopt_row(self._q[i], self._qd[i], self._ee[i], self._ee_vel[i],
-                              self._progress[i], self._steps[i])
+                env.adopt_row(self._progress[i], self._steps[i])
         self.engine = None
 
     # -- step -------------------------------------------------------------------------------------
@@ -448,16 +438,11 @@ class MMPhriVectorEnv(VectorEnv):
         reward, progress = block[:, lay.reward], block[:, lay.progress]
         success = (packed & 4) != 0
         unrecoverable = ((packed & 2) != 0) | ((packed & 1) == 0)
-        self._q[rows], self._qd[rows], self._ee[rows], self._ee_vel[rows] = q, qd, ee, ee_vel
-        self._target[rows] = target
         steps = self._steps[rows] + 1
         self._steps[rows] = steps
         self._progress[rows] = progress
         m, gamma, scale = ctl[:, lay.m], ctl[:, lay.gamma], ctl[:, lay.scale]
-        self._m[rows], self._gamma[rows] = m, gamma
-        self._obs[rows] = obs
-        if self._goal_size:
-            self._obs[rows, -self._goal_size:] = self._goal[rows]
+        self._obs[rows] = obs  # the final target's entries included (the engine holds them)
         values = {"manipulability": m, "gamma": gamma, "qdot": ctl[:, c_qdot], "q": q,
                   "q_velocity": qd, "ee_pose": ee, "ee_velocity": ee_vel, "target": target,
                   "tracking_error": err, "path_error": path_err, "progress": progress,
@@ -488,12 +473,8 @@ class MMPhriVectorEnv(VectorEnv):
                  for name, key in zip(REWARD_NAMES, REWARD_KEYS, strict=True)}
         rows = idx
         self._obs[rows] = np.array(obs)
-        self._q[rows], self._qd[rows] = values["q"], values["q_velocity"]
-        self._ee[rows], self._ee_vel[rows] = values["ee_pose"], values["ee_velocity"]
-        self._target[rows] = values["target"]
         self._steps[rows] = values["step"]
         self._progress[rows] = values["progress"]
-        self._m[rows], self._gamma[rows] = values["manipulability"], values["gamma"]
         return (values, comps, np.array(rewards, dtype=np.float64), values["is_success"],
                 values["unrecoverable"])
 
