@@ -350,32 +350,44 @@ def iter_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str,
     dt = float(base.envs[0].control_dt)
     segments = [np.asarray(info["reference"][i]["segment"]) for i in range(N)]
     references = [info["reference"][i] for i in range(N)]
-    store: dict[str, list[np.ndarray]] = {}  # name → blocks of (BLOCK, rows running, ...)
+    # every field of a step side by side in one float64 row per robot, so a step is one write:
+    # blocks of (BLOCK, rows running, columns); ``layout`` names each field's columns and shape
+    blocks: list[np.ndarray] = []
+    layout: list[tuple[str, bool, slice, tuple[int, ...]]] = []  # name, is a reward term, ...
 
-    def row(blocks: list[np.ndarray], i: int, T: int) -> np.ndarray:
+    def row(i: int, T: int) -> np.ndarray:
         # row i ran in every block up to step T's, each holding it at its own place
         return np.concatenate([b[:, slots[j][i]] for j, b in enumerate(blocks[: -(-T // BLOCK)])])[:T]
 
     def log_of(i: int) -> EpisodeLog:  # row i's log, cut out of the blocks once its episode ended
         T = int(steps[i])
-        return _log({name: row(blocks, i, T) for name, blocks in store.items()},
-                    {name: row(blocks, i, T) for name, blocks in comps.items()},
-                    base.robot, dt, seeds[i], outcome[i], segments[i], metas[i], references[i])
+        table = row(i, T)
+        fields: dict[str, np.ndarray] = {}
+        terms: dict[str, np.ndarray] = {}
+        for name, term, cols, shape in layout:
+            (terms if term else fields)[name] = table[:, cols].reshape(T, *shape)
+        return _log(fields, terms, base.robot, dt, seeds[i], outcome[i], segments[i], metas[i],
+                    references[i])
 
-    comps: dict[str, list[np.ndarray]] = {}
     # block b holds the rows running at its first step, in order: slots[b][i] is row i's place
     # in it (−1: ended before the block began); rows ended since then keep their place
     slots: list[np.ndarray] = []
     where: Any = ALL  # the places of the rows stepped at this step, in the current block
 
-    def keep(target: dict[str, list[np.ndarray]], name: str, k: int, value: Any) -> None:
-        v = np.asarray(value)  # the rows stepped at step k, in order
-        blocks = target.get(name)
-        if blocks is None:
-            blocks = target[name] = []
+    def keep(k: int, parts: list[tuple[str, bool, Any]]) -> None:
+        # the rows stepped at step k, in order: every field's values as one (rows, columns) write
+        arrays = [np.asarray(v, dtype=np.float64) for _, _, v in parts]
+        if not layout:
+            c = 0
+            for (name, term, _), a in zip(parts, arrays, strict=True):
+                size = int(np.prod(a.shape[1:], dtype=np.int64))
+                layout.append((name, term, slice(c, c + size), a.shape[1:]))
+                c += size
         if k // BLOCK == len(blocks):
-            blocks.append(np.zeros((BLOCK, width, *v.shape[1:])))
-        blocks[k // BLOCK][k % BLOCK, where] = v
+            blocks.append(np.zeros((BLOCK, width, layout[-1][2].stop)))
+        K = arrays[0].shape[0]
+        blocks[k // BLOCK][k % BLOCK, where] = np.concatenate(
+            [a.reshape(K, -1) for a in arrays], axis=1)
 
     # the vector env's own lean step where nothing wraps it (the same step, without Gymnasium's
     # info: tested equal), else the public one
@@ -400,8 +412,10 @@ def iter_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str,
         else:
             where = slots[-1][rows]
         actions = np.asarray(operator.act(obs, seen), dtype=np.float64)
-        for name, key in _START_FIELDS.items():  # the state at the step's start: the last info's
-            keep(store, name, k, seen[key] if rows is ALL else seen[key][rows])
+        # the state at the step's start: the last info's
+        parts: list[tuple[str, bool, Any]] = [
+            (name, False, seen[key] if rows is ALL else seen[key][rows])
+            for name, key in _START_FIELDS.items()]
         active = None if rows is ALL else live
         if lean:
             obs, reward, terminated, truncated, _, values, terms = base.step_rows(actions, active)
@@ -412,11 +426,10 @@ def iter_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str,
                       if not key.startswith("_") and key not in R.REWARD_KEYS}
             terms = {name: value if rows is ALL else value[rows]
                      for name, value in R.components(step_info).items()}
-        for name, key in _STEP_FIELDS.items():
-            keep(store, name, k, values[key])
-        keep(store, "reward", k, reward if rows is ALL else reward[rows])
-        for name, value in terms.items():
-            keep(comps, name, k, value)
+        parts += [(name, False, values[key]) for name, key in _STEP_FIELDS.items()]
+        parts.append(("reward", False, reward if rows is ALL else reward[rows]))
+        parts += [(name, True, value) for name, value in terms.items()]
+        keep(k, parts)
         if k == 0:  # from now on the operator reads each row's latest step info, kept in place
             seen = {key: np.array(value) for key, value in values.items()}
         elif rows is ALL and lean:  # the lean step's arrays are fresh every step: kept as they are
