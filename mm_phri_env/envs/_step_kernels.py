@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import carray, njit, types
+from numba import carray, literal_unroll, njit, types
 from numba.extending import intrinsic
 
 from mm_phri_env.control.admittance import advance_kernel
@@ -115,6 +115,15 @@ def _f2(addr, rows, cols):  # pragma: no cover - compiled
 def _i1(addr, n):  # pragma: no cover - compiled
     """The int64 array of ``n`` at ``addr``."""
     return carray(_i64_ptr(addr), (n,))
+
+
+@njit(cache=True)
+def addresses(arrays, out):  # pragma: no cover - compiled
+    """The data addresses of ``arrays`` (a tuple of arrays) into ``out``, in order (one call)."""
+    i = 0
+    for a in literal_unroll(arrays):
+        out[i] = a.ctypes.data
+        i += 1
 
 
 @njit(cache=True, nogil=True)

@@ -74,7 +74,7 @@ PYTHON_STAGES = {"ft_sensor": ("ft_sensor",), "admittance": ("admittance",),
                  "task": ("task",)}
 
 _SITE = mujoco.mjtObj.mjOBJ_SITE
-_F64 = np.dtype(np.float64)
+_F64, _I64 = np.dtype(np.float64), np.dtype(np.int64)
 _NO_SLIPS = np.empty((1, 0))  # one row, no slip drawn (never written)
 _DUMMY_F = np.zeros(1)  # what an unused slot points at (never read: its shape is 0)
 _DUMMY_I = np.zeros(1, dtype=np.int64)
@@ -260,13 +260,21 @@ def engine_settings(env: MMPhriEnv) -> EngineSettings:
 
 
 def same_settings(a: Any, b: Any) -> bool:
-    """Whether two settings (nested tuples of arrays, numbers, strings and types) are equal."""
+    """Whether two settings (nested tuples of arrays, numbers, strings and types) are equal.
+
+    Arrays compare bit for bit (their dtype, shape and bytes): settings that differ only in the
+    sign of a zero count as different, so such rows step apart, never wrongly together.
+    """
     if isinstance(a, tuple | list):
-        return (isinstance(b, tuple | list) and len(a) == len(b)
-                and all(same_settings(x, y) for x, y in zip(a, b, strict=True)))
+        if not (isinstance(b, tuple | list) and len(a) == len(b)):
+            return False
+        for x, y in zip(a, b, strict=True):
+            if not same_settings(x, y):
+                return False
+        return True
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
         return (isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and a.shape == b.shape
-                and bool(np.array_equal(a, b, equal_nan=a.dtype.kind == "f")))
+                and a.dtype == b.dtype and a.tobytes() == b.tobytes())
     return bool(a == b)
 
 
@@ -378,7 +386,7 @@ class StepEngine:
         self._plan_rows = _plan(python, slip, self._draw_slips) if self._compiled_res else None
         self._plan_batched = _plan({**python, SK.S_SOLVE: self._solve}, slip, self._draw_slips)
         #: Whether the sensor draws noise (a caller refuses a non-finite action before the draw).
-        self.noisy = bool(np.any(s.noise_std > 0))
+        self.noisy = bool(s.noise_std.any())  # the standard deviations are >= 0 (checked)
         self._draw = self.noisy and "ft_sensor" not in py  # the engine draws it (else the sensor)
         self._res_arrays = self._resolver_arrays()
 
@@ -405,7 +413,9 @@ class StepEngine:
         """
         env = self.envs[i]
         s = engine_settings(env)
-        if not same_settings(tuple(s), tuple(self.settings)):
+        if len(self.envs) == 1:
+            self._apply(s)
+        elif not same_settings(tuple(s), tuple(self.settings)):
             if len(self.envs) > 1:
                 self._bound[i] = False
                 self._ready = False
@@ -440,11 +450,12 @@ class StepEngine:
                     buf.qvel, buf.site_xpos, buf.site_xmat, buf.xipos, buf.sensordata,
                     buf.xfrc_applied, buf.ctrl, buf.body_quat, t_pos, t_pose, speed)
         i_arrays = (t_corner, counts)
-        row = self._addr[i]
         for slot, a in enumerate(f_arrays):
-            row[slot] = _address(a, np.float64, SK.SLOT_NAMES[slot])
+            _check_addressable(a, _F64, SK.SLOT_NAMES[slot])
         for slot, a in enumerate(i_arrays, start=len(f_arrays)):
-            row[slot] = _address(a, np.int64, SK.SLOT_NAMES[slot])
+            _check_addressable(a, _I64, SK.SLOT_NAMES[slot])
+        row = self._addr[i]
+        SK.addresses((*f_arrays, *i_arrays), row)  # the slots in SLOT_NAMES' order
         row[SK.A_MODEL], row[SK.A_DATA] = buf.model_address, buf.data_address
         self._path_len[i] = m
         pk = plant.kernel_settings()
@@ -662,12 +673,17 @@ class _Work:
         self.ctl, self.block, self.obs, self.codes, self.statuses = ctl, block, obs, codes, statuses
 
 
-def _address(a: np.ndarray, dtype: Any, name: str) -> int:
-    """The address of ``a``'s data, refused unless it is a C-contiguous array of ``dtype``."""
-    if not (isinstance(a, np.ndarray) and a.dtype == dtype and a.flags.c_contiguous):
+def _check_addressable(a: Any, dtype: np.dtype, name: str) -> None:
+    """Refuse ``a`` for an address slot unless it is a C-contiguous array of ``dtype``."""
+    if not (type(a) is np.ndarray and a.dtype == dtype and a.flags.c_contiguous):
         raise MMPhriError(
-            f"the engine's {name!r} slot needs a C-contiguous {np.dtype(dtype).name} array, got "
+            f"the engine's {name!r} slot needs a C-contiguous {dtype.name} array, got "
             f"{type(a).__name__} {getattr(a, 'dtype', '')} {getattr(a, 'shape', '')}")
+
+
+def _address(a: Any, dtype: Any, name: str) -> int:
+    """The address of ``a``'s data, refused unless it is a C-contiguous array of ``dtype``."""
+    _check_addressable(a, np.dtype(dtype), name)
     return int(a.ctypes.data)
 
 
