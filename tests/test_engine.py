@@ -490,3 +490,103 @@ def test_one_row_and_many_rows_of_the_engine_step_alike_with_a_task_of_ones_own(
             np.testing.assert_array_equal(obs[i], o)
             assert rew[i] == r and term[i] == t
             np.testing.assert_array_equal(info["target"][i], inf["target"])
+
+
+def test_rows_whose_resolvers_differ_in_their_settings_are_not_solved_with_one_of_them():
+    # a compiled resolver's parameters are part of the rows' settings: sub-envs whose resolvers
+    # differ step each on its own, so every row equals its single env
+    from mm_phri_env.kinematics import planar_2p3r
+
+    kw = {"task": "random-reach"}
+    vec = gym.make_vec(PLANAR, num_envs=2, vectorization_mode="vector_entry_point", **kw).unwrapped
+    singles = [gym.make(PLANAR, **kw).unwrapped for _ in range(2)]
+    for env in (vec.envs[1], singles[1]):
+        env.resolver = make_resolver("pg-exp1", planar_2p3r(), secondary_gain=5.0)
+    vec.reset(seed=[1, 2])
+    for i, env in enumerate(singles):
+        env.reset(seed=1 + i)
+    assert vec.engine is None  # not one engine for both
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        a = rng.uniform(-1, 1, (2, 3))
+        obs = vec.step(a)[0]
+        for i, env in enumerate(singles):
+            np.testing.assert_array_equal(obs[i], env.step(a[i])[0])
+
+
+def test_the_engine_draws_the_noise_when_the_sensor_does():
+    # the sensor's own flag decides whether it draws; changing its noise between episodes must
+    # not make the engine draw where the sensor does not (the generator's stream would shift)
+    for start, new in ((1.0, 0.0), (0.0, 1.0)):
+        outs = []
+        for compiled in (True, False):
+            env = gym.make(PLANAR, task="random-reach", sensor_noise=start, compiled=compiled,
+                           base_model={"kind": "lagged", "slip_std": 0.1}).unwrapped
+            env.reset(seed=0)
+            env.sensor.noise_std = np.full(3, new)
+            env.reset(seed=1)
+            run = [env.step(np.full(3, 0.4))[0] for _ in range(10)]
+            env.reset()
+            outs.append((np.array(run), env.episode_info["reference"]["pose"][-1]))
+        np.testing.assert_array_equal(outs[0][0], outs[1][0])
+        np.testing.assert_array_equal(outs[0][1], outs[1][1])
+
+
+def test_a_task_whose_path_is_float32_runs_on_the_engine():
+    class Float32Reach(RandomReachTask):
+        def _draw(self, robot, control_dt, rng):
+            q, ref = super()._draw(robot, control_dt, rng)
+            return q, ref._replace(pose=ref.pose.astype(np.float32))
+
+    outs = []
+    for compiled in (True, False):
+        env = gym.make(PLANAR, task=Float32Reach(), compiled=compiled).unwrapped
+        env.reset(seed=2)
+        outs.append(np.array([env.step(np.full(3, 0.3))[0] for _ in range(10)]))
+    np.testing.assert_array_equal(outs[0], outs[1])
+
+
+def test_a_copied_vector_env_steps_on_after_a_setting_changed_mid_episode():
+    import copy
+
+    kw = {"task": "random-reach", "base_model": {"kind": "lagged", "slip_std": 0.3},
+          "sensor_noise": 1.0}
+    vec = gym.make_vec(PLANAR, num_envs=2, vectorization_mode="vector_entry_point", **kw).unwrapped
+    vec.reset(seed=1)
+    for _ in range(3):
+        vec.step(np.full((2, 3), 0.5))
+    vec.envs[1].plant.base_model.slip_std = 0.0  # read at the next reset, by both
+    twin = copy.deepcopy(vec)
+    for _ in range(3):
+        np.testing.assert_array_equal(twin.step(np.full((2, 3), 0.5))[0],
+                                      vec.step(np.full((2, 3), 0.5))[0])
+
+
+def test_a_refused_solve_leaves_every_row_alike_whether_solved_in_the_pass_or_batched():
+    kw = {"task": "random-reach", "resolver_kwargs": {"limit_speed": False},
+          "wrench_scale": np.full(3, 1e308), "admittance": {"mass": [1e-3] * 3, "damping": [1.0] * 3}}
+    states = []
+    for in_pass in (True, False):
+        vec = gym.make_vec(PLANAR, num_envs=3, vectorization_mode="vector_entry_point",
+                           **kw).unwrapped
+        vec.reset(seed=0)
+        vec.engine.solve_in_pass = in_pass
+        a = np.full((3, 3), 1e-300)
+        a[0] = 1.0  # row 0's joint speeds do not fit in a float
+        with pytest.raises(NonFiniteInputError, match="do not fit in a float"):
+            vec.step(a)
+        states.append([(e.sensor._state.copy(), e.admittance.velocity.copy(),
+                        e.plant.data.qpos.copy()) for e in vec.envs])
+    for one, other in zip(*states, strict=True):
+        for x, y in zip(one, other, strict=True):
+            np.testing.assert_array_equal(x, y)
+    assert np.abs(states[0][2][0]).max() > 0  # row 2's controllers advanced, as batched
+
+
+def test_components_built_for_another_robot_are_refused_by_name():
+    from mm_phri_env.exceptions import InvalidShapeError
+
+    env = gym.make(PLANAR).unwrapped
+    env.sensor = ForceTorqueSensor(1, env.control_dt)
+    with pytest.raises(InvalidShapeError, match=r"the sensor's bias must have shape \(3,\)"):
+        env.reset(seed=0)

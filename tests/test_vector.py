@@ -353,7 +353,7 @@ def test_the_sub_envs_task_counters_follow_the_vector_steps_and_stay_their_own_i
         vec.step(a)
         for i, env in enumerate(singles):
             env.step(a[i])
-    for i, (sub, env) in enumerate(zip(vec.unwrapped.envs, singles, strict=True)):
+    for sub, env in zip(vec.unwrapped.envs, singles, strict=True):
         mine, theirs = sub.task, env.unwrapped.task
         assert (mine._step, mine._reached) == (theirs._step, theirs._reached) and mine._step == 60
         assert mine._speed == theirs._speed > 0.0

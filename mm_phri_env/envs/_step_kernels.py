@@ -314,9 +314,10 @@ def run_rows(start, stop, idx, actions, noises, slips, prev, addr, path_len, siz
     ``path_len``, ``q`` (the joint positions the solve takes; the state stage writes them),
     ``obs64``, ``quats`` and ``vel6s``. ``sizes``, ``fstat``, ``istat``, ``reals`` and the
     resolver's arrays (``dh`` … ``qdot_max``: :meth:`KernelResolver.kernel_arrays`) are what
-    every row shares. The stages before the drive run for every row first, then the others
-    row by row, so a refused solve (the row k returned, its reason in ``codes[k]``) leaves
-    every row undriven. ``codes[k]`` gets the finish stage's ``4 · success + 2 · lost + inside``.
+    every row shares. Every row's control stages run first, then every row's solve, then the
+    other stages row by row, so a refused solve (the row k returned, its reason in
+    ``codes[k]``) leaves every row's controllers advanced and no row driven, as the batched
+    solve's refusal does. ``codes[k]`` gets the finish stage's ``4 · success + 2 · lost + inside``.
     """
     n = qpos_adr.shape[0]
     t = actions.shape[1]
@@ -338,30 +339,31 @@ def run_rows(start, stop, idx, actions, noises, slips, prev, addr, path_len, siz
                 if not np.isfinite(actions[k, j]):
                     codes[k] = NONFINITE_ACTION
                     return k
-    for k in range(idx.shape[0] if start < S_DRIVE else 0):
+    for k in range(idx.shape[0] if start < S_SOLVE else 0):
         i = idx[k]
         a = addr[i]
-        c = ctl[k]
-        if start < S_SOLVE:
-            control_stage(actions[k], noises[k], _f1(a[A_TARE], sizes[Z_NTARE]),
-                          _f1(a[A_FILT], t), _f1(a[A_ADM_X], t), _f1(a[A_ADM_V], t), c, start,
-                          stop, n, fstat, istat, _f2(a[A_SITE_XPOS], nsite, 3),
-                          _f2(a[A_XIPOS], nbody, 3), _f2(a[A_SITE_XMAT], nsite, 9),
-                          _f1(a[A_SENSORDATA], sizes[Z_NSENSOR]), _f2(a[A_XFRC], nbody, 6))
-        if start <= S_SOLVE < stop:  # Resolver.solve's kernels, the safe-scale solve included
-            X = c[4 * t:5 * t].reshape((1, t))
-            S = c[5 * t:5 * t + 3 * n + 3].reshape((1, 3 * n + 3))
-            Q = q[i:i + 1]
-            bad = K.solve_batch(dh, prismatic, base, tool, n_p, task_rows, m_rows, Q, X, params,
-                                opts, qdot_max, S)
-            if bad == -2:
-                if K.solve_scaled_batch(dh, prismatic, base, tool, n_p, task_rows, m_rows, Q, X,
-                                        params, opts, qdot_max, S) == K.UNFIT:
-                    codes[k] = SOLVE_UNFIT
-                    return k
-            elif bad >= 0:
-                codes[k] = SOLVE_NONFINITE
+        control_stage(actions[k], noises[k], _f1(a[A_TARE], sizes[Z_NTARE]), _f1(a[A_FILT], t),
+                      _f1(a[A_ADM_X], t), _f1(a[A_ADM_V], t), ctl[k], start, stop, n, fstat,
+                      istat, _f2(a[A_SITE_XPOS], nsite, 3), _f2(a[A_XIPOS], nbody, 3),
+                      _f2(a[A_SITE_XMAT], nsite, 9), _f1(a[A_SENSORDATA], sizes[Z_NSENSOR]),
+                      _f2(a[A_XFRC], nbody, 6))
+    # every row's solve after every row's control stages, as one batched solve leaves them
+    for k in range(idx.shape[0] if start <= S_SOLVE < stop else 0):
+        i = idx[k]
+        c = ctl[k]  # Resolver.solve's kernels, the safe-scale solve included
+        X = c[4 * t:5 * t].reshape((1, t))
+        S = c[5 * t:5 * t + 3 * n + 3].reshape((1, 3 * n + 3))
+        Q = q[i:i + 1]
+        bad = K.solve_batch(dh, prismatic, base, tool, n_p, task_rows, m_rows, Q, X, params, opts,
+                            qdot_max, S)
+        if bad == -2:
+            if K.solve_scaled_batch(dh, prismatic, base, tool, n_p, task_rows, m_rows, Q, X,
+                                    params, opts, qdot_max, S) == K.UNFIT:
+                codes[k] = SOLVE_UNFIT
                 return k
+        elif bad >= 0:
+            codes[k] = SOLVE_NONFINITE
+            return k
     for k in range(idx.shape[0] if stop > S_DRIVE else 0):
         i = idx[k]
         a = addr[i]

@@ -44,12 +44,12 @@ from mm_phri_env.control.admittance import AdmittanceController
 from mm_phri_env.control.ft_sensor import ForceTorqueSensor
 from mm_phri_env.envs import _step_kernels as SK
 from mm_phri_env.envs.observation import goal_observation, goal_size
-from mm_phri_env.exceptions import MMPhriError, NonFiniteInputError
+from mm_phri_env.exceptions import InvalidShapeError, MMPhriError, NonFiniteInputError
 from mm_phri_env.redundancy import KernelResolver, make_resolver
 from mm_phri_env.redundancy._soa_kernels import CHUNK
 from mm_phri_env.redundancy.base import UNFIT_MESSAGE
 from mm_phri_env.sim import _mujoco_calls
-from mm_phri_env.sim.base_models import LAGGED_KIND
+from mm_phri_env.sim.base_models import LAGGED_KIND, SWERVE_KIND
 from mm_phri_env.sim.mobile_ur10e_plant import MobileUR10ePlant
 from mm_phri_env.sim.mujoco_plant import MujocoPlant, PlanarPlant
 from mm_phri_env.tasks import Task
@@ -213,9 +213,10 @@ class EngineSettings(NamedTuple):
     look_ahead: int
     base_kind: int
     slip: bool
-    noise_std: np.ndarray
+    noisy: bool
     python_stages: tuple[str, ...]
     resolver: type
+    resolver_state: tuple[np.ndarray, ...]
 
 
 def engine_settings(env: MMPhriEnv) -> EngineSettings:
@@ -235,6 +236,7 @@ def engine_settings(env: MMPhriEnv) -> EngineSettings:
         lag_alpha, slip_std = bk.lag_alpha, bk.slip_std
         sw_rows, sw_params = bk.swerve_rows, bk.swerve_params
     sensor, adm = env.sensor, env.admittance
+    _check_sizes(env, pk)
     fstat, istat = SK.pack_settings(
         np.array(env.wrench_scale, dtype=np.float64), pk.weight,
         np.array(sensor.bias, dtype=np.float64), adm.kernel_settings(), sw_params, pk.ctrl_lower,
@@ -250,13 +252,36 @@ def engine_settings(env: MMPhriEnv) -> EngineSettings:
     reals = np.array([robot.manipulability_scale, PLANAR_OVERLAY_HEIGHT, tol2, tol, settle, lost],
                      dtype=np.float64)
     w = env.weights
+    resolver: Any = env.resolver
+    # a compiled resolver's parameters (rows solved with one resolver must agree on them)
+    state = (tuple(np.array(a) for a in resolver.kernel_arrays()[7:])
+             if compiled_resolver(resolver) else ())
     return EngineSettings(
         fstat, istat, reals, np.ascontiguousarray(sw_rows, dtype=np.float64), pk.qpos_adr,
         pk.dof_adr, pk.vel_rows,
         np.array([w.progress, w.completion, w.platform, w.manipulability, w.effort]),
         np.array(robot.q_lower, dtype=np.float64), np.array(robot.q_upper, dtype=np.float64),
         0 if tk is None else int(tk.look_ahead), kind, kind == LAGGED_KIND and slip_std != 0.0,
-        np.array(sensor.noise_std, dtype=np.float64), python_stages(env), type(env.resolver))
+        bool(sensor.noisy), python_stages(env), type(resolver), state)
+
+
+def _check_sizes(env: MMPhriEnv, pk: Any) -> None:
+    """Refuse components whose settings do not have the robot's sizes (they would be misread).
+
+    Raises:
+        InvalidShapeError: naming the component, its size and the robot's.
+    """
+    t, n = env.robot.n_task, env.robot.n
+    sensor, adm = env.sensor, env.admittance
+    for what, shape, want in (("the wrench scale", np.shape(env.wrench_scale), (t,)),
+                              ("the sensor's bias", np.shape(sensor.bias), (t,)),
+                              ("the sensor's noise", np.shape(sensor.noise_std), (t,)),
+                              ("the admittance's axes", (adm.n,), (t,)),
+                              ("the servos' limits", pk.ctrl_lower.shape, (n,))):
+        if shape != want:
+            raise InvalidShapeError(
+                f"{what} must have shape {want} (the robot's {t} task axes, {n} joints), got "
+                f"{shape}: build the component for {env.robot.name}")
 
 
 def same_settings(a: Any, b: Any) -> bool:
@@ -386,7 +411,7 @@ class StepEngine:
         self._plan_rows = _plan(python, slip, self._draw_slips) if self._compiled_res else None
         self._plan_batched = _plan({**python, SK.S_SOLVE: self._solve}, slip, self._draw_slips)
         #: Whether the sensor draws noise (a caller refuses a non-finite action before the draw).
-        self.noisy = bool(s.noise_std.any())  # the standard deviations are >= 0 (checked)
+        self.noisy = s.noisy
         self._draw = self.noisy and "ft_sensor" not in py  # the engine draws it (else the sensor)
         self._res_arrays = self._resolver_arrays()
 
@@ -416,11 +441,22 @@ class StepEngine:
         if len(self.envs) == 1:
             self._apply(s)
         elif not same_settings(tuple(s), tuple(self.settings)):
-            if len(self.envs) > 1:
-                self._bound[i] = False
-                self._ready = False
-                return False
-            self._apply(s)
+            self._bound[i] = False
+            self._ready = False
+            return False
+        self._bind_arrays(i)
+        return True
+
+    def _bind_arrays(self, i: int) -> None:
+        """Take row ``i``'s arrays under the engine's settings (checked, then written).
+
+        Raises:
+            InvalidShapeError: on a component state or MuJoCo buffer of another shape than the
+                engine's kernels view (named), before the row's addresses change.
+        """
+        env = self.envs[i]
+        self._bound[i] = False
+        self._ready = False
         plant: Any = env.plant
         n_p = self._np
         py = set(self.python_stages)
@@ -454,10 +490,7 @@ class StepEngine:
             _check_addressable(a, _F64, SK.SLOT_NAMES[slot])
         for slot, a in enumerate(i_arrays, start=len(f_arrays)):
             _check_addressable(a, _I64, SK.SLOT_NAMES[slot])
-        row = self._addr[i]
-        SK.addresses((*f_arrays, *i_arrays), row)  # the slots in SLOT_NAMES' order
-        row[SK.A_MODEL], row[SK.A_DATA] = buf.model_address, buf.data_address
-        self._path_len[i] = m
+        self._check_shapes(py, f_arrays, i_arrays, m)
         pk = plant.kernel_settings()
         own_base = "base_model" not in py
         sizes = np.array([
@@ -471,9 +504,11 @@ class StepEngine:
                 f"row {i}'s MuJoCo model or component states differ in shape from the other rows' "
                 f"({dict(zip(SK.SIZE_NAMES, sizes.tolist(), strict=True))} against "
                 f"{dict(zip(SK.SIZE_NAMES, self._sizes.tolist(), strict=True))})")
+        row = self._addr[i]
+        SK.addresses((*f_arrays, *i_arrays), row)  # the slots in SLOT_NAMES' order
+        row[SK.A_MODEL], row[SK.A_DATA] = buf.model_address, buf.data_address
+        self._path_len[i] = m
         self._sizes[:] = sizes
-        if buf.body_quat.shape[0] != buf.xipos.shape[0]:
-            raise MMPhriError("the model's body_quat and xipos have different body counts")
         if i == 0:  # the resolver every row's solve runs (its arrays hold its current settings)
             self._res_arrays = self._resolver_arrays()
         self._keep[i] = (f_arrays, i_arrays, plant.model, plant.data)
@@ -485,7 +520,41 @@ class StepEngine:
             self._obs64[i, -self._goal:] = goal_observation(self._planar, ref.pose[-1])
         self._bound[i] = True
         self._ready = bool(self._bound.all())
-        return True
+
+    def _check_shapes(self, py: set[str], f_arrays: tuple[np.ndarray, ...],
+                      i_arrays: tuple[np.ndarray, ...], m: int) -> None:
+        """Refuse a row whose arrays have other shapes than the kernels view them with."""
+        t, n_p, L = self._t, self._np, 3 if self._planar else 7
+        d = 2 if self._planar else 3
+        (filt, adm_x, adm_v, lag, steer, wheel, heading, tare, visual, qpos, qvel, site_xpos,
+         site_xmat, xipos, sensordata, xfrc, ctrl, body_quat, t_pos, t_pose, speed) = f_arrays
+        t_corner, counts = i_arrays
+        nbody, nsite = xipos.shape[0], site_xpos.shape[0]
+        s = self.settings
+        nw = int(s.sw_rows.shape[0])
+        want: list[tuple[str, np.ndarray, tuple[int, ...]]] = [
+            ("site_xpos", site_xpos, (nsite, 3)), ("site_xmat", site_xmat, (nsite, 9)),
+            ("xipos", xipos, (nbody, 3)), ("xfrc_applied", xfrc, (nbody, 6)),
+            ("body_quat", body_quat, (nbody, 4))]
+        if "ft_sensor" not in py:
+            want.append(("the sensor's filter", filt, (t,)))
+        if "admittance" not in py:
+            want += [("the admittance's position", adm_x, (t,)),
+                     ("the admittance's velocity", adm_v, (t,))]
+        if s.base_kind == LAGGED_KIND:
+            want.append(("the lag state", lag, (n_p,)))
+        elif s.base_kind == SWERVE_KIND:
+            want += [("the steering angles", steer, (nw,)), ("the wheel speeds", wheel, (nw,)),
+                     ("the heading cell", heading, (1,))]
+        if "task" not in py:
+            want += [("the path's positions", t_pos, (m, d)), ("the path", t_pose, (m, L)),
+                     ("the path's corners", t_corner, (m,)), ("the task's counters", counts, (2,)),
+                     ("the task's speed cell", speed, (1,))]
+        for what, a, shape in want:
+            if a.shape != shape:
+                raise InvalidShapeError(
+                    f"{what} has shape {a.shape}, the engine's kernels view it as {shape}")
+        del tare, visual, qpos, qvel, sensordata, ctrl
 
     # -- copies: addresses belong to one process's arrays; a copy binds its own ------------------
     def __getstate__(self) -> dict[str, Any]:
@@ -510,10 +579,9 @@ class StepEngine:
                 sensor is noisy, check before, as the noise is drawn first), or the resolver's
                 refusal (before any row is driven).
         """
-        if not self._ready:  # after a copy, or a row not bound yet
+        if not self._ready:  # after a copy: the same settings, the copy's own arrays
             for i in np.flatnonzero(~self._bound).tolist():
-                if not self.bind(i):
-                    raise MMPhriError(f"row {i}'s settings differ from the engine's rows'")
+                self._bind_arrays(i)
         K = idx.shape[0]
         s = self.settings
         lay = self.layout
@@ -572,8 +640,12 @@ class StepEngine:
                 np.ascontiguousarray(self.q[idx]), np.ascontiguousarray(ctl[:, lay.xdot]))
         elif len(self.envs) == 1:  # one row: the solve of one sample, as the reference path's
             put_solution(ctl[0], resolver.solve(self.q[0].copy(), ctl[0, lay.xdot].copy()), lay)
-        else:
+        elif all(self.envs[i].resolver is resolver for i in idx.tolist()):  # one batched solve
             put_solution(ctl, resolver.solve(self.q[idx], ctl[:, lay.xdot]), lay)
+        else:  # resolvers of one's own, one per row (their settings cannot be compared)
+            for k, i in enumerate(idx.tolist()):
+                own = self.envs[i].resolver
+                put_solution(ctl[k], own.solve(self.q[i].copy(), ctl[k, lay.xdot].copy()), lay)
 
     def _draw_slips(self, w: _Work) -> None:
         """The lagged base's slip, from each row's own generator, after the solve."""

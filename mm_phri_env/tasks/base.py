@@ -250,7 +250,8 @@ class Task(ABC):
         """The episode's path and the tolerances for the compiled step (after :meth:`reset`)."""
         ref = self.reference
         assert ref is not None, "reset() first"
-        return TaskKernel(self._pos, np.ascontiguousarray(self._corner, dtype=np.int64),
+        return TaskKernel(np.ascontiguousarray(self._pos, dtype=np.float64),
+                          np.ascontiguousarray(self._corner, dtype=np.int64),
                           np.ascontiguousarray(ref.pose, dtype=np.float64), float(self._tol2),
                           np.array([self.tolerance, self.settle_speed], dtype=np.float64),
                           float(self.lost_distance), _LOOK_AHEAD)
