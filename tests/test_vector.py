@@ -209,6 +209,18 @@ class _DoublingSensor(ForceTorqueSensor):
         return 2.0 * super().step_unchecked(wrench)
 
 
+def _steps_alike(vec, singles, rng, steps=30):
+    """Step ``vec`` and its ``singles`` under the same random actions; every row as its single."""
+    for _ in range(steps):
+        a = rng.uniform(-1, 1, (len(singles), 3))
+        obs, rew, *_, info = vec.step(a)
+        for i, single in enumerate(singles):
+            o, r, *_, inf = single.step(a[i])
+            np.testing.assert_array_equal(obs[i], o)
+            assert rew[i] == r
+            np.testing.assert_array_equal(info["sensed_wrench"][i], inf["sensed_wrench"])
+
+
 def test_a_sensor_of_your_own_is_used_by_the_single_env_and_the_vector_env():
     env = gym.make("mm_phri_env/PlanarMM-v0", task="random-reach").unwrapped
     env.sensor = _DoublingSensor(3, env.control_dt)
@@ -227,14 +239,7 @@ def test_a_sensor_of_your_own_is_used_by_the_single_env_and_the_vector_env():
     env.reset(seed=1)
     plain.reset(seed=0)
     rng = np.random.default_rng(4)
-    for _ in range(30):
-        a = rng.uniform(-1, 1, (2, 3))
-        obs, rew, *_, info = vec.step(a)
-        for i, single in enumerate(singles):
-            o, r, *_, inf = single.step(a[i])
-            np.testing.assert_array_equal(obs[i], o)
-            assert rew[i] == r
-            np.testing.assert_array_equal(info["sensed_wrench"][i], inf["sensed_wrench"])
+    _steps_alike(vec, singles, rng)
     # the sensor swapped back at a reset: one engine over the rows again
     vec.envs[1].sensor = ForceTorqueSensor(3, env.control_dt)
     vec.reset(seed=0)
@@ -248,14 +253,7 @@ def test_a_sensor_of_your_own_is_used_by_the_single_env_and_the_vector_env():
     plain.sensor = _DoublingSensor(3, env.control_dt)
     env.reset(seed=1)
     plain.reset(seed=0)
-    for _ in range(30):
-        a = rng.uniform(-1, 1, (2, 3))
-        obs, rew, *_, info = vec.step(a)
-        for i, single in enumerate(singles):
-            o, r, *_, inf = single.step(a[i])
-            np.testing.assert_array_equal(obs[i], o)
-            assert rew[i] == r
-            np.testing.assert_array_equal(info["sensed_wrench"][i], inf["sensed_wrench"])
+    _steps_alike(vec, singles, rng)
 
 
 def test_step_rows_is_step_without_the_info_and_refuses_pending_resets():

@@ -77,26 +77,21 @@ SOLVE_NONFINITE, SOLVE_UNFIT = -2, -3
 NONFINITE_ACTION = -4
 
 
-@intrinsic
-def _f64_ptr(typingctx, addr):  # pragma: no cover - compiled
-    """An address (intp) as a float64 pointer."""
-    sig = types.CPointer(types.float64)(types.intp)
+def _pointer_of(item):
+    """An intrinsic that reads an address (intp) as a pointer to ``item`` (a numba type)."""
+    pointer = types.CPointer(item)
 
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
+    def cast(typingctx, addr):  # pragma: no cover - compiled
+        def codegen(context, builder, signature, args):
+            return builder.inttoptr(args[0], context.get_value_type(pointer))
 
-    return sig, codegen
+        return pointer(types.intp), codegen
+
+    return intrinsic(cast)
 
 
-@intrinsic
-def _i64_ptr(typingctx, addr):  # pragma: no cover - compiled
-    """An address (intp) as an int64 pointer."""
-    sig = types.CPointer(types.int64)(types.intp)
-
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.int64)))
-
-    return sig, codegen
+_f64_ptr = _pointer_of(types.float64)
+_i64_ptr = _pointer_of(types.int64)
 
 
 @njit(cache=True, nogil=True, inline="always")
