@@ -180,6 +180,11 @@ class Body:
         """The force pushed with at the last step, tremor and ceiling included (N, n_task)."""
         return self._last
 
+    @last_force.setter
+    def last_force(self, force: np.ndarray) -> None:
+        # a compiled act's push (the kernels write the new force into an array of their own)
+        self._last = force
+
     def capacity(self) -> np.ndarray:
         """The fatigue model's residual capacity per row (1 where fatigue is off)."""
         return np.where(self._on["fatigue"], np.asarray(self.fatigue.capacity), 1.0)
@@ -221,6 +226,13 @@ class Body:
         out = limit_rows(out, lin, self._max_force, self._max_torque)
         self._last = out
         return out
+
+    def noise_draws(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each row's block of standard normals (N, BLOCK, width) and the next one's index (N,).
+
+        A row whose index has reached BLOCK needs :meth:`fill` before its next push.
+        """
+        return self._block, self._ptr
 
     def fill(self) -> None:
         """Draw a new block of standard normals for every row that has used up its block."""

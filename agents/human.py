@@ -37,7 +37,7 @@ import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -394,6 +394,19 @@ class HumanModel:
         return self.hand_mass * (2.0 * math.pi * self.tremor_frequency) ** 2 * self.tremor_amplitude
 
 
+class ActParts(NamedTuple):
+    """:meth:`ScriptedOperator.kernel_parts`: the compiled act's arguments, grouped by where they go."""
+
+    perceive: tuple[Any, ...]
+    decide: tuple[Any, ...]
+    target: tuple[Any, ...]
+    hand: tuple[Any, ...]
+    grip_body: tuple[Any, ...]
+    work: tuple[np.ndarray, ...]  # x, v, a, to_corner, codes
+    seen: tuple[np.ndarray, ...]  # the perceived pose, the time
+    counter: np.ndarray  # each row's step counter (the reference's index)
+
+
 class ScriptedOperator:
     """One simulated person, or N of them acting for a native vector env, behind the ``Operator`` protocol.
 
@@ -717,43 +730,105 @@ class ScriptedOperator:
         action = self._act_compiled(ee, vel) if self.compiled else self._act_reference(ee, vel)
         return action[0] if self._single else action
 
-    def _act_compiled(self, ee: np.ndarray, vel: np.ndarray) -> np.ndarray:
-        """:meth:`act`'s step through the kernels: (N, n_task) float32 actions."""
-        N, k, d = self.n, self._k, self._d
+    def kernel_parts(self) -> ActParts:
+        """The compiled act's arguments as they are now, around those a caller passes each step.
+
+        :func:`agents._kernels.perceive_plan_rows` takes ``(ee, vel, *perceive, x, v, a,
+        to_corner, codes, *decide)`` and :func:`agents._kernels.hand_body_rows` ``(x, v, a,
+        *target, ref_pose, ref_vel, *hand, action, last, ee, vel, felt_force, *grip_body)``,
+        ``felt_force`` being the body's last force and ``last`` where its new one goes. The
+        arrays are the person's own (the kernels update them in place); read the parts again
+        after anything in Python (the planner's decisions, a reset) may have replaced one.
+        """
         on, pl, body, p = self._on, self.planner, self.body, self._p
         seen_pose, seen_vel, back, t, x, v, a, to_corner, codes = self._work
-        _kernels.perceive_plan_rows(
-            ee, vel, self._seen_pose, self._seen_vel, self._w, self._lag, self._clock, self._dt,
-            self._force_plan, body.fatigue._pools, on["fatigue"], pl.force, pl.corners, pl.k,
-            pl.count, pl.rest, pl.t0, pl.T, pl.coef, pl.settle_distance, pl.settle_speed,
-            pl.replan_distance, pl.last_replan, pl.min_duration, on["intention"], seen_pose,
-            seen_vel, back, t, x, v, a, to_corner, codes, pl.left, pl.corrections, pl.correcting,
-            OVERLAP, MAX_CORRECTIONS)
-        if codes.any():  # a row moves on, re-plans, starts a sub-movement (in numpy: rare)
-            x, v, a = pl.carry_out(codes == _kernels.MOVE_ON, codes == _kernels.REPLAN, t,
-                                   seen_pose[:, :d], x, v, a, to_corner,
-                                   codes == _kernels.NEXT_PIECE, codes == _kernels.CORRECT)
-            x, v, a = (np.ascontiguousarray(u) for u in (x, v, a))
+        return ActParts(
+            (self._seen_pose, self._seen_vel, self._w, self._lag, self._clock, self._dt,
+             self._force_plan, body.fatigue._pools, on["fatigue"], pl.force, pl.corners, pl.k,
+             pl.count, pl.rest, pl.t0, pl.T, pl.coef, pl.settle_distance, pl.settle_speed,
+             pl.replan_distance, pl.last_replan, pl.min_duration, on["intention"], seen_pose,
+             seen_vel, back, t),
+            (pl.left, pl.corrections, pl.correcting, OVERLAP, MAX_CORRECTIONS),
+            (pl.corners, pl.k, self._d, on["intention"]),
+            (self._w, back, self._int_pose, self._int_vel, on["pacing"], seen_pose, seen_vel,
+             self._K, self._D, self._M, self._C, self._last_intended, self._step, self._scale),
+            (self._felt, self._osc, self._grip, self._clock, self._reflex_lag, self._felt_coef,
+             self._adapt_coef, self._bearable, p["oscillation_threshold"], p["pause_ratio"],
+             p["relaxed_share"], p["cocontraction_gain"], self._share, p["slowing"],
+             on["cocontraction"], on["relax"], on["slow_down"], on["ease_off"], self._dt,
+             MAX_PAUSE, REFRACTORY, *body.kernel_args()),
+            (x, v, a, to_corner, codes), (seen_pose, t), self._step)
+
+    def episode_loop(self, vec_env: Any, src: np.ndarray, col: np.ndarray,
+                     start: dict[str, np.ndarray]) -> Any:
+        """A compiled loop of this group's steps on ``vec_env`` for a recorder, or None.
+
+        :func:`mm_phri_env.episode_log.iter_episodes` asks after its first step; the loop
+        (:class:`agents.episodes.ScriptedLoop`, whose arguments these are) gives the logs the
+        step-by-step path gives, bit for bit. None where :func:`agents.episodes.loop_refusal`
+        gives a reason (the caller steps on one call at a time).
+        """
+        from agents.episodes import ScriptedLoop, loop_refusal
+
+        if loop_refusal(self, vec_env) is not None:
+            return None
+        return ScriptedLoop(self, vec_env, src, col, start)
+
+    def carry_out(self, parts: ActParts) -> None:
+        """The planner's decisions of this step (``parts.work``'s codes), into its x, v, a in place."""
+        x, v, a, to_corner, codes = parts.work
+        seen_pose, t = parts.seen
+        d = self._d
+        x2, v2, a2 = self.planner.carry_out(codes == _kernels.MOVE_ON, codes == _kernels.REPLAN, t,
+                                            seen_pose[:, :d], x, v, a, to_corner,
+                                            codes == _kernels.NEXT_PIECE, codes == _kernels.CORRECT)
+        x[...], v[...], a[...] = x2, v2, a2
+
+    def follow_reference(self) -> tuple[np.ndarray, np.ndarray]:
+        """This step's reference pose and velocity for the rows without intention (the others' 0)."""
         ref_pose, ref_vel = self._ref_now
         for r in self._ref_rows:  # the rows without intention follow the reference
             ref = self._refs[r]
             assert ref is not None, "reset() sets every row's reference"
             i = min(int(self._step[r]) + 1, ref[0].shape[0] - 1)
             ref_pose[r], ref_vel[r] = ref[0][i], ref[1][i]
-        body.fill()
+        return ref_pose, ref_vel
+
+    def references(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The rows without intention and their references, padded: (R,), (R, T, L), (R, T, k), (R,).
+
+        :meth:`follow_reference`'s data for a compiled loop (row j of the references is row
+        ``rows[j]``'s, its first ``lengths[j]`` steps).
+        """
+        rows = self._ref_rows
+        refs = [self._refs[r] for r in rows.tolist()]
+        T = max([ref[0].shape[0] for ref in refs if ref is not None], default=1)
+        poses = np.zeros((rows.size, T, self._L))
+        vels = np.zeros((rows.size, T, self._k))
+        lengths = np.zeros(rows.size, dtype=np.int64)
+        for j, ref in enumerate(refs):
+            assert ref is not None, "reset() sets every row's reference"
+            lengths[j] = ref[0].shape[0]
+            poses[j, : lengths[j]] = ref[0]
+            vels[j, : lengths[j]] = ref[1]
+        return rows, poses, vels, lengths
+
+    def _act_compiled(self, ee: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """:meth:`act`'s step through the kernels: (N, n_task) float32 actions."""
+        N, k = self.n, self._k
+        parts = self.kernel_parts()
+        x, v, a, to_corner, codes = parts.work
+        _kernels.perceive_plan_rows(ee, vel, *parts.perceive, x, v, a, to_corner, codes,
+                                    *parts.decide)
+        if codes.any():  # a row moves on, re-plans, starts a sub-movement (in numpy: rare)
+            self.carry_out(parts)
+        ref_pose, ref_vel = self.follow_reference()
+        self.body.fill()
         action = np.empty((N, k), dtype=np.float32)
         last = np.empty((N, k))
-        _kernels.hand_body_rows(
-            x, v, a, pl.corners, pl.k, d, on["intention"], ref_pose, ref_vel, self._w, back,
-            self._int_pose, self._int_vel, on["pacing"], seen_pose, seen_vel, self._K, self._D,
-            self._M, self._C, self._last_intended, self._step, self._scale, action, last,
-            ee, vel, body.last_force, self._felt, self._osc, self._grip, self._clock,
-            self._reflex_lag, self._felt_coef, self._adapt_coef, self._bearable,
-            p["oscillation_threshold"], p["pause_ratio"], p["relaxed_share"],
-            p["cocontraction_gain"], self._share, p["slowing"], on["cocontraction"], on["relax"],
-            on["slow_down"], on["ease_off"], self._dt, MAX_PAUSE, REFRACTORY,
-            *body.kernel_args())
-        body._last = last
+        _kernels.hand_body_rows(x, v, a, *parts.target, ref_pose, ref_vel, *parts.hand, action,
+                                last, ee, vel, self.body.last_force, *parts.grip_body)
+        self.body.last_force = last
         return action
 
     def _act_reference(self, ee: np.ndarray, vel: np.ndarray) -> np.ndarray:

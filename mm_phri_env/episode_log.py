@@ -170,6 +170,44 @@ _STEP_FIELDS = {"qdot": "qdot", "secondary": "secondary", "wrench": "wrench",
                 "gamma": "gamma", "path_error": "path_error", "tracking_error": "tracking_error",
                 "xdot": "xdot"}
 
+#: A recorded column's source in a compiled loop (:func:`record_columns`): the step's start (the
+#: row's last state row), the step's control row, its state row.
+SRC_START, SRC_CONTROL, SRC_STATE = range(3)
+
+
+def record_columns(layout: list[tuple[str, bool, slice, tuple[int, ...]]], engine_layout: Any
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Where each column of :func:`iter_episodes`' store comes from in the engine's rows.
+
+    ``layout`` is the store's (name, is a reward term, columns, shape) list and
+    ``engine_layout`` the engine's :class:`~mm_phri_env.envs.engine.Layout`. Returns (src, col):
+    column c is column ``col[c]`` of the source ``src[c]`` (``SRC_*``), so a compiled loop
+    writes a step as the step-by-step store does.
+    """
+    from mm_phri_env.envs.engine import info_columns
+
+    lay = engine_layout
+    columns = info_columns(lay)
+    src: list[int] = []
+    col: list[int] = []
+    for name, term, cols, _ in layout:
+        if term:
+            where, at = SRC_STATE, [lay.terms.start + R.REWARD_NAMES.index(name)]
+        elif name == "reward":
+            where, at = SRC_STATE, [lay.reward]
+        else:
+            start = name in _START_FIELDS
+            kind, c = columns[_START_FIELDS[name] if start else _STEP_FIELDS[name]]
+            where = SRC_START if start else SRC_CONTROL if kind == "control" else SRC_STATE
+            at = list(range(c.start, c.stop)) if isinstance(c, slice) else [c]
+        if len(at) != cols.stop - cols.start:
+            raise InvalidShapeError(f"the store's {name!r} has {cols.stop - cols.start} columns, "
+                                    f"the engine's rows {len(at)}")
+        src += [where] * len(at)
+        col += at
+    return np.array(src, dtype=np.int64), np.array(col, dtype=np.int64)
+
+
 def _log(arrays: dict[str, np.ndarray], comps: dict[str, np.ndarray], robot: Any, dt: float,
          seed: int, outcome: dict[str, Any], segments: np.ndarray, meta: dict[str, Any] | None,
          reference: Any = None) -> EpisodeLog:
@@ -282,7 +320,7 @@ BLOCK = 1024
 
 def iter_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str, Any]] | None = None,
                   max_steps: int | None = None, on_done: Any = None,
-                  on_episode: Any = None) -> Iterator[EpisodeLog]:
+                  on_episode: Any = None, compiled: bool = True) -> Iterator[EpisodeLog]:
     """Run one episode in every row of a native vector env at once; then yield row i's log, i = 0, 1, ...
 
     Row i is reset with ``seeds[i]`` and its operator row with a generator seeded with it, so its
@@ -307,6 +345,10 @@ def iter_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str,
         on_episode: Called with ``(i, log)`` as soon as row i's episode ends, its log the one
             the iterator yields for it later (a study writes each row as its episode ends, so a
             killed run loses only the episodes in flight).
+        compiled: Let an operator that offers one (``operator.episode_loop``: the scripted
+            people's) run the steps after the first as one compiled loop with the engine and
+            this store, returning to Python only at its events (the same logs, bit for bit:
+            tested); False steps one call at a time.
 
     Raises:
         InvalidTypeError: if ``vec_env`` is not a native vector env or ``operator`` lacks its
@@ -335,6 +377,8 @@ def iter_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str,
         check_mapping("metas entry", m)
     if max_steps is not None:
         check_int("max_steps", max_steps, 1)
+    if not isinstance(compiled, bool | np.bool_):
+        raise InvalidTypeError(f"compiled must be True or False, got {compiled!r:.80}")
     for label, fn in (("on_done", on_done), ("on_episode", on_episode)):
         if fn is not None and not callable(fn):
             raise InvalidTypeError(f"{label} must be callable or None, got {fn!r:.80}")
@@ -399,14 +443,40 @@ def iter_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str,
                for _ in range(N)]
     k = 0
     width = N
+
+    def finish(ended: np.ndarray) -> None:  # rows whose episode has just ended
+        done[ended] = True
+        if ended.size and callable(getattr(operator, "end_rows", None)):
+            operator.end_rows(ended)  # an operator that keeps state across episodes notes their end
+        if on_episode is not None:
+            for i in ended.tolist():
+                on_episode(i, log_of(i))
+        if ended.size and on_done is not None:
+            on_done(int(done.sum()))
+
+    # after the first step, an operator may run the steps as a compiled loop of its own
+    # (ScriptedOperator.episode_loop), returning here at a new block and at episodes' ends
+    loop: Any = None
     while not done.all() and (max_steps is None or k < max_steps):
         live = ~done
         rows: Any = ALL if not done.any() else np.flatnonzero(live)
-        if k % BLOCK == 0:  # a new block, for the rows running now
+        if k % BLOCK == 0 and len(slots) == k // BLOCK:  # a new block, for the rows running now
             slot = np.full(N, -1, dtype=np.int64)
             width = N if rows is ALL else rows.size
             slot[rows] = np.arange(width)
             slots.append(slot)
+        if loop is not None:
+            if len(blocks) == k // BLOCK:
+                blocks.append(np.zeros((BLOCK, width, layout[-1][2].stop)))
+            idx = np.flatnonzero(live)
+            k, event = loop.advance(k, max_steps, idx, blocks[-1], (len(blocks) - 1) * BLOCK,
+                                    slots[-1], steps)
+            if event == loop.END:
+                ended = idx if max_steps is not None and k == max_steps else idx[loop.ended[idx]]
+                for e in ended.tolist():
+                    outcome[e] = loop.outcome(e, steps[e])
+                finish(ended)
+            continue
         if rows is ALL or rows.size == width:  # every row of the block steps
             where = ALL
         else:
@@ -445,15 +515,13 @@ def iter_episodes(vec_env: Any, operator: Any, seeds: Any, metas: list[dict[str,
             outcome[e] = {"is_success": bool(seen["is_success"][e]),
                           "unrecoverable": bool(seen["unrecoverable"][e]),
                           "truncated": bool(truncated[e]), "steps": int(steps[e])}
-        done[ended] = True
-        if ended.size and callable(getattr(operator, "end_rows", None)):
-            operator.end_rows(ended)  # an operator that keeps state across episodes notes their end
-        if on_episode is not None:
-            for i in ended.tolist():
-                on_episode(i, log_of(i))
-        if ended.size and on_done is not None:
-            on_done(int(done.sum()))
+        finish(ended)
         k += 1
+        if k == 1 and lean and compiled and callable(getattr(operator, "episode_loop", None)):
+            src, col = record_columns(layout, base.engine.layout) if base.engine else (None, None)
+            if src is not None:
+                loop = operator.episode_loop(
+                    base, src, col, {key: seen[key] for key in _START_FIELDS.values()})
 
     def cut() -> Iterator[EpisodeLog]:  # every episode has run: the logs, one at a time
         for i in range(N):

@@ -194,6 +194,24 @@ def layouts(n: int, t: int, planar: bool) -> Layout:
         slice(k - 3, k), k, k + 1, slice(k + 2, k + 7), k + 7, k + 8, k + 9, k + 10, k + 11)
 
 
+def info_columns(lay: Layout) -> dict[str, tuple[str, slice | int]]:
+    """Where each step info value the rows hold lies: key → (``"control"`` or ``"state"``, columns).
+
+    The keys of :data:`~mm_phri_env.envs.vector.STEP_INFO_KEYS` that are columns of the rows
+    (``is_success``, ``unrecoverable`` and ``step`` are not: they come from the codes and the
+    step count). The vector env's info and a compiled recorder both read the rows through it.
+    """
+    return {"manipulability": ("control", lay.m), "gamma": ("control", lay.gamma),
+            "qdot": ("control", lay.qdot), "q": ("state", lay.q), "q_velocity": ("state", lay.qd),
+            "ee_pose": ("state", lay.ee), "ee_velocity": ("state", lay.ee_vel),
+            "target": ("state", lay.target), "tracking_error": ("state", lay.error),
+            "path_error": ("state", lay.path_error), "progress": ("state", lay.progress),
+            "xdot": ("control", lay.xdot), "wrench": ("control", lay.wrench),
+            "measured_wrench": ("control", lay.measured), "sensed_wrench": ("control", lay.sensed),
+            "task_scale": ("control", lay.scale), "primary": ("control", lay.primary),
+            "secondary": ("control", lay.secondary)}
+
+
 class EngineSettings(NamedTuple):
     """What every row of one engine shares (:func:`engine_settings`).
 
@@ -579,11 +597,8 @@ class StepEngine:
                 sensor is noisy, check before, as the noise is drawn first), or the resolver's
                 refusal (before any row is driven).
         """
-        if not self._ready:  # after a copy: the same settings, the copy's own arrays
-            for i in np.flatnonzero(~self._bound).tolist():
-                self._bind_arrays(i)
+        shared, tail = self.pass_arrays()  # after a copy: binds the copy's own arrays first
         K = idx.shape[0]
-        s = self.settings
         lay = self.layout
         envs = self.envs
         in_pass = self._plan_rows is not None and K < CHUNK and self.solve_in_pass
@@ -604,20 +619,45 @@ class StepEngine:
             prev = np.ascontiguousarray(prev, dtype=np.float64)
         work = _Work(idx, actions, noises, _NO_SLIPS if K == 1 else np.empty((K, 0)), prev, ctl,
                      block, obs, codes, None)
-        dh, prismatic, base, tool, _, task_rows, m_rows, params, opts, qdot_max = self._res_arrays
         for start, stop, python in plan:
             if python is not None:
                 python(work)
                 continue
             k = SK.run_rows(start, stop, idx, work.actions, work.noises, work.slips, work.prev,
-                            self._addr, self._path_len, self._sizes, s.fstat, s.istat, s.reals,
-                            s.sw_rows, s.qpos_adr, s.dof_adr, s.vel_rows, s.weights, s.q_lower,
-                            s.q_upper, dh, prismatic, base, tool, task_rows, m_rows, params, opts,
-                            qdot_max, self.q, ctl, block, obs, self._obs64, self._quats,
-                            self._vel6s, codes)
+                            *shared, ctl, block, obs, *tail, codes)
             if k >= 0:
                 self._refuse(k, int(idx[k]), int(codes[k]), ctl, work.actions)
         return EngineRows(ctl, block, obs, codes, work.statuses)
+
+    def one_pass(self, K: int) -> bool:
+        """Whether a step of ``K`` rows is one compiled pass: every stage compiled, no draw.
+
+        Where it is, a loop of one's own may call :func:`~mm_phri_env.envs._step_kernels.run_rows`
+        over every stage (``SK.S_ACTION`` to ``SK.S_END``) with :meth:`pass_arrays` and get
+        :meth:`step`'s bits (the study's compiled episodes do).
+        """
+        return (self._plan_rows is not None and K < CHUNK and self.solve_in_pass
+                and len(self._plan_rows) == 1 and self._plan_rows[0][2] is None and not self._draw)
+
+    def pass_arrays(self) -> tuple[tuple[Any, ...], tuple[np.ndarray, ...]]:
+        """:func:`~mm_phri_env.envs._step_kernels.run_rows`'s shared arguments, as they are now.
+
+        ``(addr … q)`` (after ``prev``) and ``(obs64, quats, vel6s)`` (after ``obs32``); every
+        row bound first (as :meth:`step` does after a copy).
+        """
+        if not self._ready:
+            for i in np.flatnonzero(~self._bound).tolist():
+                self._bind_arrays(i)
+        s = self.settings
+        dh, prismatic, base, tool, _, task_rows, m_rows, params, opts, qdot_max = self._res_arrays
+        return ((self._addr, self._path_len, self._sizes, s.fstat, s.istat, s.reals, s.sw_rows,
+                 s.qpos_adr, s.dof_adr, s.vel_rows, s.weights, s.q_lower, s.q_upper, dh,
+                 prismatic, base, tool, task_rows, m_rows, params, opts, qdot_max, self.q),
+                (self._obs64, self._quats, self._vel6s))
+
+    def refuse(self, k: int, i: int, code: int, ctl: np.ndarray, actions: np.ndarray) -> None:
+        """Raise the error for a compiled pass's refusal of sample ``k`` (row ``i``, ``code``)."""
+        self._refuse(k, i, code, ctl, actions)
 
     def _refuse(self, k: int, i: int, code: int, ctl: np.ndarray, actions: np.ndarray) -> None:
         """Raise the error for the compiled pass's refusal of sample ``k`` (row ``i``)."""
@@ -761,5 +801,5 @@ def _address(a: Any, dtype: Any, name: str) -> int:
 
 __all__ = ["ENGINE_PLANTS", "PLANAR_OVERLAY_HEIGHT", "PYTHON_STAGES", "STAGES", "EngineRows",
            "EngineSettings", "Layout", "StepEngine", "compiled_resolver", "compiled_task",
-           "engine_refusal", "engine_settings", "layouts", "put_solution", "python_stages",
+           "engine_refusal", "engine_settings", "info_columns", "layouts", "put_solution", "python_stages",
            "same_settings"]

@@ -41,7 +41,7 @@ episode at K steps where its task's own time limit has not ended it first.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import gymnasium as gym
 import numpy as np
@@ -55,7 +55,14 @@ from mm_phri_env.envs.base import (
     REWARD_NAMES,
     MMPhriEnv,
 )
-from mm_phri_env.envs.engine import STAGES, StepEngine, engine_settings, same_settings
+from mm_phri_env.envs.engine import (
+    STAGES,
+    StepEngine,
+    engine_settings,
+    info_columns,
+    layouts,
+    same_settings,
+)
 from mm_phri_env.exceptions import (
     InvalidParameterError,
     InvalidShapeError,
@@ -82,6 +89,24 @@ STEP_INFO_KEYS = ("manipulability", "gamma", "qdot", "q", "q_velocity", "ee_pose
 #: info that every step has).
 ROW_INFO_KEYS = (*(k for k in STEP_INFO_KEYS
                    if k not in (*CONTROL_INFO_KEYS, "task_scale", "unrecoverable")), *REWARD_KEYS)
+
+
+class RowArrays(NamedTuple):
+    """A vector env's per-row bookkeeping, live (:meth:`MMPhriVectorEnv.row_arrays`).
+
+    ``steps`` (N,) int64 each row's steps this episode (info's ``step``), ``progress`` (N,)
+    the task's progress, ``elapsed`` (N,) int64 the steps its time limit counts, ``limits``
+    (N,) int64 that limit (the task's, cut to ``max_episode_steps``; a copy), ``autoreset`` (N,)
+    bool the rows whose episode has ended, ``obs`` (N, observation size) float32 the latest
+    observations.
+    """
+
+    steps: np.ndarray
+    progress: np.ndarray
+    elapsed: np.ndarray
+    limits: np.ndarray
+    autoreset: np.ndarray
+    obs: np.ndarray
 
 
 class MMPhriVectorEnv(VectorEnv):
@@ -157,7 +182,21 @@ class MMPhriVectorEnv(VectorEnv):
         # compiled rows write the entries before it
         self._goal_size = e0.goal_size
         self._goal = np.zeros((N, self._goal_size), dtype=np.float32)
+        # where the rows hold each step info value (the info and a compiled recorder read them so)
+        self._columns = info_columns(layouts(self._n, self._t, self._planar))
         self._ready = False
+
+    def row_arrays(self) -> RowArrays:
+        """The rows' bookkeeping arrays, for a loop that steps the engine's rows itself.
+
+        The arrays themselves (``limits`` excepted), so a compiled loop that writes them as
+        :meth:`step_rows` would leaves the env as :meth:`step_rows` leaves it; read them again
+        after a reset. :func:`mm_phri_env.episode_log.iter_episodes`' compiled episodes use them.
+        """
+        limits = (self._limits.copy() if self.max_episode_steps is None
+                  else np.minimum(self._limits, self.max_episode_steps))
+        return RowArrays(self._steps, self._progress, self._elapsed, limits, self._autoreset,
+                         self._obs)
 
     @property
     def autoreset_mode(self) -> AutoresetMode:
@@ -427,30 +466,19 @@ class MMPhriVectorEnv(VectorEnv):
         out = engine.step(idx, A, self._progress[rows])
         lay = engine.layout
         ctl, block, packed, obs = out.control, out.state, out.codes, out.obs
-        o_q, o_qd, o_ee, o_eev, o_target = lay.q, lay.qd, lay.ee, lay.ee_vel, lay.target
-        c_wrench, c_measured, c_sensed, c_xdot, c_qdot, c_primary, c_secondary = (
-            lay.wrench, lay.measured, lay.sensed, lay.xdot, lay.qdot, lay.primary, lay.secondary)
-        xdot = ctl[:, c_xdot]
-        q, qd, ee, ee_vel, target = (block[:, o_q], block[:, o_qd], block[:, o_ee],
-                                     block[:, o_eev], block[:, o_target])
-        err, path_err = block[:, lay.error], block[:, lay.path_error]
         terms = block[:, lay.terms]
-        reward, progress = block[:, lay.reward], block[:, lay.progress]
+        reward = block[:, lay.reward]
         success = (packed & 4) != 0
         unrecoverable = ((packed & 2) != 0) | ((packed & 1) == 0)
         steps = self._steps[rows] + 1
         self._steps[rows] = steps
-        self._progress[rows] = progress
-        m, gamma, scale = ctl[:, lay.m], ctl[:, lay.gamma], ctl[:, lay.scale]
+        self._progress[rows] = block[:, lay.progress]
         self._obs[rows] = obs  # the final target's entries included (the engine holds them)
-        values = {"manipulability": m, "gamma": gamma, "qdot": ctl[:, c_qdot], "q": q,
-                  "q_velocity": qd, "ee_pose": ee, "ee_velocity": ee_vel, "target": target,
-                  "tracking_error": err, "path_error": path_err, "progress": progress,
-                  "is_success": success, "step": steps, "xdot": xdot,
-                  "wrench": ctl[:, c_wrench], "measured_wrench": ctl[:, c_measured],
-                  "sensed_wrench": ctl[:, c_sensed], "task_scale": scale,
-                  "primary": ctl[:, c_primary], "secondary": ctl[:, c_secondary],
-                  "unrecoverable": unrecoverable}
+        held = {key: (ctl if src == "control" else block)[:, c]
+                for key, (src, c) in self._columns.items()}
+        held.update(is_success=success, step=steps, unrecoverable=unrecoverable)
+        values = {key: held[key] for key in STEP_INFO_KEYS}
+        ee = held["ee_pose"]
         comps = {name: terms[:, j] for j, name in enumerate(REWARD_NAMES)}
         if self.render_mode is not None:  # the drawn trace, as the single env's step extends it
             for j, i in enumerate(idx.tolist()):
