@@ -818,7 +818,7 @@ class ScriptedOperator:
         N, k = self.n, self._k
         parts = self.kernel_parts()
         x, v, a, to_corner, codes = parts.work
-        _kernels.perceive_plan_rows(ee, vel, *parts.perceive, x, v, a, to_corner, codes,
+        _kernels.perceive_plan_rows(ee, vel, *parts.perceive, x, v, a, to_corner, codes,  # type: ignore[call-arg]
                                     *parts.decide)
         if codes.any():  # a row moves on, re-plans, starts a sub-movement (in numpy: rare)
             self.carry_out(parts)
@@ -826,7 +826,7 @@ class ScriptedOperator:
         self.body.fill()
         action = np.empty((N, k), dtype=np.float32)
         last = np.empty((N, k))
-        _kernels.hand_body_rows(x, v, a, *parts.target, ref_pose, ref_vel, *parts.hand, action,
+        _kernels.hand_body_rows(x, v, a, *parts.target, ref_pose, ref_vel, *parts.hand, action,  # type: ignore[call-arg]
                                 last, ee, vel, self.body.last_force, *parts.grip_body)
         self.body.last_force = last
         return action

@@ -12,6 +12,7 @@ names, outcome) and writes one ``.npz`` file that loads back bit for bit.
 from __future__ import annotations
 
 import json
+import zipfile
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from os import PathLike
@@ -133,7 +134,11 @@ class EpisodeLog:
         data = {f"a_{k}": v for k, v in self.arrays.items()}
         data |= {f"r_{k}": v for k, v in self.reward_components.items()}
         data["meta"] = np.array(json.dumps(self.meta))
-        np.savez_compressed(p, **data)  # type: ignore[arg-type]
+        # np.savez_compressed's format at zlib's fastest level: half its time, 1 % larger
+        with zipfile.ZipFile(p, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
+            for name, value in data.items():
+                with zf.open(name + ".npy", "w", force_zip64=True) as f:
+                    np.lib.format.write_array(f, np.asanyarray(value), allow_pickle=False)
         return p
 
     @classmethod

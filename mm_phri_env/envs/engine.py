@@ -624,7 +624,7 @@ class StepEngine:
                 python(work)
                 continue
             k = SK.run_rows(start, stop, idx, work.actions, work.noises, work.slips, work.prev,
-                            *shared, ctl, block, obs, *tail, codes)
+                            *shared, ctl, block, obs, *tail, codes)  # type: ignore[call-arg]
             if k >= 0:
                 self._refuse(k, int(idx[k]), int(codes[k]), ctl, work.actions)
         return EngineRows(ctl, block, obs, codes, work.statuses)
