@@ -24,17 +24,18 @@ import numpy as np
 from numba import njit
 
 from agents._kernels import hand_body_rows, perceive_plan_rows
-from mm_phri_env.envs._step_kernels import S_ACTION, S_END, run_rows
+from mm_phri_env.envs._step_kernels import S_ACTION, S_END, S_SOLVE, run_rows
 from mm_phri_env.episode_log import SRC_CONTROL, SRC_START
 
 #: ``state``'s entries: the step, the phase to resume at, the first step of the store's current
 #: block, the step to stop after (None: a huge number), the event, the refused sample.
 K_STEP, K_PHASE, K_BLOCK_START, K_MAX, K_EVENT, K_REFUSED = range(6)
 #: The phases of a step: the person perceives and decides; follows its reference and draws;
-#: pushes (then the engine steps and the recorder writes).
-P_PERCEIVE, P_REFERENCE, P_HAND = range(3)
+#: pushes (then the engine steps and the recorder writes); the engine's second pass after a
+#: batched solve in Python.
+P_PERCEIVE, P_REFERENCE, P_HAND, P_SOLVED = range(4)
 #: Why the loop returned.
-EV_PLAN, EV_FILL, EV_BLOCK, EV_END, EV_REFUSED, EV_BAD_ACTION = range(1, 7)
+EV_PLAN, EV_FILL, EV_BLOCK, EV_END, EV_REFUSED, EV_BAD_ACTION, EV_SOLVE = range(1, 8)
 
 
 @njit(cache=True, nogil=True)
@@ -44,7 +45,7 @@ def scripted_steps(state, idx, slot, store, src, col, last_state, ee_cols, vel_c
                    noise_ptr, action, felt_force, pushed, perceive, decide, target, hand, grip_body,
                    work, shared, tail, actions, noises, slips, prev, ctl, block, obs, codes,
                    progress_col, steps, progress, elapsed, limits, autoreset, vec_obs, row_steps,
-                   flags, ended):  # pragma: no cover - compiled
+                   flags, ended, in_pass):  # pragma: no cover - compiled
     """Run control steps of the rows ``idx`` until an event; returns the event (``EV_*``).
 
     ``store`` is the recorder's current block (BLOCK, rows, columns); row i writes at place
@@ -57,7 +58,9 @@ def scripted_steps(state, idx, slot, store, src, col, last_state, ee_cols, vel_c
     step counter ``person_step``. ``steps`` … ``vec_obs`` are the vector env's
     rows (:meth:`MMPhriVectorEnv.row_arrays`), ``row_steps`` the recorder's step counts,
     ``flags`` (N, 3) each ended row's success, loss and truncation, ``ended`` (N,) the rows
-    that ended at the last step.
+    that ended at the last step. ``in_pass``: the engine's step is one pass; else it stops
+    before the solve (``EV_SOLVE``: the caller solves the rows in a batch, between passes, as
+    :meth:`StepEngine.step` does for many rows) and goes on after it.
     """
     N = ee.shape[0]
     K = idx.shape[0]
@@ -95,27 +98,37 @@ def scripted_steps(state, idx, slot, store, src, col, last_state, ee_cols, vel_c
                 if noise_ptr[r] >= noise_block.shape[1]:
                     state[K_EVENT] = EV_FILL
                     return EV_FILL
-        hand_body_rows(x, v, a, *target, ref_pose, ref_vel, *hand, action, pushed, ee, vel,
-                       felt_force, *grip_body)
-        # the body's new last force is ``pushed``: swap, so felt_force holds it
-        for r in range(N):
-            for j in range(action.shape[1]):
-                f = pushed[r, j]
-                pushed[r, j] = felt_force[r, j]
-                felt_force[r, j] = f
-        state[K_PHASE] = P_PERCEIVE
-        for r in range(N):  # the vector env refuses a non-finite action in any row
-            for j in range(action.shape[1]):
-                if not math.isfinite(action[r, j]):
-                    state[K_EVENT] = EV_BAD_ACTION
-                    return EV_BAD_ACTION
-        for jj in range(K):
-            i = idx[jj]
-            for j in range(action.shape[1]):
-                actions[jj, j] = np.float64(action[i, j])
-            prev[jj] = progress[i]
-        bad = run_rows(S_ACTION, S_END, idx, actions, noises, slips, prev, *shared, ctl, block,
-                       obs, *tail, codes)
+        if phase != P_SOLVED:
+            hand_body_rows(x, v, a, *target, ref_pose, ref_vel, *hand, action, pushed, ee, vel,
+                           felt_force, *grip_body)
+            # the body's new last force is ``pushed``: swap, so felt_force holds it
+            for r in range(N):
+                for j in range(action.shape[1]):
+                    f = pushed[r, j]
+                    pushed[r, j] = felt_force[r, j]
+                    felt_force[r, j] = f
+            state[K_PHASE] = P_PERCEIVE
+            for r in range(N):  # the vector env refuses a non-finite action in any row
+                for j in range(action.shape[1]):
+                    if not math.isfinite(action[r, j]):
+                        state[K_EVENT] = EV_BAD_ACTION
+                        return EV_BAD_ACTION
+            for jj in range(K):
+                i = idx[jj]
+                for j in range(action.shape[1]):
+                    actions[jj, j] = np.float64(action[i, j])
+                prev[jj] = progress[i]
+            stop = S_END if in_pass else S_SOLVE
+            bad = run_rows(S_ACTION, stop, idx, actions, noises, slips, prev, *shared, ctl, block,
+                           obs, *tail, codes)
+            if bad < 0 and not in_pass:
+                state[K_PHASE] = P_SOLVED
+                state[K_EVENT] = EV_SOLVE
+                return EV_SOLVE
+        else:
+            state[K_PHASE] = P_PERCEIVE
+            bad = run_rows(S_SOLVE + 1, S_END, idx, actions, noises, slips, prev, *shared, ctl,
+                           block, obs, *tail, codes)
         if bad >= 0:
             state[K_REFUSED] = bad
             state[K_EVENT] = EV_REFUSED

@@ -30,8 +30,9 @@ def loop_refusal(operator: ScriptedOperator, vec_env: Any) -> str | None:
 
     They can where the operator is compiled, ``vec_env`` is a native vector env (unwrapped, not
     rendering) on one engine, and a step of its rows is one compiled pass
-    (:meth:`~mm_phri_env.envs.engine.StepEngine.one_pass`: every component the package's own,
-    no sensor noise to draw, fewer rows than the batched resolver's chunk).
+    (:meth:`~mm_phri_env.envs.engine.StepEngine.one_pass`), or two around the batched solve
+    (:meth:`~mm_phri_env.envs.engine.StepEngine.split_at_solve`, for 64 rows or more): every
+    component the package's own, no sensor noise or slip to draw.
     """
     from mm_phri_env.envs.vector import MMPhriVectorEnv
 
@@ -46,9 +47,9 @@ def loop_refusal(operator: ScriptedOperator, vec_env: Any) -> str | None:
     engine = vec_env.engine
     if engine is None:
         return "the sub-envs take their own steps (not one engine)"
-    if not engine.one_pass(vec_env.num_envs):
-        return ("a step is not one compiled pass (a component of one's own, sensor noise, a "
-                "slip, or as many rows as the batched resolver's chunk)")
+    if not (engine.one_pass(vec_env.num_envs) or engine.split_at_solve()):
+        return ("a step is not one compiled pass or two around the batched solve (a component "
+                "of one's own, sensor noise, or a slip)")
     return None
 
 
@@ -129,6 +130,7 @@ class ScriptedLoop:
         state[EK.K_MAX] = NO_LIMIT if max_steps is None else max_steps
         ref_rows, ref_poses, ref_vels, ref_lengths = self._refs
         idx = np.ascontiguousarray(idx, dtype=np.int64)
+        in_pass = engine.one_pass(K)  # else two passes around the batched solve (step()'s plan)
         while True:
             parts = op.kernel_parts()
             noise_block, noise_ptr = op.body.noise_draws()
@@ -140,9 +142,11 @@ class ScriptedLoop:
                 self._pushed, parts.perceive, parts.decide, parts.target, parts.hand,
                 parts.grip_body, parts.work, shared, tail, actions, noises, slips, prev, ctl,
                 block, obs, codes, self._progress_col, rows.steps, rows.progress, rows.elapsed,
-                rows.limits, rows.autoreset, rows.obs, row_steps, self.flags, self.ended)
+                rows.limits, rows.autoreset, rows.obs, row_steps, self.flags, self.ended, in_pass)
             op.body.last_force = self._felt.copy()
-            if event == EK.EV_PLAN:
+            if event == EK.EV_SOLVE:
+                engine.solve_between(idx, ctl)
+            elif event == EK.EV_PLAN:
                 op.carry_out(parts)
             elif event == EK.EV_FILL:
                 op.body.fill()

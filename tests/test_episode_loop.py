@@ -123,3 +123,31 @@ def test_a_non_finite_push_is_refused_as_the_step_refuses_it():
         op.act = act  # the step-by-step path calls act; the loop reads the same arrays
         with pytest.raises(NonFiniteInputError, match="actions contain NaN or inf"):
             iter_episodes(vec, op, [0, 1], compiled=compiled)
+
+
+def test_sixty_four_rows_or_more_solve_in_a_batch_between_two_passes(monkeypatch):
+    # 66 rows: the batched solve (in Python, between the passes) until three episodes have
+    # ended, then the solve inside the one pass, as the vector env's own step chooses
+    people = (sample_population(20, 3, "expert") + sample_population(20, 4, "novice")
+              + sample_population(26, 5, "elderly"))
+    events: list[int] = []
+    steps = EK.scripted_steps
+
+    def spy(*args):
+        event = steps(*args)
+        events.append(int(event))
+        return event
+
+    def run(compiled):
+        vec = _vec("mm_phri_env/PlanarMM-v0", "random-reach", len(people), max_episode_steps=900)
+        op = ScriptedOperator(people, keep_learning=True)
+        return list(iter_episodes(vec, op, list(range(len(people))), compiled=compiled))
+
+    monkeypatch.setattr(EK, "scripted_steps", spy)
+    fast = run(True)
+    monkeypatch.setattr(EK, "scripted_steps", steps)
+    slow = run(False)
+    solves = events.count(EK.EV_SOLVE)
+    assert 0 < solves < max(lg.n_steps for lg in slow) - 1
+    for a, b in zip(fast, slow, strict=True):
+        _same(a, b)

@@ -639,6 +639,27 @@ class StepEngine:
         return (self._plan_rows is not None and K < CHUNK and self.solve_in_pass
                 and len(self._plan_rows) == 1 and self._plan_rows[0][2] is None and not self._draw)
 
+    def split_at_solve(self) -> bool:
+        """Whether a step can be two compiled passes with :meth:`solve_between` between them.
+
+        The passes are ``SK.S_ACTION`` to ``SK.S_SOLVE`` and ``SK.S_SOLVE + 1`` to ``SK.S_END``:
+        :meth:`step`'s own plan for as many rows as the batched resolver's chunk, where every
+        component is the package's own and no noise is drawn.
+        """
+        return (self._compiled_res and not self._draw and self._plan_batched == [
+            (SK.S_ACTION, SK.S_SOLVE, None), (SK.S_SOLVE, SK.S_SOLVE + 1, self._solve),
+            (SK.S_SOLVE + 1, SK.S_END, None)])
+
+    def solve_between(self, idx: np.ndarray, ctl: np.ndarray) -> None:
+        """The batched solve of the rows ``idx`` between two passes, into their control rows ``ctl``.
+
+        Raises:
+            NonFiniteInputError: the resolver's refusal.
+        """
+        lay = self.layout
+        ctl[:, lay.solution] = self.envs[0].resolver.solve_packed(
+            np.ascontiguousarray(self.q[idx]), np.ascontiguousarray(ctl[:, lay.xdot]))
+
     def pass_arrays(self) -> tuple[tuple[Any, ...], tuple[np.ndarray, ...]]:
         """:func:`~mm_phri_env.envs._step_kernels.run_rows`'s shared arguments, as they are now.
 
@@ -676,8 +697,7 @@ class StepEngine:
         idx, ctl = w.idx, w.ctl
         resolver = self.envs[0].resolver
         if self._compiled_res:
-            ctl[:, lay.solution] = resolver.solve_packed(
-                np.ascontiguousarray(self.q[idx]), np.ascontiguousarray(ctl[:, lay.xdot]))
+            self.solve_between(idx, ctl)
         elif len(self.envs) == 1:  # one row: the solve of one sample, as the reference path's
             put_solution(ctl[0], resolver.solve(self.q[0].copy(), ctl[0, lay.xdot].copy()), lay)
         elif all(self.envs[i].resolver is resolver for i in idx.tolist()):  # one batched solve
