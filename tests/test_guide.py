@@ -284,3 +284,50 @@ def test_timing_counts_the_steps_within_half_a_period():
         t.add(late)
     s = t.summary()
     assert s["steps"] == 100 and s["on_time"] == 0.98 and s["max_ms"] == pytest.approx(20.0)
+
+
+# -- recorded people beside fitted ones ----------------------------------------------------------
+def test_a_recorded_simulated_person_is_fitted_back_inside_the_stated_ranges(tmp_path):
+    import dataclasses
+
+    from agents import ScriptedOperator, sample_population
+    from agents.human import PARAMETERS
+    from mm_phri_env.envs.base import episode_info
+    from mm_phri_env.guide import fit as F
+
+    # the "participant": a scripted person of known parameters, recorded as the guide records
+    true = dataclasses.replace(sample_population(1, 5, "expert")[0], preferred_speed=0.35,
+                               stiffness=600.0, reaction_delay=0.15, noise_slope=0.05)
+    meta = {"condition": "pg-exp1 / random-reach", "seed": 2, "env_id": PLANAR,
+            "resolver": "pg-exp1", "task": "random-reach", "env_kwargs": {}, "practice": False}
+    rec = SessionRecorder(tmp_path, "P09", {})
+    env = F.env_maker(meta)
+    person = ScriptedOperator(true)
+    rec.begin(env, 0, meta)
+    obs, info = env.reset(seed=2)
+    person.reset(episode_info(env, info), np.random.default_rng(2))
+    rec.reset(obs, info)
+    while True:
+        a = person.act(obs, info)
+        obs, r, term, trunc, info = env.step(a)
+        rec.step(a, obs, r, term, trunc, info)
+        if term or trunc:
+            break
+    rec.end_episode()
+    ds = load_session(tmp_path, "mm-phri/P09-v0")
+    # the replayed log is the recording (the study's measures read it as they read a person's)
+    log = F.replay_log(ds, 0, F.env_maker)
+    np.testing.assert_array_equal(log.arrays["q"][1:], np.asarray(ds[0].infos["q"])[1:-1])
+    fit = F.fit_recording(ds, 0, F.env_maker, max_evaluations=40)
+    F.check_bounds(fit.parameters)
+    for name, value in fit.parameters.items():
+        lo, hi, _ = PARAMETERS[name][1]
+        assert lo <= value <= hi
+    assert abs(fit.parameters["preferred_speed"] - 0.35) < 0.1  # the pace is found again
+    rows = {r["measure"]: r for r in F.compare(fit)}
+    for label in ("time [s]", "force while moving [N]", "mean speed [m/s]", "peak speed [m/s]"):
+        assert rows[label]["inside"], rows[label]
+    text = F.report([fit])
+    assert "preferred_speed" in text and "| time [s] |" in text
+    with pytest.raises(mm_phri_env.exceptions.MMPhriError, match="no dataset 'mm-phri/P10-v0'"):
+        load_session(tmp_path, "mm-phri/P10-v0")

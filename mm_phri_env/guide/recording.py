@@ -157,6 +157,9 @@ def load_session(folder: Any, dataset_id: str) -> Any:
     import minari
 
     os.environ["MINARI_DATASETS_PATH"] = str(Path(folder).resolve())
+    if dataset_id not in minari.list_local_datasets():
+        raise MMPhriError(f"no dataset {dataset_id!r} in {str(folder)!r}; it holds: "
+                          f"{', '.join(sorted(minari.list_local_datasets())) or 'none'}")
     return minari.load_dataset(dataset_id)
 
 
