@@ -10,7 +10,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import mm_phri_env  # noqa: F401  (registers the envs)
+import mm_phri_env
 from mm_phri_env.exceptions import InvalidParameterError, InvalidShapeError, InvalidTypeError
 from mm_phri_env.guide.recording import SessionRecorder, episode_metadata, load_session, replay
 from mm_phri_env.guide.server import GuideServer, PortInUseError, Timing

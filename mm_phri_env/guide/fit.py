@@ -190,8 +190,9 @@ def fit_recording(dataset: Any, index: int, make_env: Any, start: Any = None,
     fitted = _with(person, result.x)
     # the fitted person's own variability on the recording's task: its draws from other seeds
     spread = [measures(simulate(fitted, make_env, meta, 10_000 + s)) for s in spread_seeds]
-    return Fit(index, str(meta.get("condition", "")), dict(zip(FIT_BOUNDS, map(float, result.x), strict=True)),
-               recorded, spread, float(result.cost), count[0])
+    parameters = dict(zip(FIT_BOUNDS, map(float, result.x), strict=True))
+    return Fit(index, str(meta.get("condition", "")), parameters, recorded, spread,
+               float(result.cost), count[0])
 
 
 def compare(fit: Fit) -> list[dict[str, Any]]:
@@ -220,7 +221,8 @@ def report(fits: list[Fit]) -> str:
         lines += [f"## Episode {f.index}: {f.condition}", "",
                   "Fitted: " + ", ".join(f"{k} = {v:.3g}" for k, v in f.parameters.items())
                   + f" ({f.evaluations} simulated episodes; cost {f.cost:.3g})", "",
-                  f"| measure | recorded | fitted people, mean | [min, max] over {len(f.simulated)} seeds | inside |",
+                  f"| measure | recorded | fitted people, mean "
+                  f"| [min, max] over {len(f.simulated)} seeds | inside |",
                   "|---|---|---|---|---|"]
         for row in compare(f):
             inside = "–" if row["inside"] is None else ("yes" if row["inside"] else "**no**")
