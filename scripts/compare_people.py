@@ -7,7 +7,9 @@ Each measured trial of the Minari dataset (``--practice``: the practice trials t
 through its env (the same states, bit for bit) and measured as the study measures a simulated
 person; the scripted person's pace, stiffness, reaction delay and motor noise are fitted to it by
 bounded least squares (``mm_phri_env.guide.fit``), and the fitted person is run on eight seeds of
-its own. Writes ``report.md`` (per trial: the fitted parameters, and per measure the recording
+its own. ``--clone FOLDER`` also fits a behaviour clone of the trials (``mm_phri_env.guide.cloning``)
+saved as a learned person's run, which ``scripts/evaluate.py --policy clone=FOLDER`` runs in a
+study. Writes ``report.md`` (per trial: the fitted parameters, and per measure the recording
 beside the fitted people's mean and spread) and ``fits.json`` into ``--out``.
 """
 
@@ -30,6 +32,10 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--practice", action="store_true", help="fit the practice trials too")
     p.add_argument("--evaluations", type=int, default=60,
                    help="simulated episodes each fit may take at most")
+    p.add_argument("--clone", type=Path, default=None,
+                   help="also clone an operator from the trials (behaviour cloning) into this run "
+                        "folder, for a study's --policy NAME=FOLDER")
+    p.add_argument("--no-fit", action="store_true", help="only clone (with --clone)")
     args = p.parse_args(argv)
     try:
         _run(args)
@@ -45,15 +51,22 @@ def _run(args: argparse.Namespace) -> None:
     ds = load_session(args.data, args.dataset)
     out = args.out or args.data / "fit"
     out.mkdir(parents=True, exist_ok=True)
+    chosen = [i for i in range(ds.total_episodes)
+              if args.practice or not episode_metadata(ds, i).get("practice")]
+    if not chosen:
+        raise MMPhriError(f"{args.dataset} has no {'' if args.practice else 'measured '}trials")
+    if args.clone is not None:
+        from mm_phri_env.guide.cloning import behaviour_clone
+
+        folder = behaviour_clone(ds, chosen, F.env_maker, args.clone)
+        print(f"cloned an operator from {len(chosen)} trials into {folder}/ (a study takes it with "
+              f"--policy clone={folder})")
+        if args.no_fit:
+            return
     fits = []
-    for i in range(ds.total_episodes):
-        meta = episode_metadata(ds, i)
-        if meta.get("practice") and not args.practice:
-            continue
-        print(f"fitting episode {i} ({meta.get('condition', '')}) ...", flush=True)
+    for i in chosen:
+        print(f"fitting episode {i} ({episode_metadata(ds, i).get('condition', '')}) ...", flush=True)
         fits.append(F.fit_recording(ds, i, F.env_maker, max_evaluations=args.evaluations))
-    if not fits:
-        raise MMPhriError(f"{args.dataset} has no {'' if args.practice else 'measured '}trials to fit")
     text = F.report(fits)
     (out / "report.md").write_text(text, encoding="utf-8")
     (out / "fits.json").write_text(json.dumps([

@@ -287,33 +287,40 @@ def test_timing_counts_the_steps_within_half_a_period():
 
 
 # -- recorded people beside fitted ones ----------------------------------------------------------
-def test_a_recorded_simulated_person_is_fitted_back_inside_the_stated_ranges(tmp_path):
-    import dataclasses
-
-    from agents import ScriptedOperator, sample_population
-    from agents.human import PARAMETERS
+def _record_person(rec, model, seed):
+    """A scripted person's episode recorded as the guide records a participant's."""
+    from agents import ScriptedOperator
     from mm_phri_env.envs.base import episode_info
     from mm_phri_env.guide import fit as F
 
-    # the "participant": a scripted person of known parameters, recorded as the guide records
-    true = dataclasses.replace(sample_population(1, 5, "expert")[0], preferred_speed=0.35,
-                               stiffness=600.0, reaction_delay=0.15, noise_slope=0.05)
-    meta = {"condition": "pg-exp1 / random-reach", "seed": 2, "env_id": PLANAR,
+    meta = {"condition": "pg-exp1 / random-reach", "seed": seed, "env_id": PLANAR,
             "resolver": "pg-exp1", "task": "random-reach", "env_kwargs": {}, "practice": False}
-    rec = SessionRecorder(tmp_path, "P09", {})
     env = F.env_maker(meta)
-    person = ScriptedOperator(true)
+    person = ScriptedOperator(model)
     rec.begin(env, 0, meta)
-    obs, info = env.reset(seed=2)
-    person.reset(episode_info(env, info), np.random.default_rng(2))
+    obs, info = env.reset(seed=seed)
+    person.reset(episode_info(env, info), np.random.default_rng(seed))
     rec.reset(obs, info)
     while True:
         a = person.act(obs, info)
         obs, r, term, trunc, info = env.step(a)
         rec.step(a, obs, r, term, trunc, info)
         if term or trunc:
-            break
-    rec.end_episode()
+            return rec.end_episode()
+
+
+def test_a_recorded_simulated_person_is_fitted_back_inside_the_stated_ranges(tmp_path):
+    import dataclasses
+
+    from agents import sample_population
+    from agents.human import PARAMETERS
+    from mm_phri_env.guide import fit as F
+
+    # the "participant": a scripted person of known parameters, recorded as the guide records
+    true = dataclasses.replace(sample_population(1, 5, "expert")[0], preferred_speed=0.35,
+                               stiffness=600.0, reaction_delay=0.15, noise_slope=0.05)
+    rec = SessionRecorder(tmp_path, "P09", {})
+    _record_person(rec, true, 2)
     ds = load_session(tmp_path, "mm-phri/P09-v0")
     # the replayed log is the recording (the study's measures read it as they read a person's)
     log = F.replay_log(ds, 0, F.env_maker)
@@ -331,3 +338,33 @@ def test_a_recorded_simulated_person_is_fitted_back_inside_the_stated_ranges(tmp
     assert "preferred_speed" in text and "| time [s] |" in text
     with pytest.raises(mm_phri_env.exceptions.MMPhriError, match="no dataset 'mm-phri/P10-v0'"):
         load_session(tmp_path, "mm-phri/P10-v0")
+
+
+def test_a_clone_of_the_recordings_is_a_run_a_study_takes(tmp_path):
+    from agents import PolicyOperator, sample_population
+    from agents.limb import LimbState
+    from mm_phri_env.envs.base import episode_info
+    from mm_phri_env.episode_log import record_episode
+    from mm_phri_env.guide import fit as F
+    from mm_phri_env.guide.cloning import behaviour_clone, clone_person
+
+    rec = SessionRecorder(tmp_path / "data", "P04", {})
+    person = sample_population(1, 5, "expert")[0]
+    _record_person(rec, person, 4)
+    _record_person(rec, person, 5)
+    ds = load_session(tmp_path / "data", "mm-phri/P04-v0")
+    steps = sum(len(ds[i].actions) for i in range(2))
+    # the clone's limb is transparent: the command it is fitted to gives the recorded action
+    meta = episode_metadata(ds, 0)
+    env = F.env_maker(meta)
+    _, info = env.reset(seed=4)
+    limb = LimbState(clone_person(), episode_info(env, info), np.random.default_rng(0), False, 2)
+    actions = np.asarray(ds[0].actions)
+    for a in actions[:20]:
+        np.testing.assert_array_equal(limb.act(a * limb.scale / limb.cap)[0], a)
+    folder = behaviour_clone(ds, [0, 1], F.env_maker, tmp_path / "clone", epochs=200)
+    config = json.loads((folder / "config.json").read_text())
+    assert config["steps"] == steps and config["loss_last"] < 0.2 * config["loss_first"]
+    clone = PolicyOperator.load(folder)  # as a study's --policy loads it
+    log = record_episode(F.env_maker(meta), clone, 4, max_steps=200)
+    assert log.n_steps == 200 and np.abs(log.arrays["wrench"]).max() > 0.0
