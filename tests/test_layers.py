@@ -20,7 +20,7 @@ LAYERS = (
     ("mm_phri_env.envs", "mm_phri_env"),  # the package's __init__ registers the envs
     ("mm_phri_env.episode_log", "agents"),
     ("mm_phri_env.metrics",),
-    ("mm_phri_env.study", "mm_phri_env.paper"),
+    ("mm_phri_env.study", "mm_phri_env.paper", "mm_phri_env.guide"),
 )
 
 

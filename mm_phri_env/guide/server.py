@@ -134,6 +134,7 @@ class GuideServer:
         self._rest_until = 0.0
         self._scene: dict[str, Any] = {}
         self._outbox = ""
+        self._last_view: dict[str, Any] = {}
         self._lock = threading.Lock()  # the control thread's state against the messages
 
     # -- the trials -----------------------------------------------------------------------------
@@ -267,6 +268,9 @@ class GuideServer:
             out["trace_from"] = self._sent_trace
             out["trace"] = new
             self._sent_trace += len(new)
+            self._last_view = {k: out[k] for k in ("links", "ee")}
+        elif self._last_view:  # between trials the page keeps drawing the robot where it stopped
+            out.update(self._last_view)
         if self.cursor is not None:
             out["cursor"] = self.cursor.tolist()
         if self.timing is not None:
