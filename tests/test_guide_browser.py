@@ -11,12 +11,12 @@ import shutil
 import gymnasium as gym
 import numpy as np
 import pytest
+from test_guide import Running  # tests/ is on the path (pytest puts a test file's folder there)
 
 import mm_phri_env  # noqa: F401  (registers the envs)
 from mm_phri_env.guide.recording import episode_metadata, replay
 from mm_phri_env.guide.server import GuideServer
 from mm_phri_env.guide.session import Session
-from tests.test_guide import Running
 
 sync_api = pytest.importorskip("playwright.sync_api")
 minari = pytest.importorskip("minari")
