@@ -36,6 +36,19 @@ def _run(env_id, task, compiled, max_steps=None, limit=2500):
     return logs, ends, op, vec
 
 
+def _spy():
+    """The loop's kernel, counting its returns: (their events, the kernel, the spy)."""
+    events: list[int] = []
+    steps = EK.scripted_steps
+
+    def spy(*args):
+        event = steps(*args)
+        events.append(int(event))
+        return event
+
+    return events, steps, spy
+
+
 def _same(a, b):
     assert a.meta == b.meta
     assert a.arrays.keys() == b.arrays.keys()
@@ -49,14 +62,7 @@ def _same(a, b):
 @pytest.mark.parametrize(("env_id", "task"), [("mm_phri_env/PlanarMM-v0", "random-reach"),
                                               ("mm_phri_env/MobileUR10e-v0", "random-reach-3d")])
 def test_the_loop_logs_the_step_by_step_episodes_bit_for_bit(env_id, task, monkeypatch):
-    events: list[int] = []
-    steps = EK.scripted_steps
-
-    def spy(*args):
-        event = steps(*args)
-        events.append(int(event))
-        return event
-
+    events, steps, spy = _spy()
     monkeypatch.setattr(EK, "scripted_steps", spy)
     fast, fast_ends, op_fast, vec_fast = _run(env_id, task, True)
     monkeypatch.setattr(EK, "scripted_steps", steps)
@@ -130,14 +136,7 @@ def test_sixty_four_rows_or_more_solve_in_a_batch_between_two_passes(monkeypatch
     # ended, then the solve inside the one pass, as the vector env's own step chooses
     people = (sample_population(20, 3, "expert") + sample_population(20, 4, "novice")
               + sample_population(26, 5, "elderly"))
-    events: list[int] = []
-    steps = EK.scripted_steps
-
-    def spy(*args):
-        event = steps(*args)
-        events.append(int(event))
-        return event
-
+    events, steps, spy = _spy()
     def run(compiled):
         vec = _vec("mm_phri_env/PlanarMM-v0", "random-reach", len(people), max_episode_steps=900)
         op = ScriptedOperator(people, keep_learning=True)
