@@ -48,11 +48,9 @@ def browser():
 
 
 def _to_page(page, x, y):
-    """The page position of world point (x, y) in the top view."""
-    u, v = page.evaluate(f"toTop({x}, {y})")
-    box = page.locator("#top").bounding_box()
-    w, h = page.evaluate("[topView.width, topView.height]")
-    return box["x"] + u * box["width"] / w, box["y"] + v * box["height"] / h
+    """The page position of world point (x, y) in the top view (the page's own helper)."""
+    u, v = page.evaluate(f"guide.toPage({x}, {y})")
+    return u, v
 
 
 def _wait(page, predicate, timeout=60.0):
