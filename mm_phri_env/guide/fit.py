@@ -4,7 +4,8 @@ A recorded episode is replayed through its env (its actions, its seed: the same 
 bit) into an :class:`~mm_phri_env.episode_log.EpisodeLog`, so the study's own measures
 (:func:`~mm_phri_env.metrics.episode_metrics`) describe it as they describe a simulated person.
 :func:`fit_recording` then fits the scripted person's pace (``preferred_speed``), arm stiffness
-(``stiffness``), reaction delay (``reaction_delay``) and motor noise (``noise_slope``) to it by
+(``stiffness``), reaction delay (``reaction_delay``), motor noise (``noise_slope``) and planned
+force (``comfortable_force``) to it by
 bounded least squares (scipy's trust-region reflective method): each residual is a measure of
 the simulated episode (same env, same seed) against the recording's, over a scale (the
 recording's value, or a floor), so measures of different units weigh alike. The fitted person
@@ -29,10 +30,14 @@ import numpy as np
 from mm_phri_env.exceptions import InvalidParameterError
 
 #: The fitted parameters and their bounds (within the person model's stated ranges): a pace of
-#: 0.05–1.0 m/s, an endpoint stiffness of 50–1500 N/m, a reaction delay of 0.05–0.4 s and a
-#: signal-dependent noise of 0–20 % of the force.
+#: 0.05–1.0 m/s, an endpoint stiffness of 50–1500 N/m, a reaction delay of 0.05–0.4 s, a
+#: signal-dependent noise of 0–20 % of the force, and the force a reach is planned with, 5–80 N
+#: (guiding forces between partners are 10–30 N; a drag through the guide's spring reaches its
+#: 45 N clip). Without the planned force the person's force is capped below what a recording
+#: may hold, and no pace makes up for it (the plan binds, so the pace has no gradient).
 FIT_BOUNDS = {"preferred_speed": (0.05, 1.0), "stiffness": (50.0, 1500.0),
-              "reaction_delay": (0.05, 0.4), "noise_slope": (0.0, 0.2)}
+              "reaction_delay": (0.05, 0.4), "noise_slope": (0.0, 0.2),
+              "comfortable_force": (5.0, 80.0)}
 #: The measures compared (metrics columns): time, path error, force, speed profile, smoothness,
 #: the force's spectrum (its recurring oscillation).
 MEASURES = {"completion_time": "time [s]", "tracking_rms": "path error RMS [m]",
@@ -46,8 +51,8 @@ SPREAD_SEEDS = tuple(range(8))
 _FLOORS = {"completion_time": 1.0, "tracking_rms": 0.005, "rms_force": 1.0, "moving_force": 1.0,
            "peak_speed": 0.02, "mean_speed": 0.02, "sparc": 0.5, "instability_peak": 1.0}
 #: The measures the fit matches (the others are only reported: a person's smoothness and
-#: oscillation follow from these four parameters and the robot, not one each).
-FIT_ON = ("completion_time", "tracking_rms", "moving_force", "mean_speed")
+#: oscillation follow from the parameters and the robot, not one each).
+FIT_ON = ("completion_time", "tracking_rms", "moving_force", "mean_speed", "peak_speed")
 
 
 class ReplayOperator:
