@@ -2,7 +2,7 @@
 
     python scripts/guide.py                                      # free guiding, planar robot
     python scripts/guide.py --env mm_phri_env/MobileUR10e-v0 --task random-reach-3d
-    python scripts/guide.py --session studies/pilot_session.toml --participant P01 --out results/pilot
+    python scripts/guide.py --session studies/sessions/pilot.toml --participant P01 --out results/pilot
 
 Then open the printed address (``http://127.0.0.1:8765/``) in a browser and drag the orange
 handle. With a session, the page walks the participant through the conditions in the

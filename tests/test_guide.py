@@ -368,3 +368,14 @@ def test_a_clone_of_the_recordings_is_a_run_a_study_takes(tmp_path):
     clone = PolicyOperator.load(folder)  # as a study's --policy loads it
     log = record_episode(F.env_maker(meta), clone, 4, max_steps=200)
     assert log.n_steps == 200 and np.abs(log.arrays["wrench"]).max() > 0.0
+
+
+def test_the_shipped_session_files_load_and_their_conditions_build():
+    from pathlib import Path
+
+    files = sorted((Path(__file__).parents[1] / "studies" / "sessions").glob("*.toml"))
+    assert files
+    for path in files:
+        s = Session.from_toml(path)
+        s.check_envs()
+        assert len(s.trial_plan("P01")) == len(s.conditions) * (s.practice + s.trials)
