@@ -9,8 +9,9 @@ person; the scripted person's pace, stiffness, reaction delay, motor noise and p
 are fitted to it by bounded least squares (``mm_phri_env.guide.fit``), and the fitted person is
 run on eight seeds of its own. ``--clone FOLDER`` also fits a behaviour clone of the trials
 (``mm_phri_env.guide.cloning``) saved as a learned person's run, which
-``scripts/evaluate.py --policy clone=FOLDER`` runs in a study. Writes ``report.md`` (per trial: the fitted parameters, and per measure the recording
-beside the fitted people's mean and spread) and ``fits.json`` into ``--out``.
+``scripts/evaluate.py --policy clone=FOLDER`` runs in a study. Writes ``report.md`` (per trial:
+the fitted parameters, and per measure the recording beside the fitted people's mean and
+spread) and ``fits.json`` into ``--out``.
 """
 
 from __future__ import annotations
