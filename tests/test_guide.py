@@ -379,3 +379,22 @@ def test_the_shipped_session_files_load_and_their_conditions_build():
         s = Session.from_toml(path)
         s.check_envs()
         assert len(s.trial_plan("P01")) == len(s.conditions) * (s.practice + s.trials)
+
+
+def test_the_report_sets_the_fitted_people_against_the_recordings_own_spread():
+    from mm_phri_env.guide import fit as F
+
+    def fit(i, time_rec, time_sims):
+        rec = {k: 1.0 for k in F.MEASURES} | {"completion_time": time_rec}
+        sims = [{k: 1.0 for k in F.MEASURES} | {"completion_time": t} for t in time_sims]
+        return F.Fit(i, "mpp / random-reach", dict.fromkeys(F.FIT_BOUNDS, 0.0), rec, sims, 0.0, 1)
+
+    # recordings of 10 and 14 s; fitted people averaging 12 s (inside) on one condition
+    rows = F.condition_spread([fit(0, 10.0, [11.0, 13.0]), fit(1, 14.0, [12.0, 12.0])])
+    time_row = next(r for r in rows["mpp / random-reach"] if r["measure"] == "time [s]")
+    assert (time_row["low"], time_row["high"], time_row["fitted"]) == (10.0, 14.0, 12.0)
+    assert time_row["inside"] and time_row["trials"] == 2
+    far = F.condition_spread([fit(0, 10.0, [20.0]), fit(1, 14.0, [20.0])])
+    assert not next(r for r in far["mpp / random-reach"] if r["measure"] == "time [s]")["inside"]
+    assert F.condition_spread([fit(0, 10.0, [12.0])]) == {}  # one trial: no spread of its own
+    assert "the recordings' spread" in F.report([fit(0, 10.0, [11.0]), fit(1, 14.0, [12.0])])

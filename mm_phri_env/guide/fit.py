@@ -219,8 +219,44 @@ def compare(fit: Fit) -> list[dict[str, Any]]:
     return out
 
 
+def condition_spread(fits: list[Fit]) -> dict[str, list[dict[str, Any]]]:
+    """The fitted people against the recordings' own spread, per condition of two trials or more.
+
+    Per measure: the recordings' [min, max] over the condition's trials, the fitted people's
+    mean (over every fit of it and their seeds) and whether that mean lies inside the
+    recordings' spread (widened by a tenth of its width each side).
+    """
+    by: dict[str, list[Fit]] = {}
+    for f in fits:
+        by.setdefault(f.condition, []).append(f)
+    out: dict[str, list[dict[str, Any]]] = {}
+    for cond, group in by.items():
+        if len(group) < 2:
+            continue
+        rows = []
+        for key, label in MEASURES.items():
+            rec = np.array([f.recorded[key] for f in group], dtype=np.float64)
+            rec = rec[np.isfinite(rec)]
+            sims = np.array([s[key] for f in group for s in f.simulated], dtype=np.float64)
+            sims = sims[np.isfinite(sims)]
+            if rec.size < 2 or sims.size == 0:
+                rows.append({"measure": label, "low": math.nan, "high": math.nan,
+                             "fitted": math.nan, "inside": None, "trials": int(rec.size)})
+                continue
+            lo, hi, mean = float(rec.min()), float(rec.max()), float(sims.mean())
+            pad = 0.1 * (hi - lo)
+            rows.append({"measure": label, "low": lo, "high": hi, "fitted": mean,
+                         "inside": bool(lo - pad <= mean <= hi + pad), "trials": int(rec.size)})
+        out[cond] = rows
+    return out
+
+
 def report(fits: list[Fit]) -> str:
-    """A Markdown report: each recording's fitted parameters and its measures side by side."""
+    """A Markdown report: each recording's fit and measures, then each condition's spread.
+
+    Per recording, its fitted parameters and its measures beside the fitted people's; per
+    condition of several trials, the fitted people against the recordings' spread.
+    """
     lines = ["# Recorded people beside fitted simulated ones", ""]
     for f in fits:
         lines += [f"## Episode {f.index}: {f.condition}", "",
@@ -233,6 +269,15 @@ def report(fits: list[Fit]) -> str:
             inside = "–" if row["inside"] is None else ("yes" if row["inside"] else "**no**")
             lines.append(f"| {row['measure']} | {row['recorded']:.4g} | {row['mean']:.4g} | "
                          f"[{row['low']:.4g}, {row['high']:.4g}] | {inside} |")
+        lines.append("")
+    for cond, rows in condition_spread(fits).items():
+        lines += [f"## {cond}: the fitted people against the recordings' spread", "",
+                  f"| measure | recorded [min, max] over {rows[0]['trials']} trials | fitted people, "
+                  f"mean | inside |", "|---|---|---|---|"]
+        for row in rows:
+            inside = "–" if row["inside"] is None else ("yes" if row["inside"] else "**no**")
+            lines.append(f"| {row['measure']} | [{row['low']:.4g}, {row['high']:.4g}] | "
+                         f"{row['fitted']:.4g} | {inside} |")
         lines.append("")
     return "\n".join(lines)
 
