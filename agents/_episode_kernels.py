@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit
 
-from agents._kernels import hand_body_rows, perceive_plan_rows
+from agents._kernels import follow_reference_rows, hand_body_rows, perceive_plan_rows
 from mm_phri_env.envs._step_kernels import S_ACTION, S_END, S_SOLVE, run_rows
 from mm_phri_env.episode_log import SRC_CONTROL, SRC_START
 
@@ -86,13 +86,8 @@ def scripted_steps(state, idx, slot, store, src, col, last_state, ee_cols, vel_c
                     return EV_PLAN
             phase = P_REFERENCE
         if phase == P_REFERENCE:
-            for j in range(ref_rows.shape[0]):
-                r = ref_rows[j]
-                i = person_step[r] + 1
-                if i > ref_lengths[j] - 1:
-                    i = ref_lengths[j] - 1
-                ref_pose[r] = ref_poses[j, i]
-                ref_vel[r] = ref_vels[j, i]
+            follow_reference_rows(ref_rows, ref_poses, ref_vels, ref_lengths, person_step,
+                                  ref_pose, ref_vel)
             state[K_PHASE] = P_HAND
             for r in range(N):
                 if noise_ptr[r] >= noise_block.shape[1]:

@@ -66,6 +66,22 @@ def intended_rows(rows, t, t0, T, coef, x, v, a):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
+def follow_reference_rows(rows, poses, vels, lengths, step, ref_pose, ref_vel):  # pragma: no cover - compiled
+    """The reference sample due next for the rows without intention (ScriptedOperator.references).
+
+    Row ``rows[j]`` takes sample min(step + 1, length − 1) of its padded reference ``poses[j]``,
+    ``vels[j]``, into ``ref_pose`` and ``ref_vel``.
+    """
+    for j in range(rows.shape[0]):
+        r = rows[j]
+        i = step[r] + 1
+        if i > lengths[j] - 1:
+            i = lengths[j] - 1
+        ref_pose[r] = poses[j, i]
+        ref_vel[r] = vels[j, i]
+
+
+@njit(cache=True, nogil=True)
 def perceive_plan_rows(
     ee, vel, seen_pose_ring, seen_vel_ring, w, lag, step, dt, force_plan, pools, fatigue_on,
     plan_force, corners, k, count, rest, t0, T, coef, settle_distance, settle_speed,

@@ -87,7 +87,6 @@ class ScriptedLoop:
         k = lay.action.stop - lay.action.start
         self._ee = np.zeros((N, self._ee_cols.size))
         self._vel = np.zeros((N, k))
-        self._refs = operator.references()
         self._ref_now = (np.zeros((N, self._ee_cols.size)), np.zeros((N, k)))
         self._action = np.zeros((N, k), dtype=np.float32)
         self._felt = np.array(operator.body.last_force, dtype=np.float64)
@@ -128,7 +127,6 @@ class ScriptedLoop:
         state[EK.K_PHASE] = EK.P_PERCEIVE
         state[EK.K_BLOCK_START] = block_start
         state[EK.K_MAX] = NO_LIMIT if max_steps is None else max_steps
-        ref_rows, ref_poses, ref_vels, ref_lengths = self._refs
         idx = np.ascontiguousarray(idx, dtype=np.int64)
         in_pass = engine.one_pass(K)  # else two passes around the batched solve (step()'s plan)
         while True:
@@ -137,7 +135,7 @@ class ScriptedLoop:
             shared, tail = engine.pass_arrays()
             event = EK.scripted_steps(
                 state, idx, slot, store, self._src, self._col, self._last_state, self._ee_cols,
-                self._vel_cols, self._ee, self._vel, ref_rows, ref_poses, ref_vels, ref_lengths,
+                self._vel_cols, self._ee, self._vel, *op.references(),
                 *self._ref_now, parts.counter, noise_block, noise_ptr, self._action, self._felt,
                 self._pushed, parts.perceive, parts.decide, parts.target, parts.hand,
                 parts.grip_body, parts.work, shared, tail, actions, noises, slips, prev, ctl,

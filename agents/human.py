@@ -596,6 +596,7 @@ class ScriptedOperator:
                       np.zeros(N, dtype=np.int64))
         self._ref_rows = np.flatnonzero(~on["intention"])
         self._ref_now = (np.zeros((N, L)), np.zeros((N, k)))
+        self._padded: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None  # references()
         # the grip: what the person feels (the felt force's band, its mean square, delayed in a
         # ring), how far it has adapted, and the pace of its plan
         self._share = np.where(on["grip"], p["intrinsic_share"], 0.0)
@@ -639,6 +640,7 @@ class ScriptedOperator:
             times = ref["t"] if "t" in ref else np.arange(pose.shape[0]) * self._dt
             c, rest = corner_rests(pose, ref["segment"], times)
             self._refs[r] = (pose, np.asarray(ref["velocity"], dtype=np.float64))
+            self._padded = None
             g = gens[j]
             # the episode's own variation, drawn first from the person's stream
             z = g.standard_normal(2)
@@ -787,19 +789,17 @@ class ScriptedOperator:
     def follow_reference(self) -> tuple[np.ndarray, np.ndarray]:
         """This step's reference pose and velocity for the rows without intention (the others' 0)."""
         ref_pose, ref_vel = self._ref_now
-        for r in self._ref_rows:  # the rows without intention follow the reference
-            ref = self._refs[r]
-            assert ref is not None, "reset() sets every row's reference"
-            i = min(int(self._step[r]) + 1, ref[0].shape[0] - 1)
-            ref_pose[r], ref_vel[r] = ref[0][i], ref[1][i]
+        _kernels.follow_reference_rows(*self.references(), self._step, ref_pose, ref_vel)
         return ref_pose, ref_vel
 
     def references(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The rows without intention and their references, padded: (R,), (R, T, L), (R, T, k), (R,).
 
-        :meth:`follow_reference`'s data for a compiled loop (row j of the references is row
-        ``rows[j]``'s, its first ``lengths[j]`` steps).
+        :meth:`follow_reference`'s data (row j of the references is row ``rows[j]``'s, its first
+        ``lengths[j]`` steps), made once per reset.
         """
+        if self._padded is not None:
+            return self._padded
         rows = self._ref_rows
         refs = [self._refs[r] for r in rows.tolist()]
         T = max([ref[0].shape[0] for ref in refs if ref is not None], default=1)
@@ -811,7 +811,8 @@ class ScriptedOperator:
             lengths[j] = ref[0].shape[0]
             poses[j, : lengths[j]] = ref[0]
             vels[j, : lengths[j]] = ref[1]
-        return rows, poses, vels, lengths
+        self._padded = (rows, poses, vels, lengths)
+        return self._padded
 
     def _act_compiled(self, ee: np.ndarray, vel: np.ndarray) -> np.ndarray:
         """:meth:`act`'s step through the kernels: (N, n_task) float32 actions."""

@@ -601,8 +601,7 @@ class StepEngine:
         K = idx.shape[0]
         lay = self.layout
         envs = self.envs
-        in_pass = self._plan_rows is not None and K < CHUNK and self.solve_in_pass
-        plan = self._plan_rows if in_pass and self._plan_rows is not None else self._plan_batched
+        plan = self._plan_rows if self._in_pass(K) and self._plan_rows is not None else self._plan_batched
         if self._draw and K == 1:  # each row's own generator, in the reference path's order
             noises = envs[int(idx[0])].sensor.draw_noise().reshape(1, -1)
         elif self._draw:
@@ -626,8 +625,12 @@ class StepEngine:
             k = SK.run_rows(start, stop, idx, work.actions, work.noises, work.slips, work.prev,
                             *shared, ctl, block, obs, *tail, codes)  # type: ignore[call-arg]
             if k >= 0:
-                self._refuse(k, int(idx[k]), int(codes[k]), ctl, work.actions)
+                self.refuse(k, int(idx[k]), int(codes[k]), ctl, work.actions)
         return EngineRows(ctl, block, obs, codes, work.statuses)
+
+    def _in_pass(self, K: int) -> bool:
+        """Whether ``K`` rows are solved inside the compiled pass (else in one batch between passes)."""
+        return self._plan_rows is not None and K < CHUNK and self.solve_in_pass
 
     def one_pass(self, K: int) -> bool:
         """Whether a step of ``K`` rows is one compiled pass: every stage compiled, no draw.
@@ -636,7 +639,7 @@ class StepEngine:
         over every stage (``SK.S_ACTION`` to ``SK.S_END``) with :meth:`pass_arrays` and get
         :meth:`step`'s bits (the study's compiled episodes do).
         """
-        return (self._plan_rows is not None and K < CHUNK and self.solve_in_pass
+        return (self._in_pass(K) and self._plan_rows is not None
                 and len(self._plan_rows) == 1 and self._plan_rows[0][2] is None and not self._draw)
 
     def split_at_solve(self) -> bool:
@@ -677,10 +680,6 @@ class StepEngine:
                 (self._obs64, self._quats, self._vel6s))
 
     def refuse(self, k: int, i: int, code: int, ctl: np.ndarray, actions: np.ndarray) -> None:
-        """Raise the error for a compiled pass's refusal of sample ``k`` (row ``i``, ``code``)."""
-        self._refuse(k, i, code, ctl, actions)
-
-    def _refuse(self, k: int, i: int, code: int, ctl: np.ndarray, actions: np.ndarray) -> None:
         """Raise the error for the compiled pass's refusal of sample ``k`` (row ``i``)."""
         if code == SK.NONFINITE_ACTION:
             raise NonFiniteInputError(f"action contains NaN or inf: {actions[k]!r}")
